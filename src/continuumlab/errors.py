@@ -1,0 +1,32 @@
+"""Exception types for user errors.
+
+Every error a user can cause (a bad design parameter, a malformed data file, an
+unknown model name, a simulation that blew up) is one of these. The CLI turns
+them into a single line on stderr and exit code 2; any other exception is a bug.
+"""
+
+from __future__ import annotations
+
+
+class ContinuumLabError(Exception):
+    """Base class of every user-facing error; its message is one readable line."""
+
+
+class DesignError(ContinuumLabError, ValueError):
+    """A robot design parameter is out of range or inconsistent."""
+
+
+class CommandError(ContinuumLabError, ValueError):
+    """A tendon command or target has the wrong shape, NaN, or is out of range."""
+
+
+class SimulationError(ContinuumLabError, RuntimeError):
+    """MuJoCo blew up (warnings, NaN, silent reset): no plausible number is returned."""
+
+
+class DatasetError(ContinuumLabError, ValueError):
+    """A data file or table is malformed; the message names the file, row and column."""
+
+
+class ModelError(ContinuumLabError, ValueError):
+    """Unknown model name, unfitted model, or a model file that fails to load."""
