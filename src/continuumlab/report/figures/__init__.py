@@ -1,0 +1,1 @@
+"""Figures of every stage; one module per stage, one shared style."""
