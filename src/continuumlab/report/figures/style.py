@@ -14,10 +14,10 @@ import matplotlib
 
 matplotlib.use("Agg")  # figures are files; never open a window
 
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
 
-from continuumlab.io import atomic_path  # noqa: E402
+from continuumlab.io import atomic_path
 
 #: Colours used everywhere: desired/actual follow the paper (blue actual, red predicted).
 COLORS = {
@@ -30,7 +30,16 @@ COLORS = {
     "L3": "#7570b3",
 }
 #: One colour per number of segments N = 1..8.
-SEGMENT_COLORS = ["#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860", "#da8bc3", "#8c8c8c"]
+SEGMENT_COLORS = [
+    "#4c72b0",
+    "#dd8452",
+    "#55a868",
+    "#c44e52",
+    "#8172b3",
+    "#937860",
+    "#da8bc3",
+    "#8c8c8c",
+]
 
 plt.rcParams.update(
     {

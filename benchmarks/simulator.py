@@ -1,0 +1,110 @@
+"""Equilibrium solves per second: ``Simulator.settle_many`` vs naive time stepping.
+
+For N = 1..4 segments of the default robot, commands from the paper's baseline at
+random targets in ±90° are solved
+
+* with ``settle_many`` (quasi-Newton static solve warm-started from the
+  constant-curvature prediction, 2 threads), and
+* naively: the realistic model (design damping, its small step), one command at a
+  time from the straight state, stepped until every joint is slower than the same
+  velocity tolerance (a subset of the commands; the rate is per solve).
+
+Accuracy: the largest tip-angle difference of ``settle_many`` from a tightly
+converged solve (step tolerance 1e-13 rad) of the same commands, and, for the
+record, of the naive solves from the same reference (they differ by the soft
+MuJoCo bend limits' penetration and by residual motion).
+
+Usage: ``python benchmarks/simulator.py [--json PATH] [--segments 1 2 3 4] [--n 200]``
+Timings on a shared machine are noisy; the speed-up is a ratio measured in one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import mujoco
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from continuumlab.controllers import DecoupledTransferFunction
+from continuumlab.robot import RobotDesign, Simulator
+
+
+def naive_solves(
+    sim: Simulator, L: np.ndarray, tol: float, max_s: float = 20.0
+) -> tuple[float, np.ndarray]:
+    """Solves per second and tip angles (n, 2) of plain realistic time stepping."""
+    m = sim.model
+    d = mujoco.MjData(m)
+    angles = []
+    t0 = time.perf_counter()
+    for row in L:
+        mujoco.mj_resetData(m, d)
+        d.ctrl[:] = row * 1e-3
+        steps = 0
+        while steps * m.opt.timestep < max_s:
+            mujoco.mj_step(m, d, nstep=10)
+            steps += 10
+            if np.abs(d.qvel).max() < tol:
+                break
+        angles.append(sim._pose(m, d, row, True, steps).angles)
+    return len(L) / (time.perf_counter() - t0), np.array(angles)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", help="write the results to this JSON file")
+    ap.add_argument("--segments", type=int, nargs="+", default=[1, 2, 3, 4])
+    ap.add_argument("--n", type=int, default=200, help="commands per N")
+    args = ap.parse_args()
+    rng = np.random.default_rng(0)
+    ctrl = DecoupledTransferFunction()
+    results: dict[str, float] = {}
+    table = Table(title="Equilibrium solves per second (default robot)")
+    columns = ("N", "vertebrae", "settle_many /s", "naive /s", "speed-up", "max error °")
+    for col in (*columns, "naive diff °", "iterations"):
+        table.add_column(col, justify="right")
+    for N in args.segments:
+        sim = Simulator(RobotDesign.preset(segments=N), threads=2)
+        L = ctrl(rng.uniform(-90, 90, (args.n, 2)))
+        sim.settle_many(L[:4])  # warm up threads and caches
+        t0 = time.perf_counter()
+        poses = sim.settle_many(L)
+        rate = len(L) / (time.perf_counter() - t0)
+        n_ref = min(len(L), 20)
+        ref = Simulator(sim.design, threads=2, tol_rad=1e-13).settle_many(L[:n_ref])
+        err = float(np.abs(poses.angles[:n_ref] - ref.angles).max())
+        n_naive = max(3, min(10, len(L) // 20))
+        naive, naive_angles = naive_solves(sim, L[:n_naive], sim.tol_rad_per_s)
+        naive_err = float(np.abs(naive_angles - ref.angles[:n_naive]).max())
+        results |= {
+            f"N{N}_solves_per_s": rate,
+            f"N{N}_naive_solves_per_s": naive,
+            f"N{N}_speedup_vs_naive": rate / naive,
+            f"N{N}_max_error_deg": err,
+            f"N{N}_naive_max_diff_deg": naive_err,
+            f"N{N}_converged_fraction": float(poses.converged.mean()),
+        }
+        table.add_row(
+            str(N),
+            str(sim.design.n_vertebrae),
+            f"{rate:.0f}",
+            f"{naive:.1f}",
+            f"{rate / naive:.0f}×",
+            f"{err:.1e}",
+            f"{naive_err:.3f}",
+            f"{poses.steps.mean():.1f}",
+        )
+    Console().print(table)
+    if args.json:
+        from continuumlab.io import atomic_path
+
+        with atomic_path(args.json) as tmp:
+            tmp.write_text(json.dumps(results, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,217 @@
+"""Training pieces shared by the PyTorch estimators (``BNN`` and ``RNN``).
+
+Both networks standardise inputs and outputs (angles in degrees and lengths in
+millimetres differ by orders of magnitude from what an optimiser likes), train
+full-batch on one capped CPU thread with a fixed seed, hold out a validation
+split (by group when groups are given, so repeats of one target never sit on
+both sides) and stop early on the validation mean absolute error, measured in
+the output units (mm), which is what ``history_`` records.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from sklearn.model_selection import GroupShuffleSplit, ShuffleSplit
+from sklearn.utils.validation import check_array, check_X_y
+
+from continuumlab.errors import ModelError
+
+
+@dataclass(frozen=True)
+class Standardizer:
+    """Affine map ``z = (x - mean) / scale`` per column, fitted on training data.
+
+    Attributes
+    ----------
+    mean, scale : ndarray of shape (n_columns,)
+        Column means and standard deviations (a constant column gets scale 1,
+        so it maps to zero instead of dividing by zero).
+    """
+
+    mean: np.ndarray
+    scale: np.ndarray
+
+    @classmethod
+    def fit(cls, values: np.ndarray) -> Standardizer:
+        values = np.asarray(values, dtype=float)
+        scale = values.std(axis=0)
+        scale = np.where(scale > 1e-12, scale, 1.0)
+        return cls(values.mean(axis=0), scale)
+
+    def transform(self, values: np.ndarray) -> np.ndarray:
+        return (np.asarray(values, dtype=float) - self.mean) / self.scale
+
+    def inverse(self, values: np.ndarray) -> np.ndarray:
+        return np.asarray(values, dtype=float) * self.scale + self.mean
+
+    def to_json(self) -> dict[str, list[float]]:
+        return {"mean": self.mean.tolist(), "scale": self.scale.tolist()}
+
+    @classmethod
+    def from_json(cls, data: dict[str, list[float]]) -> Standardizer:
+        return cls(np.asarray(data["mean"], dtype=float), np.asarray(data["scale"], dtype=float))
+
+
+@contextlib.contextmanager
+def torch_session(seed: int | None, n_threads: int) -> Iterator[torch.Generator]:
+    """Seed torch, force deterministic kernels and cap threads for one fit.
+
+    The previous thread count and determinism flag are restored afterwards, so
+    a fit never changes the process for the code around it.
+
+    Parameters
+    ----------
+    seed : int or None
+        Seed for ``torch.manual_seed`` (None means 0: runs stay reproducible).
+    n_threads : int
+        Intra-op threads while fitting (1 keeps parallel benchmarks honest).
+
+    Yields
+    ------
+    torch.Generator
+        A generator seeded with ``seed`` for any explicit draws.
+    """
+    if int(n_threads) < 1:
+        raise ModelError(f"n_threads must be a positive integer, got {n_threads!r}")
+    seed = 0 if seed is None else int(seed)
+    old_threads = torch.get_num_threads()
+    old_det = torch.are_deterministic_algorithms_enabled()
+    torch.set_num_threads(int(n_threads))
+    torch.use_deterministic_algorithms(True)
+    torch.manual_seed(seed)
+    try:
+        yield torch.Generator().manual_seed(seed)
+    finally:
+        torch.set_num_threads(old_threads)
+        torch.use_deterministic_algorithms(old_det)
+
+
+def check_fit_data(X, y) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Validate ``X`` (n, d) and ``y`` (n, k) as float arrays.
+
+    Returns ``X``, ``y`` as (n, k) and whether ``y`` came in 1-D (then
+    predictions go out 1-D, the scikit-learn convention).
+    """
+    X, y = check_X_y(X, y, multi_output=True, y_numeric=True, dtype=float)
+    single_output = y.ndim == 1
+    if single_output:
+        y = y[:, None]
+    if X.shape[0] < 10:
+        raise ModelError(
+            f"at least 10 rows are needed to fit a network, got n_samples={X.shape[0]}"
+        )
+    return X, y, single_output
+
+
+def check_predict_data(X, n_inputs: int, owner: str) -> np.ndarray:
+    """Validate ``X`` at prediction time against the number of fitted input columns."""
+    X = check_array(X, dtype=float)
+    if X.shape[1] != n_inputs:
+        raise ModelError(
+            f"X has {X.shape[1]} features, but {owner} is expecting {n_inputs} features as input"
+        )
+    return X
+
+
+def validation_split(
+    n_rows: int, fraction: float, groups=None, seed: int | None = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of a training and a validation part for early stopping.
+
+    Parameters
+    ----------
+    n_rows : int
+        Number of rows.
+    fraction : float
+        Share of rows (or of groups) held out, in (0, 0.5].
+    groups : array-like of shape (n_rows,), optional
+        Group labels (e.g. ``target_id``): a whole group goes to one side.
+        Without groups the split is by row at random.
+    seed : int or None
+        Seed of the split.
+
+    Returns
+    -------
+    train, val : ndarray of int
+        Row indices, disjoint, together all rows.
+    """
+    if not 0.0 < fraction <= 0.5:
+        raise ModelError(f"validation_fraction must be in (0, 0.5], got {fraction!r}")
+    seed = 0 if seed is None else int(seed)
+    if groups is not None:
+        groups = np.asarray(groups)
+        if groups.shape[0] != n_rows:
+            raise ModelError(f"groups has {groups.shape[0]} entries, X has {n_rows} rows")
+        if np.unique(groups).size >= 4:
+            splitter = GroupShuffleSplit(n_splits=1, test_size=fraction, random_state=seed)
+            train, val = next(splitter.split(np.zeros(n_rows), groups=groups))
+            return train, val
+    splitter = ShuffleSplit(n_splits=1, test_size=fraction, random_state=seed)
+    train, val = next(splitter.split(np.zeros(n_rows)))
+    return train, val
+
+
+def warmup_cosine(
+    max_epochs: int, warmup: float = 0.1, floor: float = 0.01
+) -> Callable[[int], float]:
+    """Learning-rate factor: linear warm-up (``warmup`` share of epochs), cosine to ``floor``."""
+    n_warm = max(1, int(warmup * max_epochs))
+
+    def factor(epoch: int) -> float:
+        if epoch < n_warm:
+            return (epoch + 1) / n_warm
+        progress = (epoch - n_warm) / max(1, max_epochs - n_warm)
+        return floor + (1.0 - floor) * 0.5 * (1.0 + math.cos(math.pi * min(progress, 1.0)))
+
+    return factor
+
+
+class EarlyStopping:
+    """Track the best validation score, keep its state, and say when to stop.
+
+    The score is the validation MAE unless the model passes another one (the
+    BNN uses its validation negative log-likelihood, which also judges the
+    learned noise); the history always records train and validation MAE in mm.
+
+    Parameters
+    ----------
+    patience : int
+        Epochs without an improvement of the validation score before stopping.
+    snapshot : callable
+        Returns a copy of the current trainable state (restored at the end).
+    """
+
+    def __init__(self, patience: int, snapshot: Callable[[], object]):
+        self.patience = int(patience)
+        self.snapshot = snapshot
+        self.best = math.inf
+        self.best_epoch = -1
+        self.best_state: object = None
+        self.history: dict[str, list[float]] = {"epoch": [], "train_mae": [], "val_mae": []}
+
+    def update(
+        self, epoch: int, train_mae: float, val_mae: float, score: float | None = None
+    ) -> bool:
+        """Record one epoch; return True when training should stop."""
+        score = val_mae if score is None else float(score)
+        self.history["epoch"].append(int(epoch))
+        self.history["train_mae"].append(float(train_mae))
+        self.history["val_mae"].append(float(val_mae))
+        if not math.isfinite(train_mae):
+            raise ModelError(
+                f"training diverged at epoch {epoch} (MAE is {train_mae}); lower learning_rate"
+            )
+        if score < self.best:
+            self.best, self.best_epoch, self.best_state = score, epoch, self.snapshot()
+        return epoch - self.best_epoch >= self.patience
+
+
+def mae_mm(pred_std: torch.Tensor, target_std: torch.Tensor, y_scale: torch.Tensor) -> float:
+    """Mean absolute error in output units (mm) from standardised predictions and targets."""
+    return float(((pred_std - target_std).abs() * y_scale).mean())

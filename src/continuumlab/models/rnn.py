@@ -1,0 +1,323 @@
+"""Recurrent network (``RNN``): the recent history of commanded targets to tendon lengths.
+
+With tendon friction the lengths that hold a target depend on how the robot
+got there (hysteresis), so a static map from the current target cannot be
+exact. ``RNNRegressor`` reads the last ``window`` commanded targets along the
+collection trajectory and predicts the tendon lengths at the current one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.utils.validation import check_is_fitted
+
+from continuumlab.errors import ModelError
+from continuumlab.models._torch import (
+    EarlyStopping,
+    Standardizer,
+    check_fit_data,
+    check_predict_data,
+    mae_mm,
+    torch_session,
+    validation_split,
+    warmup_cosine,
+)
+
+_CELLS = {"gru": torch.nn.GRU, "lstm": torch.nn.LSTM}
+
+
+def lagged_targets(X, trajectory, step, window: int) -> np.ndarray:
+    """Inputs for :class:`RNNRegressor`: each row's last ``window`` targets, oldest first.
+
+    Parameters
+    ----------
+    X : array-like of shape (n, 2)
+        Commanded target yaw and pitch in degrees, one row per measurement.
+    trajectory : array-like of shape (n,)
+        Collection trajectory of each row (any hashable labels).
+    step : array-like of shape (n,)
+        Order of the row along its trajectory (any sortable numbers; ties keep
+        their order in ``X``).
+    window : int
+        Number of targets in each sequence (1 = the current target only).
+
+    Returns
+    -------
+    ndarray of shape (n, 2 * window)
+        Row ``i`` is ``[a(t-w+1), b(t-w+1), ..., a(t), b(t)]`` for the row's own
+        position ``t`` along its trajectory, in the original row order. Before a
+        trajectory's first row the sequence is padded by repeating that first
+        target (the robot rested there before the path began).
+
+    Examples
+    --------
+    >>> X = [[0, 0], [10, 0], [20, 5], [0, 90]]
+    >>> lagged_targets(X, trajectory=[0, 0, 0, 1], step=[0, 1, 2, 0], window=2)
+    array([[ 0.,  0.,  0.,  0.],
+           [ 0.,  0., 10.,  0.],
+           [10.,  0., 20.,  5.],
+           [ 0., 90.,  0., 90.]])
+    """
+    X = np.asarray(X, dtype=float)
+    if X.ndim != 2 or X.shape[1] != 2:
+        raise ModelError(f"X must have shape (n, 2) (yaw, pitch in degrees), got {X.shape}")
+    window = int(window)
+    if window < 1:
+        raise ModelError(f"window must be a positive integer, got {window!r}")
+    trajectory = np.asarray(trajectory)
+    step = np.asarray(step)
+    if trajectory.shape != (len(X),) or step.shape != (len(X),):
+        raise ModelError(
+            f"trajectory and step need one entry per row of X ({len(X)}), "
+            f"got {trajectory.shape} and {step.shape}"
+        )
+    out = np.empty((len(X), 2 * window))
+    _, traj_index = np.unique(trajectory, return_inverse=True)
+    for label in np.unique(traj_index):
+        rows = np.flatnonzero(traj_index == label)
+        rows = rows[np.argsort(step[rows], kind="stable")]
+        path = X[rows]
+        padded = np.concatenate([np.repeat(path[:1], window - 1, axis=0), path])
+        for lag in range(window):  # column block `lag` holds the target `window-1-lag` steps back
+            out[rows, 2 * lag : 2 * lag + 2] = padded[lag : lag + len(rows)]
+    return out
+
+
+class _SequenceNet(torch.nn.Module):
+    """Recurrent cell over the target sequence plus a linear skip from the current target."""
+
+    def __init__(self, cell: str, n_inputs: int, hidden: int, layers: int, n_outputs: int):
+        super().__init__()
+        self.rnn = _CELLS[cell](n_inputs, hidden, num_layers=layers, batch_first=True)
+        self.head = torch.nn.Linear(hidden, n_outputs)
+        # The tendon law is linear to first order; the skip carries it so the
+        # recurrent part only learns the nonlinearity and the history effect.
+        self.skip = torch.nn.Linear(n_inputs, n_outputs)
+
+    def forward(self, seq: torch.Tensor) -> torch.Tensor:
+        out, _ = self.rnn(seq)
+        return self.head(out[:, -1]) + self.skip(seq[:, -1])
+
+
+class RNNRegressor(RegressorMixin, BaseEstimator):
+    """Recurrent network (GRU or LSTM) from the recent target history to tendon lengths.
+
+    The sequence is the last ``window`` commanded targets (yaw, pitch in
+    degrees) along the collection trajectory, oldest first, ending with the
+    target at which the tendon lengths were measured; the network reads it step
+    by step and predicts L1..L3 (mm) at the last step. Build the inputs with
+    :func:`lagged_targets` from a dataset's ``trajectory`` and ``step``
+    columns. Data without trajectory order has no history to read: use
+    ``window=1``, and the inputs are just the current targets (n, 2).
+
+    Parameters
+    ----------
+    window : int, default 1
+        Sequence length; ``X`` must have ``2 * window`` columns (in general
+        ``window`` times the number of inputs per step).
+    cell : {"gru", "lstm"}, default "gru"
+        Recurrent cell.
+    hidden_size : int, default 16
+        Units of the recurrent state.
+    num_layers : int, default 1
+        Stacked recurrent layers.
+    max_epochs : int, default 500
+        Most full-batch Adam steps.
+    learning_rate : float, default 0.02
+        Peak Adam step (warm-up, then cosine decay).
+    weight_decay : float, default 0.0
+        L2 penalty (AdamW) on all weights.
+    patience : int, default 150
+        Epochs without a better validation MAE before stopping.
+    validation_fraction : float, default 0.1
+        Share of rows (or of groups) held out for early stopping.
+    random_state : int, default 0
+        Seed of initialisation and of the validation split.
+    n_threads : int, default 1
+        Torch threads during fit and predict.
+
+    Attributes
+    ----------
+    history_ : dict
+        ``{"epoch": [...], "train_mae": [...], "val_mae": [...]}``, MAE in mm.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> X = rng.uniform(-90, 90, (200, 2))
+    >>> Y = np.column_stack([X[:, 0] / 1.5, X[:, 1] / 1.732, -X[:, 1] / 1.732])
+    >>> rnn = RNNRegressor(window=1, max_epochs=30).fit(X, Y)
+    >>> rnn.predict(X[:4]).shape
+    (4, 3)
+    """
+
+    def __init__(
+        self,
+        window: int = 1,
+        cell: str = "gru",
+        hidden_size: int = 16,
+        num_layers: int = 1,
+        max_epochs: int = 500,
+        learning_rate: float = 0.02,
+        weight_decay: float = 0.0,
+        patience: int = 150,
+        validation_fraction: float = 0.1,
+        random_state: int | None = 0,
+        n_threads: int = 1,
+    ):
+        self.window = window
+        self.cell = cell
+        self.hidden_size = hidden_size
+        self.num_layers = num_layers
+        self.max_epochs = max_epochs
+        self.learning_rate = learning_rate
+        self.weight_decay = weight_decay
+        self.patience = patience
+        self.validation_fraction = validation_fraction
+        self.random_state = random_state
+        self.n_threads = n_threads
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        return tags
+
+    def _check_params(self) -> int:
+        window = int(self.window)
+        if window < 1:
+            raise ModelError(f"window must be a positive integer, got {self.window!r}")
+        if self.cell not in _CELLS:
+            raise ModelError(f"cell must be one of {sorted(_CELLS)}, got {self.cell!r}")
+        return window
+
+    def _sequences(self, X: np.ndarray) -> torch.Tensor:
+        """(n, window*d) degrees -> standardised (n, window, d) tensor."""
+        seq = X.reshape(len(X), self.window_, self.n_step_inputs_)
+        return torch.tensor(self.x_scaler_.transform(seq), dtype=torch.float32)
+
+    def _build(self) -> _SequenceNet:
+        return _SequenceNet(
+            self.cell,
+            self.n_step_inputs_,
+            int(self.hidden_size),
+            int(self.num_layers),
+            self.n_outputs_,
+        )
+
+    def fit(self, X, y, groups=None) -> RNNRegressor:
+        """Fit the network.
+
+        Parameters
+        ----------
+        X : array-like of shape (n, 2 * window)
+            Lagged targets in degrees, oldest first (see :func:`lagged_targets`).
+        y : array-like of shape (n, 3)
+            Tendon length changes L1..L3 at the last target, in mm.
+        groups : array-like of shape (n,), optional
+            Group labels (e.g. ``target_id`` or ``trajectory``) for the validation split.
+
+        Returns
+        -------
+        self
+        """
+        window = self._check_params()
+        X, y, self.single_output_ = check_fit_data(X, y)
+        if X.shape[1] % window:
+            raise ModelError(
+                f"RNN with window={window} needs X of shape (n, {window} * inputs per step), "
+                f"e.g. (n, {2 * window}) lagged targets from lagged_targets; got {X.shape[1]} "
+                "columns; use window=1 for data without trajectory order"
+            )
+        self.window_, self.n_features_in_, self.n_outputs_ = window, X.shape[1], y.shape[1]
+        self.n_step_inputs_ = X.shape[1] // window
+        # One scaler per input, shared by all time steps: a lag is the same quantity.
+        self.x_scaler_ = Standardizer.fit(X.reshape(-1, self.n_step_inputs_))
+        self.y_scaler_ = Standardizer.fit(y)
+        train, val = validation_split(len(X), self.validation_fraction, groups, self.random_state)
+        seq = self._sequences(X)
+        ys = torch.tensor(self.y_scaler_.transform(y), dtype=torch.float32)
+        y_scale = torch.tensor(self.y_scaler_.scale, dtype=torch.float32)
+        max_epochs = int(self.max_epochs)
+        with torch_session(self.random_state, self.n_threads):
+            net = self._build()
+            with torch.no_grad():
+                current = torch.cat([seq[train, -1], torch.ones(len(train), 1)], dim=1)
+                coef = torch.linalg.lstsq(current, ys[train]).solution
+                net.skip.weight.copy_(coef[:-1].T)
+                net.skip.bias.copy_(coef[-1])
+                net.head.weight.mul_(0.1)
+            optim = torch.optim.AdamW(
+                net.parameters(),
+                lr=float(self.learning_rate),
+                weight_decay=float(self.weight_decay),
+            )
+            schedule = torch.optim.lr_scheduler.LambdaLR(optim, warmup_cosine(max_epochs))
+            stopper = EarlyStopping(
+                self.patience, lambda: {k: v.detach().clone() for k, v in net.state_dict().items()}
+            )
+            x_tr, y_tr, x_va, y_va = seq[train], ys[train], seq[val], ys[val]
+            for epoch in range(max_epochs):
+                optim.zero_grad()
+                pred = net(x_tr)
+                loss = torch.nn.functional.mse_loss(pred, y_tr)
+                loss.backward()
+                optim.step()
+                schedule.step()
+                with torch.no_grad():
+                    train_mae = mae_mm(pred, y_tr, y_scale)
+                    val_mae = mae_mm(net(x_va), y_va, y_scale)
+                if stopper.update(epoch, train_mae, val_mae):
+                    break
+            net.load_state_dict(stopper.best_state)
+        self.network_ = net.eval()
+        self.history_ = stopper.history
+        self.best_epoch_ = stopper.best_epoch
+        return self
+
+    def predict(self, X) -> np.ndarray:
+        """Tendon lengths (n, 3) in mm for lagged targets ``X`` (n, 2 * window) in degrees."""
+        check_is_fitted(self, "network_")
+        X = check_predict_data(X, self.n_features_in_, type(self).__name__)
+        with torch_session(self.random_state, self.n_threads), torch.no_grad():
+            out = self.network_(self._sequences(X)).double().numpy()
+        out = self.y_scaler_.inverse(out)
+        return out[:, 0] if self.single_output_ else out
+
+    # -- persistence (used by continuumlab.models.zoo) -----------------------
+
+    def _state_tensors(self) -> dict[str, torch.Tensor]:
+        check_is_fitted(self, "network_")
+        return dict(self.network_.state_dict())
+
+    def _state_json(self) -> dict:
+        return {
+            "window": self.window_,
+            "n_features_in": self.n_features_in_,
+            "n_outputs": self.n_outputs_,
+            "single_output": bool(self.single_output_),
+            "x_scaler": self.x_scaler_.to_json(),
+            "y_scaler": self.y_scaler_.to_json(),
+            "history": self.history_,
+            "best_epoch": self.best_epoch_,
+        }
+
+    def _restore(self, tensors: dict[str, torch.Tensor], state: dict) -> None:
+        self.window_ = int(state["window"])
+        self.n_features_in_ = int(state["n_features_in"])
+        self.n_step_inputs_ = self.n_features_in_ // self.window_
+        self.n_outputs_ = int(state["n_outputs"])
+        self.single_output_ = bool(state["single_output"])
+        self.x_scaler_ = Standardizer.from_json(state["x_scaler"])
+        self.y_scaler_ = Standardizer.from_json(state["y_scaler"])
+        self.history_ = {key: list(val) for key, val in state["history"].items()}
+        self.best_epoch_ = int(state["best_epoch"])
+        self._check_params()
+        net = self._build()
+        try:
+            net.load_state_dict(tensors)
+        except (RuntimeError, KeyError) as exc:
+            raise ModelError(f"RNN tensors do not match its hyperparameters: {exc}") from None
+        self.network_ = net.eval()

@@ -1,0 +1,457 @@
+"""The model zoo: eight regressors from target angles to tendon lengths, by short name.
+
+Every model maps targets ``X`` (n, 2) -- yaw alpha and pitch beta in degrees --
+to tendon length changes ``Y`` (n, 3) -- L1, L2, L3 in mm -- and follows the
+scikit-learn estimator contract (``fit``/``predict``, ``get_params``, ``clone``),
+with any scaling it needs inside it. The short names (``RF``, ``GB``, ``Lasso``,
+``Ridge``, ``SVR``, ``GPR``, ``BNN``, ``RNN``) are the names in the CLI, in
+files and in tables. More models join through :func:`register_model`.
+
+Defaults are tuned for the default dataset: about 1,800 rows (361 targets x 5
+repeats), angles within +-90 deg, smooth outputs of tens of mm with encoder
+noise of 0.05-0.2 mm, and a whole benchmark (8 models x 6 fits) in under a
+minute on two cores.
+
+Fitted models are stored without pickle (:func:`save_model`, :func:`load_model`):
+
+``<stem>.skops``
+    scikit-learn models, written by ``skops.io.dump`` and read back with an
+    explicit list of trusted types; a file holding any other type is refused.
+``<stem>.pt`` + ``<stem>.json``
+    PyTorch models (``BNN``, ``RNN``): tensors only (``torch.save`` of the
+    state, read with ``weights_only=True``), and JSON with the class name,
+    the hyperparameters, the input/output scalers, the training history and
+    the SHA-256 of the ``.pt`` file, so a swapped or edited tensor file is refused.
+
+The benchmark writes ``DIR/models/<NAME>.skops`` or ``DIR/models/<NAME>.pt`` +
+``DIR/models/<NAME>.json``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import skops.io as sio
+import torch
+from sklearn.base import BaseEstimator
+from sklearn.compose import TransformedTargetRegressor
+from sklearn.ensemble import GradientBoostingRegressor, RandomForestRegressor
+from sklearn.linear_model import Lasso, Ridge
+from sklearn.multioutput import MultiOutputRegressor
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVR
+from skops.io.exceptions import UntrustedTypesFoundException
+
+from continuumlab.errors import ModelError
+from continuumlab.io import atomic_path
+from continuumlab.models.bnn import BayesianNNRegressor
+from continuumlab.models.gpr import IndependentGPRegressor
+from continuumlab.models.rnn import RNNRegressor
+
+MODEL_NAMES: tuple[str, ...] = ("RF", "GB", "Lasso", "Ridge", "SVR", "GPR", "BNN", "RNN")
+"""The eight built-in models, in the order of every table."""
+
+#: File-format marker and version written into every torch model's JSON.
+FORMAT = "continuumlab.model"
+FORMAT_VERSION = 1
+
+# Types that a .skops file of a built-in model may hold beyond skops' own
+# defaults. Listed by hand on purpose: load_model refuses any other type.
+TRUSTED_SKOPS_TYPES: tuple[str, ...] = (
+    "continuumlab.models.gpr.IndependentGPRegressor",
+    "sklearn.gaussian_process.kernels.ConstantKernel",
+    "sklearn.gaussian_process.kernels.Product",
+    "sklearn.gaussian_process.kernels.RBF",
+    "sklearn.gaussian_process.kernels.Sum",
+    "sklearn.gaussian_process.kernels.WhiteKernel",
+    "sklearn.tree._tree.Tree",
+)
+
+_TORCH_CLASSES: dict[str, type] = {
+    "BayesianNNRegressor": BayesianNNRegressor,
+    "RNNRegressor": RNNRegressor,
+}
+
+
+@dataclass(frozen=True)
+class _Entry:
+    factory: Callable[[int], BaseEstimator]
+    description: str
+    trusted_types: tuple[str, ...] = field(default=())
+
+
+# -- the built-in factories ------------------------------------------------------
+
+
+def _random_forest(seed: int) -> BaseEstimator:
+    # Multi-output natively; fully grown trees average the repeats of each target.
+    # 100 trees: more do not help on a 10-degree grid and cost control-loop latency.
+    return RandomForestRegressor(n_estimators=100, n_jobs=1, random_state=seed)
+
+
+def _gradient_boosting(seed: int) -> BaseEstimator:
+    # One booster per tendon; depth 3 allows the alpha-beta interaction terms.
+    return MultiOutputRegressor(
+        GradientBoostingRegressor(
+            n_estimators=400, learning_rate=0.1, max_depth=3, random_state=seed
+        )
+    )
+
+
+def _lasso(seed: int) -> BaseEstimator:
+    return Pipeline(
+        [
+            ("scale", StandardScaler()),
+            ("lasso", Lasso(alpha=1e-3, max_iter=10_000, random_state=seed)),
+        ]
+    )
+
+
+def _ridge(seed: int) -> BaseEstimator:
+    return Pipeline([("scale", StandardScaler()), ("ridge", Ridge(alpha=1e-3, random_state=seed))])
+
+
+def _svr(seed: int) -> BaseEstimator:
+    # RBF SVR on standardised inputs and outputs. epsilon = 0.005 output std is
+    # about the encoder noise (0.1-0.2 mm of ~35 mm): a tube any tighter makes
+    # every row a support vector and the fit slow, any wider costs accuracy.
+    return TransformedTargetRegressor(
+        regressor=Pipeline(
+            [
+                ("scale", StandardScaler()),
+                (
+                    "svr",
+                    MultiOutputRegressor(SVR(C=100.0, epsilon=0.005, gamma=0.2, cache_size=500)),
+                ),
+            ]
+        ),
+        transformer=StandardScaler(),
+    )
+
+
+def _gaussian_process(seed: int) -> BaseEstimator:
+    return IndependentGPRegressor(random_state=seed)
+
+
+def _bayesian_nn(seed: int) -> BaseEstimator:
+    return BayesianNNRegressor(random_state=seed)
+
+
+def _recurrent(seed: int) -> BaseEstimator:
+    return RNNRegressor(window=4, random_state=seed)
+
+
+_REGISTRY: dict[str, _Entry] = {
+    "RF": _Entry(_random_forest, "Random forest, 100 fully grown trees"),
+    "GB": _Entry(_gradient_boosting, "Gradient boosting, 400 depth-3 trees per tendon"),
+    "Lasso": _Entry(_lasso, "Lasso (L1) linear regression on standardised angles"),
+    "Ridge": _Entry(_ridge, "Ridge (L2) linear regression on standardised angles"),
+    "SVR": _Entry(_svr, "Support vector regression, RBF kernel, one per tendon"),
+    "GPR": _Entry(_gaussian_process, "Gaussian process per tendon, RBF + white noise"),
+    "BNN": _Entry(_bayesian_nn, "Bayesian neural network (Pyro SVI), mean and std"),
+    "RNN": _Entry(_recurrent, "GRU over the last 4 commanded targets of a trajectory"),
+}
+
+
+# -- registry --------------------------------------------------------------------
+
+
+def available_models() -> tuple[str, ...]:
+    """Names of all models: the eight built-ins first, then registered ones."""
+    return tuple(_REGISTRY)
+
+
+def _resolve(name: str) -> str:
+    if name in _REGISTRY:
+        return name
+    folded = {known.lower(): known for known in _REGISTRY}
+    if isinstance(name, str) and name.lower() in folded:
+        return folded[name.lower()]
+    raise ModelError(f"unknown model {name!r}; known models: {', '.join(_REGISTRY)}")
+
+
+def register_model(
+    name: str,
+    factory: Callable[[int], BaseEstimator],
+    description: str,
+    trusted_types: Iterable[str] = (),
+) -> None:
+    """Add a model to the zoo.
+
+    Parameters
+    ----------
+    name : str
+        Short name (letters, digits, ``-`` or ``_``), used in the CLI, files and tables.
+    factory : callable
+        ``factory(seed) -> estimator``: a new unfitted scikit-learn compatible
+        regressor from (n, 2) targets in degrees to (n, 3) lengths in mm.
+    description : str
+        One line for tables and ``--help``.
+    trusted_types : iterable of str, optional
+        Fully qualified type names its ``.skops`` file may hold beyond the
+        built-in list (see ``skops.io.get_untrusted_types``).
+    """
+    if (
+        not isinstance(name, str)
+        or not name
+        or not name.replace("-", "").replace("_", "").isalnum()
+    ):
+        raise ModelError(f"model name must be letters, digits, '-' or '_', got {name!r}")
+    if name.lower() in {known.lower() for known in _REGISTRY}:
+        raise ModelError(
+            f"model {name!r} is already registered; known models: {', '.join(_REGISTRY)}"
+        )
+    if not callable(factory):
+        raise ModelError(f"factory for model {name!r} must be callable, got {factory!r}")
+    _REGISTRY[name] = _Entry(factory, str(description), tuple(trusted_types))
+
+
+def model_description(name: str) -> str:
+    """One-line description of a model by short name."""
+    return _REGISTRY[_resolve(name)].description
+
+
+def _set_short_params(model: BaseEstimator, params: dict, name: str) -> BaseEstimator:
+    """``set_params`` that also accepts the last part of a nested name (``alpha``
+    for ``ridge__alpha``), as long as it names exactly one parameter."""
+    known = model.get_params(deep=True)
+    full = {}
+    for key, value in params.items():
+        if key in known:
+            full[key] = value
+            continue
+        matches = [k for k in known if k.endswith(f"__{key}")]
+        if len(matches) != 1:
+            hint = "it is ambiguous: " + ", ".join(matches) if matches else "it is not a parameter"
+            raise ModelError(
+                f"model {name!r} has no parameter {key!r} ({hint}); "
+                f"parameters: {', '.join(sorted(known))}"
+            )
+        full[matches[0]] = value
+    return model.set_params(**full)
+
+
+def make_model(name: str, seed: int = 0, **params) -> BaseEstimator:
+    """A new, unfitted model by short name.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`available_models` (case-insensitive).
+    seed : int, default 0
+        Random state of the model (ignored by models without randomness).
+    **params
+        Hyperparameters to override, by their ``get_params`` name
+        (``ridge__alpha``) or, where unambiguous, its last part (``alpha``).
+        For ``RNN`` on data without trajectory order pass ``window=1``.
+
+    Returns
+    -------
+    estimator
+        Maps (n, 2) targets in degrees to (n, 3) tendon lengths in mm.
+
+    Examples
+    --------
+    >>> make_model("Ridge", alpha=1e-6).get_params()["ridge__alpha"]
+    1e-06
+    >>> make_model("XGB")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    continuumlab.errors.ModelError: unknown model 'XGB'; known models: RF, GB, Lasso, ..., RNN
+    """
+    key = _resolve(name)
+    model = _REGISTRY[key].factory(int(seed))
+    return _set_short_params(model, params, key) if params else model
+
+
+def default_zoo(seed: int = 0, names: Iterable[str] | None = None) -> dict[str, BaseEstimator]:
+    """New unfitted models by short name, in the zoo's order (built-ins as ``MODEL_NAMES``).
+
+    Parameters
+    ----------
+    seed : int, default 0
+        Random state of every model.
+    names : iterable of str, optional
+        A subset (case-insensitive); default the eight built-ins.
+
+    Returns
+    -------
+    dict of str to estimator
+
+    Examples
+    --------
+    >>> list(default_zoo(names=["gpr", "GB"]))
+    ['GB', 'GPR']
+    """
+    wanted = MODEL_NAMES if names is None else {_resolve(n) for n in names}
+    return {name: make_model(name, seed) for name in _REGISTRY if name in wanted}
+
+
+# -- persistence -----------------------------------------------------------------
+
+_SUFFIXES = (".skops", ".pt", ".json")
+
+
+def _stem(path: str | os.PathLike[str]) -> Path:
+    path = Path(path)
+    return path.with_suffix("") if path.suffix in _SUFFIXES else path
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def save_model(model: BaseEstimator, path: str | os.PathLike[str]) -> Path:
+    """Write a fitted model without pickle; return the main file's path.
+
+    Parameters
+    ----------
+    model : estimator
+        A fitted model of the zoo (or any scikit-learn estimator whose types
+        are trusted, see :func:`register_model`).
+    path : path-like
+        File stem, e.g. ``DIR/models/GB``; a ``.skops``/``.pt``/``.json``
+        suffix is replaced. scikit-learn models go to ``<stem>.skops``; torch
+        models to ``<stem>.pt`` (tensors) and ``<stem>.json`` (everything else).
+
+    Returns
+    -------
+    Path
+        ``<stem>.skops`` or ``<stem>.json``: the file :func:`load_model` reads.
+    """
+    stem = _stem(path)
+    if type(model).__name__ in _TORCH_CLASSES and hasattr(model, "_state_tensors"):
+        tensors = {k: v.detach().cpu().contiguous() for k, v in model._state_tensors().items()}
+        pt, meta = stem.with_suffix(".pt"), stem.with_suffix(".json")
+        with atomic_path(pt) as tmp:
+            torch.save(tensors, tmp)
+            digest = _sha256(tmp)
+        params = {
+            k: list(v) if isinstance(v, tuple) else v
+            for k, v in model.get_params(deep=False).items()
+        }
+        document = {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "class": type(model).__name__,
+            "params": params,
+            "state": model._state_json(),
+            "tensors_file": pt.name,
+            "tensors_sha256": digest,
+        }
+        with atomic_path(meta) as tmp:
+            tmp.write_text(json.dumps(document, indent=1))
+        return meta
+    if not isinstance(model, BaseEstimator):
+        raise ModelError(f"cannot save {type(model).__name__}: not a scikit-learn estimator")
+    target = stem.with_suffix(".skops")
+    with atomic_path(target) as tmp:
+        sio.dump(model, tmp)
+    return target
+
+
+def _trusted_types() -> set[str]:
+    trusted = set(TRUSTED_SKOPS_TYPES)
+    for entry in _REGISTRY.values():
+        trusted.update(entry.trusted_types)
+    return trusted
+
+
+def _load_skops(path: Path) -> BaseEstimator:
+    try:
+        # skops refuses, before building anything, every type that is neither in
+        # its own safe defaults nor in this explicit list.
+        model = sio.load(path, trusted=sorted(_trusted_types()))
+    except UntrustedTypesFoundException as exc:
+        raise ModelError(f"{path}: refusing to load untrusted types ({exc})") from None
+    except Exception as exc:  # any parse failure means the file is not a skops model
+        raise ModelError(
+            f"{path}: not a readable .skops model file ({type(exc).__name__}: {exc})"
+        ) from None
+    if not (isinstance(model, BaseEstimator) and hasattr(model, "predict")):
+        raise ModelError(f"{path}: holds a {type(model).__name__}, not a fitted model")
+    return model
+
+
+def _load_torch(meta: Path) -> BaseEstimator:
+    try:
+        document = json.loads(meta.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ModelError(f"{meta}: not a continuumlab model description ({exc})") from None
+    if not isinstance(document, dict) or document.get("format") != FORMAT:
+        raise ModelError(f"{meta}: not a continuumlab model description (no format {FORMAT!r})")
+    if document.get("format_version") != FORMAT_VERSION:
+        raise ModelError(
+            f"{meta}: format_version {document.get('format_version')!r} is not supported "
+            f"(this continuumlab reads {FORMAT_VERSION})"
+        )
+    cls = _TORCH_CLASSES.get(document.get("class"))
+    if cls is None:
+        raise ModelError(
+            f"{meta}: unknown model class {document.get('class')!r}; "
+            f"known: {', '.join(_TORCH_CLASSES)}"
+        )
+    pt = meta.with_name(str(document.get("tensors_file", "")))
+    if pt.parent != meta.parent or not pt.is_file():
+        raise ModelError(f"{meta}: its tensor file {pt.name!r} is missing")
+    if _sha256(pt) != document.get("tensors_sha256"):
+        raise ModelError(
+            f"{pt}: SHA-256 does not match {meta.name}; the file was changed or swapped"
+        )
+    try:
+        tensors = torch.load(pt, map_location="cpu", weights_only=True)
+    except Exception as exc:  # weights_only refuses anything but tensors and plain containers
+        raise ModelError(f"{pt}: not a tensor file ({type(exc).__name__}: {exc})") from None
+    if not isinstance(tensors, dict) or not all(
+        isinstance(v, torch.Tensor) for v in tensors.values()
+    ):
+        raise ModelError(f"{pt}: expected a mapping of names to tensors")
+    params = {
+        k: tuple(v) if isinstance(v, list) else v for k, v in document.get("params", {}).items()
+    }
+    try:
+        model = cls(**params)
+        model._restore(tensors, document["state"])
+    except ModelError:
+        raise
+    except (TypeError, KeyError, ValueError) as exc:
+        raise ModelError(
+            f"{meta}: inconsistent model description ({type(exc).__name__}: {exc})"
+        ) from None
+    return model
+
+
+def load_model(path: str | os.PathLike[str]) -> BaseEstimator:
+    """Read a model written by :func:`save_model`.
+
+    Parameters
+    ----------
+    path : path-like
+        The stem or any of its files (``.skops``, ``.json`` or ``.pt``).
+
+    Returns
+    -------
+    estimator
+        The fitted model; its predictions equal the saved model's.
+
+    Raises
+    ------
+    ModelError
+        No such model, or a file that is corrupt, changed, foreign or holds
+        types that are not on the trusted list.
+    """
+    stem = _stem(path)
+    skops_file, meta = stem.with_suffix(".skops"), stem.with_suffix(".json")
+    if Path(path).suffix == ".skops" or (skops_file.is_file() and not meta.is_file()):
+        if not skops_file.is_file():
+            raise ModelError(f"{skops_file}: no such model file")
+        return _load_skops(skops_file)
+    if meta.is_file():
+        return _load_torch(meta)
+    raise ModelError(f"{stem}: no model file ({stem.name}.skops or {stem.name}.json + .pt)")

@@ -1,0 +1,151 @@
+"""The analytic constant-curvature model of a three-tendon continuum robot.
+
+A robot of constant curvature bent by the rotation vector (β, α, 0) (degrees; α
+bends the tip toward +x, β toward −y) changes the length of a tendon at angle φ on
+radius r by
+
+    L(φ) = −r · (α cos φ − β sin φ) · π/180.
+
+With r = 38.2 mm, r·π/180 = 1/1.5 mm per degree and the three tendons at 180°, +60°,
+−60° give exactly the paper's decoupled transfer function. Here it is the fast
+baseline and the test oracle of the MuJoCo simulator.
+
+:func:`discrete_tendon_lengths` is the same bend made by discrete disks: the tendon
+is a straight chord between holes, so each joint bent by θⱼ changes the chord from
+2h to 2(h cos(θⱼ/2) − x sin(θⱼ/2)) (h: half the disk spacing, x: the hole's offset
+toward the bend). The cosine term shortens every tendon slightly, which is why the
+lengthened tendon of a chord-routed robot goes slack.
+
+Examples
+--------
+>>> import numpy as np
+>>> np.round(tendon_lengths([[90.0, 0.0]]), 2)
+array([[ 60., -30., -30.]])
+>>> np.round(bend_from_lengths(tendon_lengths([[12.0, -7.0]])), 6)
+array([[12., -7.]])
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+#: Tendon angles around the backbone, degrees (tendon 1, 2, 3).
+TENDON_ANGLES_DEG = np.array([180.0, 60.0, -60.0])
+#: Tendon radius that makes the paper's baseline the constant-curvature law, mm.
+PAPER_TENDON_RADIUS_MM = 38.2
+
+
+def _as_angles(angles: ArrayLike) -> tuple[NDArray[np.float64], bool]:
+    a = np.asarray(angles, dtype=float)
+    single = a.ndim == 1
+    a = np.atleast_2d(a)
+    if a.ndim != 2 or a.shape[1] != 2:
+        raise ValueError(f"angles must have shape (n, 2) or (2,), got {np.shape(angles)}")
+    return a, single
+
+
+def _influence(radius_mm: float) -> NDArray[np.float64]:
+    """Matrix A (3, 2) with L = A @ [alpha, beta] (mm per degree)."""
+    phi = np.deg2rad(TENDON_ANGLES_DEG)
+    k = radius_mm * np.pi / 180.0
+    return np.column_stack([-k * np.cos(phi), k * np.sin(phi)])
+
+
+def tendon_lengths(
+    angles: ArrayLike, radius_mm: float = PAPER_TENDON_RADIUS_MM
+) -> NDArray[np.float64]:
+    """Tendon length changes of a constant-curvature bend.
+
+    Parameters
+    ----------
+    angles : array_like of shape (n, 2) or (2,)
+        Tip rotation (alpha, beta), degrees.
+    radius_mm : float
+        Tendon radius r, mm.
+
+    Returns
+    -------
+    ndarray of shape (n, 3) or (3,)
+        L1, L2, L3 in mm (negative = pulled in); they always sum to zero.
+    """
+    a, single = _as_angles(angles)
+    out = a @ _influence(radius_mm).T
+    return out[0] if single else out
+
+
+def bend_from_lengths(
+    lengths: ArrayLike, radius_mm: float = PAPER_TENDON_RADIUS_MM
+) -> NDArray[np.float64]:
+    """Inverse of :func:`tendon_lengths` (least squares; the common mode is ignored).
+
+    Parameters
+    ----------
+    lengths : array_like of shape (n, 3) or (3,)
+        L1, L2, L3 in mm.
+    radius_mm : float
+        Tendon radius r, mm.
+
+    Returns
+    -------
+    ndarray of shape (n, 2) or (2,)
+        (alpha, beta) in degrees.
+    """
+    L = np.asarray(lengths, dtype=float)
+    single = L.ndim == 1
+    L = np.atleast_2d(L)
+    if L.ndim != 2 or L.shape[1] != 3:
+        raise ValueError(f"lengths must have shape (n, 3) or (3,), got {np.shape(lengths)}")
+    out = L @ np.linalg.pinv(_influence(radius_mm)).T
+    return out[0] if single else out
+
+
+def discrete_tendon_lengths(
+    angles: ArrayLike,
+    n_joints: int,
+    spacing_mm: float,
+    radius_mm: float = PAPER_TENDON_RADIUS_MM,
+) -> NDArray[np.float64]:
+    """Tendon length changes of a bend shared evenly by ``n_joints`` discrete joints.
+
+    Each joint sits at mid-gap between two disks ``spacing_mm`` apart and bends by
+    1/n_joints of the total about one axis in the disk plane; tendons are straight
+    chords between the holes.
+
+    Parameters
+    ----------
+    angles : array_like of shape (n, 2) or (2,)
+        Total tip rotation (alpha, beta), degrees.
+    n_joints : int
+        Number of joints (vertebrae) sharing the bend.
+    spacing_mm : float
+        Disk spacing, mm.
+    radius_mm : float
+        Tendon radius r, mm.
+
+    Returns
+    -------
+    ndarray of shape (n, 3) or (3,)
+        L1, L2, L3 in mm.
+
+    Examples
+    --------
+    For small bends the chords follow the constant-curvature law:
+
+    >>> bool(np.allclose(discrete_tendon_lengths([1e-3, 0.0], 10, 30.0),
+    ...                  tendon_lengths([1e-3, 0.0]), rtol=1e-4))
+    True
+    """
+    a, single = _as_angles(angles)
+    alpha, beta = np.deg2rad(a[:, 0]), np.deg2rad(a[:, 1])
+    theta = np.hypot(alpha, beta)  # total bend, rad
+    # unit bend direction in the disk plane: toward (alpha, -beta)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dx = np.where(theta > 0, alpha / theta, 1.0)
+        dy = np.where(theta > 0, -beta / theta, 0.0)
+    phi = np.deg2rad(TENDON_ANGLES_DEG)
+    x = radius_mm * (dx[:, None] * np.cos(phi) + dy[:, None] * np.sin(phi))  # offset toward bend
+    h = spacing_mm / 2.0
+    tj = (theta / n_joints)[:, None]
+    out = n_joints * 2.0 * (h * np.cos(tj / 2.0) - x * np.sin(tj / 2.0)) - n_joints * 2.0 * h
+    return out[0] if single else out

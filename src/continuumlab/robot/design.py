@@ -1,0 +1,261 @@
+"""The robot's design: geometry, masses, stiffnesses, limits and mounting.
+
+:class:`RobotDesign` is a frozen, validated dataclass. Every parameter carries its
+unit in its name and an accepted range; an invalid value raises
+:class:`~continuumlab.errors.DesignError` naming the parameter and the range.
+
+Two presets:
+
+``"tensegrity-spine"`` (the default)
+    Compliant tensegrity-like vertebrae held together by elastic tendons, mounted
+    horizontally so that gravity matters: the paper's robot. Elastic cables
+    (10 kN/m) and 40 g vertebrae make the 4-segment arm droop about 2.5° at zero
+    command; a bend limit of 24° per segment keeps N = 1..3 segments from reaching
+    ±90°: with the baseline transfer function N = 1, 2, 3 saturate near ±24°,
+    ±48°, ±72°, while N = 4 reaches −81°/+80° in yaw and −88°/+79° in pitch
+    (gravity makes the pitch deviations asymmetric).
+``"ideal"``
+    No gravity, near-inextensible cables, no bend limit, no friction: the case in
+    which the constant-curvature law gives the answer.
+
+Examples
+--------
+>>> d = RobotDesign.preset("tensegrity-spine", segments=2)
+>>> d.segments, d.n_vertebrae, d.mounting
+(2, 10, 'horizontal')
+>>> d.replace(segments=3).n_vertebrae
+15
+>>> RobotDesign.from_dict(d.to_dict()) == d
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar
+
+from continuumlab.errors import DesignError
+
+MOUNTINGS = ("upright", "horizontal", "hanging")
+
+# (low, high) accepted, inclusive; None in high means unbounded.
+_RANGES: dict[str, tuple[float, float]] = {
+    "segments": (1, 8),
+    "vertebrae_per_segment": (1, 20),
+    "vertebra_spacing_mm": (5.0, 200.0),
+    "tendon_radius_mm": (1.0, 200.0),
+    "disk_radius_mm": (1.0, 300.0),
+    "vertebra_mass_g": (0.1, 2000.0),
+    "bending_stiffness_Nm2": (1e-4, 1e3),
+    "bend_limit_deg": (1.0, 360.0),
+    "cable_stiffness_N_per_m": (10.0, 1e7),
+    "pretension_N": (0.0, 500.0),
+    "max_tension_N": (1.0, 1e4),
+    "max_stroke_mm": (1.0, 1000.0),
+    "tendon_friction_N": (0.0, 100.0),
+    "joint_damping_Nms_per_rad": (0.0, 100.0),
+    "cable_damping_Ns_per_m": (0.0, 1e4),
+}
+
+
+@dataclass(frozen=True)
+class RobotDesign:
+    """A tendon-driven continuum robot: N segments of vertebrae on elastic joints.
+
+    The backbone runs along +z of the base frame at rest. Each vertebra is a rigid
+    disk joined to its parent by an elastic two-axis joint at mid-gap. Three tendons
+    at radius ``tendon_radius_mm`` (tendon 1 at 180°, tendon 2 at +60°, tendon 3 at
+    −60°) pass through every disk and end on the tip disk; all segments share them.
+
+    Parameters
+    ----------
+    segments : int
+        Number of segments N, 1 to 8.
+    vertebrae_per_segment : int
+        Vertebrae (disks, each with one elastic joint) per segment, 1 to 20.
+    vertebra_spacing_mm : float
+        Distance between neighbouring disks along the backbone, mm, 5 to 200.
+    tendon_radius_mm : float
+        Radius of the tendon routing holes, mm, 1 to 200. 38.2 mm makes the paper's
+        decoupled transfer function exactly the constant-curvature law.
+    disk_radius_mm : float
+        Outer radius of a disk (inertia and drawing only), mm, 1 to 300.
+    vertebra_mass_g : float
+        Mass of one vertebra, g, 0.1 to 2000.
+    bending_stiffness_Nm2 : float
+        Bending stiffness EI of the backbone, N·m², 1e-4 to 1e3. Each joint gets the
+        rotational stiffness EI / spacing (N·m/rad) about both bending axes.
+    bend_limit_deg : float or None
+        Largest bend of one segment about either bending axis, degrees, 1 to 360, or
+        None for no limit. It is split evenly over the segment's joints.
+    cable_stiffness_N_per_m : float
+        Axial stiffness of one tendon (the actuator's position gain), N/m, 10 to 1e7.
+    pretension_N : float
+        Tendon tension in the straight rest state (L = 0), N, 0 to 500.
+    max_tension_N : float
+        Largest pull a tendon actuator can exert, N, 1 to 1e4.
+    max_stroke_mm : float
+        Largest accepted |L| (tendon length change) command, mm, 1 to 1000.
+    tendon_friction_N : float
+        Coulomb friction of a tendon sliding through its holes, N, 0 to 100 (the
+        source of hysteresis).
+    joint_damping_Nms_per_rad : float
+        Realistic viscous damping of each joint, N·m·s/rad, 0 to 100 (``Simulator.run``).
+    cable_damping_Ns_per_m : float
+        Realistic viscous damping of each tendon, N·s/m, 0 to 1e4 (``Simulator.run``).
+    gravity : bool
+        Whether gravity (9.81 m/s²) acts.
+    mounting : {"upright", "horizontal", "hanging"}
+        Orientation of the base relative to gravity. ``"upright"``: backbone points
+        up. ``"hanging"``: backbone points down. ``"horizontal"``: backbone along the
+        world's +x axis with the base frame's +y axis pointing down, so that gravity
+        droops the arm toward +y, which is a negative pitch β.
+    """
+
+    segments: int = 4
+    vertebrae_per_segment: int = 5
+    vertebra_spacing_mm: float = 30.0
+    tendon_radius_mm: float = 38.2
+    disk_radius_mm: float = 45.0
+    vertebra_mass_g: float = 40.0
+    bending_stiffness_Nm2: float = 0.3
+    bend_limit_deg: float | None = 24.0
+    cable_stiffness_N_per_m: float = 10000.0
+    pretension_N: float = 10.0
+    max_tension_N: float = 100.0
+    max_stroke_mm: float = 120.0
+    tendon_friction_N: float = 0.0
+    joint_damping_Nms_per_rad: float = 1.5
+    cable_damping_Ns_per_m: float = 20.0
+    gravity: bool = True
+    mounting: str = "horizontal"
+
+    _PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "tensegrity-spine": {},
+        "ideal": {
+            "gravity": False,
+            "mounting": "upright",
+            "cable_stiffness_N_per_m": 2e5,
+            "bend_limit_deg": None,
+            "tendon_friction_N": 0.0,
+            "pretension_N": 10.0,
+            "bending_stiffness_Nm2": 0.1,
+            "max_tension_N": 2000.0,
+            "cable_damping_Ns_per_m": 20.0,
+        },
+    }
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            name = f.name
+            value = getattr(self, name)
+            if name in ("segments", "vertebrae_per_segment"):
+                if isinstance(value, bool) or not isinstance(value, int):
+                    lo, hi = _RANGES[name]
+                    raise DesignError(f"{name} must be an integer from {lo} to {hi}, got {value!r}")
+            if name == "gravity":
+                if not isinstance(value, bool):
+                    raise DesignError(f"gravity must be True or False, got {value!r}")
+                continue
+            if name == "mounting":
+                if value not in MOUNTINGS:
+                    raise DesignError(
+                        f"mounting must be one of {', '.join(MOUNTINGS)}, got {value!r}"
+                    )
+                continue
+            if name == "bend_limit_deg" and value is None:
+                continue
+            lo, hi = _RANGES[name]
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise DesignError(f"{name} must be a number from {lo} to {hi}, got {value!r}")
+            if not math.isfinite(value) or not lo <= value <= hi:
+                raise DesignError(f"{name} must be from {lo} to {hi}, got {value!r}")
+        if self.disk_radius_mm < self.tendon_radius_mm:
+            raise DesignError(
+                f"disk_radius_mm must be at least tendon_radius_mm ({self.tendon_radius_mm}), "
+                f"got {self.disk_radius_mm!r}"
+            )
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def n_vertebrae(self) -> int:
+        """Total number of vertebrae (= elastic joints), segments × vertebrae_per_segment."""
+        return self.segments * self.vertebrae_per_segment
+
+    @property
+    def length_mm(self) -> float:
+        """Backbone length from the base disk to the tip disk, mm."""
+        return self.n_vertebrae * self.vertebra_spacing_mm
+
+    @property
+    def joint_stiffness_Nm_per_rad(self) -> float:
+        """Rotational stiffness of one joint about each bending axis, N·m/rad (EI / spacing)."""
+        return self.bending_stiffness_Nm2 / (self.vertebra_spacing_mm * 1e-3)
+
+    @property
+    def joint_limit_deg(self) -> float | None:
+        """Range of one joint about each bending axis, ± degrees (None: unlimited)."""
+        if self.bend_limit_deg is None:
+            return None
+        return self.bend_limit_deg / self.vertebrae_per_segment
+
+    # ------------------------------------------------------------------ presets
+    @classmethod
+    def preset(cls, name: str = "tensegrity-spine", **changes: Any) -> RobotDesign:
+        """A named design, optionally with some parameters changed.
+
+        Parameters
+        ----------
+        name : str
+            One of :meth:`preset_names`.
+        **changes
+            Parameters to override, e.g. ``segments=2``.
+
+        Returns
+        -------
+        RobotDesign
+        """
+        if name not in cls._PRESETS:
+            raise DesignError(
+                f"preset must be one of {', '.join(cls.preset_names())}, got {name!r}"
+            )
+        params = {**cls._PRESETS[name], **changes}
+        return cls(**cls._checked_keys(params))
+
+    @classmethod
+    def preset_names(cls) -> list[str]:
+        """Names accepted by :meth:`preset`."""
+        return list(cls._PRESETS)
+
+    @classmethod
+    def _checked_keys(cls, params: dict[str, Any]) -> dict[str, Any]:
+        known = {f.name for f in fields(cls)}
+        for key in params:
+            if key not in known:
+                raise DesignError(
+                    f"unknown design parameter {key!r}; known: {', '.join(sorted(known))}"
+                )
+        return params
+
+    def replace(self, **changes: Any) -> RobotDesign:
+        """A copy with some parameters changed, validated again."""
+        return dataclasses.replace(self, **self._checked_keys(changes))
+
+    # ------------------------------------------------------------------ I/O
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict of every parameter (for dataset metadata)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RobotDesign:
+        """Inverse of :meth:`to_dict`; unknown keys raise DesignError."""
+        if not isinstance(data, dict):
+            raise DesignError(f"a design must be a dict of parameters, got {type(data).__name__}")
+        params = dict(cls._checked_keys(dict(data)))
+        for key in ("segments", "vertebrae_per_segment"):
+            # JSON round trips may turn 4 into 4.0
+            if isinstance(params.get(key), float) and params[key].is_integer():
+                params[key] = int(params[key])
+        return cls(**params)

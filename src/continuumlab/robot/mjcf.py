@@ -1,0 +1,233 @@
+"""MJCF (MuJoCo XML) model of a :class:`~continuumlab.robot.design.RobotDesign`.
+
+One body per vertebra, each joined to its parent by a pair of elastic hinges at
+mid-gap (yaw about y, then pitch about x: cheaper than a ball joint and without its
+torsion spring, so the tip cannot twist). Three spatial tendons run through sites at
+radius r on every disk and end on the tip disk. Each is driven by a pull-only
+actuator on tendon length whose control is the length change L in metres and whose
+gain is the cable's axial stiffness:
+
+    force = k·(L − (length − length₀)) − pretension,   clamped to [−max_tension, 0].
+
+Contacts are off (the disks never touch in a chain model); bend limits are joint
+ranges; the mounting is the base's orientation relative to gravity.
+
+The file opens in MuJoCo's viewer (``python -m mujoco.viewer --mjcf=robot.xml``),
+whose Control panel shows one slider per tendon (``tendon1`` .. ``tendon3``).
+
+Examples
+--------
+>>> import mujoco
+>>> from continuumlab.robot.design import RobotDesign
+>>> m = mujoco.MjModel.from_xml_string(build_mjcf(RobotDesign.preset(segments=1)))
+>>> m.nbody - 2, m.njnt, m.ntendon, m.nu
+(5, 10, 3, 3)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from continuumlab.robot.constant_curvature import TENDON_ANGLES_DEG
+from continuumlab.robot.design import RobotDesign
+
+# Base orientation (w, x, y, z) of each mounting. Horizontal: base z -> world +x,
+# base y -> world -z (down), base x -> world -y.
+_MOUNT_QUAT = {
+    "upright": (1.0, 0.0, 0.0, 0.0),
+    "hanging": (0.0, 1.0, 0.0, 0.0),
+    "horizontal": (0.5, -0.5, 0.5, -0.5),
+}
+
+#: Bend limits of the real model: close to hard (solimp near 1, a short, overdamped
+#: time constant; critically damped ones kept a limit cycle when a saturated cable
+#: pressed a whole segment onto its limits). A cable pulling with 100 N against a
+#: limit still pushes the joints a few tenths of a degree past it; the static
+#: solver treats the limits as exact.
+_LIMIT_SOLIMP = "0.99 0.9999 0.001 0.5 2"
+_LIMIT_SOLREF = "0.005 2"
+#: Softer limits for heavily damped settling with a large step (hard ones chatter).
+_SOFT_LIMIT_SOLIMP = "0.95 0.99 0.001 0.5 2"
+_SOFT_LIMIT_SOLREF = "0.02 1"
+
+
+@dataclass(frozen=True)
+class _Dynamics:
+    """Numerical settings that change the dynamics but not the static equilibrium."""
+
+    timestep_s: float
+    joint_damping: float  # N·m·s/rad
+    tendon_damping: float  # N·s/m
+    armature: float  # kg·m²
+    soft_limits: bool = False
+
+
+def tip_disk_inertia(design: RobotDesign) -> float:
+    """Inertia of one disk about a joint axis at mid-gap below it, kg·m²."""
+    m = design.vertebra_mass_g * 1e-3
+    R = design.disk_radius_mm * 1e-3
+    h = design.vertebra_spacing_mm * 1e-3 / 2
+    return m * (R**2 / 4 + h**2)
+
+
+def realistic_dynamics(design: RobotDesign) -> _Dynamics:
+    """Timestep, damping and armature for :meth:`Simulator.run` (real dynamics).
+
+    The step is chosen from the fastest mode: the tip disk on its joint spring plus
+    the three cables' rotational stiffness (the actuator stiffness is integrated
+    explicitly, so the step must resolve it).
+    """
+    r = design.tendon_radius_mm * 1e-3
+    armature = 0.25 * tip_disk_inertia(design)  # rotor-like inertia: damps the clamp limit cycle
+    k_fast = design.joint_stiffness_Nm_per_rad + 1.5 * design.cable_stiffness_N_per_m * r**2
+    omega = math.sqrt(k_fast / (tip_disk_inertia(design) + armature))
+    dt = min(1e-3, 0.25 / omega)
+    # round down to a tidy value so the XML stays readable
+    exponent = math.floor(math.log10(dt))
+    dt = float(f"{math.floor(dt / 10**exponent)}e{exponent}")
+    return _Dynamics(
+        timestep_s=dt,
+        joint_damping=design.joint_damping_Nms_per_rad,
+        tendon_damping=design.cable_damping_Ns_per_m,
+        armature=armature,
+    )
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.10g}"
+
+
+def _vec(*xs: float) -> str:
+    return " ".join(_fmt(x) for x in xs)
+
+
+def build_mjcf(design: RobotDesign, *, _dynamics: _Dynamics | None = None) -> str:
+    """MJCF XML of the robot, with realistic damping.
+
+    Parameters
+    ----------
+    design : RobotDesign
+        The robot.
+
+    Returns
+    -------
+    str
+        A complete MJCF document (SI units, radians).
+    """
+    dyn = _dynamics or realistic_dynamics(design)
+    n = design.n_vertebrae
+    s = design.vertebra_spacing_mm * 1e-3
+    r = design.tendon_radius_mm * 1e-3
+    R = design.disk_radius_mm * 1e-3
+    m = design.vertebra_mass_g * 1e-3
+    k = design.joint_stiffness_Nm_per_rad
+    kp = design.cable_stiffness_N_per_m
+    rest_length = n * s  # sites are aligned in the straight state
+    stroke = design.max_stroke_mm * 1e-3
+    gravity = "0 0 -9.81" if design.gravity else "0 0 0"
+    limit = design.joint_limit_deg
+    solimp = _SOFT_LIMIT_SOLIMP if dyn.soft_limits else _LIMIT_SOLIMP
+    solref = _SOFT_LIMIT_SOLREF if dyn.soft_limits else _LIMIT_SOLREF
+    thickness = min(0.2 * s, 0.006)
+    # Placement of the base in the world, only for viewing.
+    base_pos = {
+        "upright": (0.0, 0.0, 0.05),
+        "hanging": (0.0, 0.0, design.length_mm * 1e-3 + 0.1),
+        "horizontal": (0.0, 0.0, max(0.3, 0.6 * design.length_mm * 1e-3)),
+    }[design.mounting]
+    phis = np.deg2rad(TENDON_ANGLES_DEG)
+    site_xy = [(r * math.cos(p), r * math.sin(p)) for p in phis]
+    tendon_rgba = ["0.85 0.2 0.2 1", "0.2 0.7 0.2 1", "0.2 0.35 0.9 1"]
+
+    def sites(prefix: str, indent: str) -> list[str]:
+        return [
+            f'{indent}<site name="{prefix}_t{i + 1}" pos="{_vec(x, y, 0)}" '
+            f'rgba="{tendon_rgba[i]}"/>'
+            for i, (x, y) in enumerate(site_xy)
+        ]
+
+    joint_range = ""
+    if limit is not None:
+        lim = math.radians(limit)
+        joint_range = f' limited="true" range="{_vec(-lim, lim)}"'
+    lines: list[str] = []
+    name = f"continuumlab N={design.segments} ({design.mounting})"
+    lines.append(f"<mujoco model={quoteattr(name)}>")
+    lines.append('  <compiler angle="radian" autolimits="true"/>')
+    lines.append(
+        f'  <option timestep="{_fmt(dyn.timestep_s)}" integrator="implicitfast" '
+        f'gravity="{gravity}">'
+    )
+    lines.append('    <flag contact="disable"/>')
+    lines.append("  </option>")
+    lines.append('  <visual><global azimuth="120" elevation="-20"/></visual>')
+    lines.append("  <default>")
+    lines.append(
+        f'    <joint type="hinge" stiffness="{_fmt(k)}" damping="{_fmt(dyn.joint_damping)}" '
+        f'armature="{_fmt(dyn.armature)}" solimplimit="{solimp}" '
+        f'solreflimit="{solref}"{joint_range}/>'
+    )
+    lines.append(
+        f'    <geom type="cylinder" size="{_vec(R, thickness / 2)}" contype="0" conaffinity="0" '
+        'rgba="0.75 0.75 0.72 1"/>'
+    )
+    lines.append('    <site type="sphere" size="0.003"/>')
+    lines.append("  </default>")
+    lines.append("  <worldbody>")
+    lines.append('    <light pos="0 0 3" dir="0 0 -1" directional="true"/>')
+    lines.append(
+        '    <geom name="floor" type="plane" size="2 2 0.01" rgba="0.9 0.9 0.9 1" '
+        'contype="0" conaffinity="0"/>'
+    )
+    lines.append(
+        f'    <body name="base" pos="{_vec(*base_pos)}" '
+        f'quat="{_vec(*_MOUNT_QUAT[design.mounting])}">'
+    )
+    lines.append('      <geom name="base_disk" rgba="0.3 0.3 0.3 1" mass="1"/>')
+    lines.extend(sites("base", "      "))
+    indent = "      "
+    for j in range(1, n + 1):
+        seg = (j - 1) // design.vertebrae_per_segment + 1
+        lines.append(f'{indent}<body name="v{j}" pos="0 0 {_fmt(s)}">')
+        ind = indent + "  "
+        lines.append(f'{ind}<joint name="v{j}_yaw" axis="0 1 0" pos="0 0 {_fmt(-s / 2)}"/>')
+        lines.append(f'{ind}<joint name="v{j}_pitch" axis="1 0 0" pos="0 0 {_fmt(-s / 2)}"/>')
+        lines.append(f'{ind}<geom name="disk{j}" mass="{_fmt(m)}"/>')
+        if j == n:
+            lines.append(f'{ind}<site name="tip" pos="0 0 0" size="0.006" rgba="1 0.6 0 1"/>')
+        lines.append(f"{ind}<!-- segment {seg} -->")
+        lines.extend(sites(f"v{j}", ind))
+        indent = ind
+    for _ in range(n):
+        indent = indent[:-2]
+        lines.append(f"{indent}</body>")
+    lines.append("    </body>")
+    lines.append("  </worldbody>")
+    lines.append("  <tendon>")
+    for i in range(3):
+        lines.append(
+            f'    <spatial name="tendon{i + 1}" width="0.0015" rgba="{tendon_rgba[i]}" '
+            f'frictionloss="{_fmt(design.tendon_friction_N)}" '
+            f'damping="{_fmt(dyn.tendon_damping)}">'
+        )
+        lines.append(f'      <site site="base_t{i + 1}"/>')
+        for j in range(1, n + 1):
+            lines.append(f'      <site site="v{j}_t{i + 1}"/>')
+        lines.append("    </spatial>")
+    lines.append("  </tendon>")
+    lines.append("  <actuator>")
+    bias0 = kp * rest_length - design.pretension_N
+    for i in range(3):
+        # ctrl is the length change L in metres: force = kp*(ctrl - (len - len0)) - T0
+        lines.append(
+            f'    <general name="tendon{i + 1}" tendon="tendon{i + 1}" gaintype="fixed" '
+            f'gainprm="{_fmt(kp)}" biastype="affine" biasprm="{_vec(bias0, -kp, 0)}" '
+            f'ctrlrange="{_vec(-stroke, stroke)}" forcerange="{_vec(-design.max_tension_N, 0)}"/>'
+        )
+    lines.append("  </actuator>")
+    lines.append("</mujoco>")
+    return "\n".join(lines) + "\n"

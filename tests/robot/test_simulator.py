@@ -1,0 +1,171 @@
+"""The simulator against known answers: constant curvature, symmetry, gravity, limits."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from continuumlab.errors import CommandError, SimulationError
+from continuumlab.robot.constant_curvature import discrete_tendon_lengths
+from continuumlab.robot.design import RobotDesign
+from continuumlab.robot.simulator import Poses, Simulator
+
+
+def _cc(design: RobotDesign, angles) -> np.ndarray:
+    return discrete_tendon_lengths(angles, design.n_vertebrae, design.vertebra_spacing_mm)
+
+
+@pytest.mark.parametrize("deg", [10.0, 30.0, 60.0, -45.0])
+def test_ideal_reaches_constant_curvature_angles(ideal1, deg, angles_close):
+    for target in ([deg, 0.0], [0.0, deg]):
+        pose = ideal1.settle(_cc(ideal1.design, target))
+        assert pose.converged
+        angles_close(pose.angles, target, 0.5, f"target {target}")
+
+
+def test_ideal_zero_command_is_straight(ideal1, angles_close):
+    pose = ideal1.settle([0.0, 0.0, 0.0])
+    angles_close(pose.angles, [0.0, 0.0], 1e-6)
+    np.testing.assert_allclose(pose.backbone_mm[:, :2], 0.0, atol=1e-6)
+    np.testing.assert_allclose(pose.tip_mm, [0, 0, ideal1.design.length_mm], atol=1e-6)
+    np.testing.assert_allclose(pose.tensions_N, ideal1.design.pretension_N, rtol=1e-6)
+
+
+def test_cyclic_tendon_rotation_rotates_bend_by_120_degrees(ideal1):
+    L = _cc(ideal1.design, [40.0, 15.0])
+    p0 = ideal1.settle(L)
+    # L1 -> tendon 2, L2 -> tendon 3, L3 -> tendon 1: the pattern turns from 180° to
+    # 60°, i.e. by -120° (= 240°) about the backbone
+    p1 = ideal1.settle(np.roll(L, 1))
+    # bend direction in the base plane: (alpha, -beta) points where the tip goes
+    ang0 = np.degrees(np.arctan2(-p0.beta, p0.alpha))
+    ang1 = np.degrees(np.arctan2(-p1.beta, p1.alpha))
+    assert (ang1 - ang0) % 360 == pytest.approx(240.0, abs=0.3)
+    p2 = ideal1.settle(np.roll(L, 2))
+    ang2 = np.degrees(np.arctan2(-p2.beta, p2.alpha))
+    assert (ang2 - ang0) % 360 == pytest.approx(120.0, abs=0.3)
+    assert np.hypot(p0.alpha, p0.beta) == pytest.approx(np.hypot(p1.alpha, p1.beta), abs=0.3)
+
+
+@pytest.mark.parametrize("segments", [1, 2])
+def test_horizontal_gravity_droops_downward_as_beam_estimate(
+    segments, angles_close, droop_estimate
+):
+    d = RobotDesign.preset(segments=segments)
+    pose = Simulator(d).settle([0.0, 0.0, 0.0])
+    expected = droop_estimate(d)
+    assert expected < 0 and pose.beta < 0  # downward = toward base +y = negative pitch
+    assert pose.beta == pytest.approx(expected, rel=0.05)
+    assert abs(pose.alpha) < 0.05
+    assert pose.backbone_mm[-1, 1] > 0  # tip below the axis (base +y is down)
+    # no gravity, no droop
+    flat = Simulator(d.replace(gravity=False)).settle([0.0, 0.0, 0.0])
+    angles_close(flat.angles, [0.0, 0.0], 1e-6)
+
+
+def test_bend_limit_saturates(spine1):
+    limit = spine1.design.bend_limit_deg
+    mid = spine1.settle(_cc(spine1.design, [60.0, 0.0]))
+    big = spine1.settle(_cc(spine1.design, [80.0, 0.0]))
+    assert mid.at_bend_limit and big.at_bend_limit and not big.buckled
+    # the static solve treats the limit as exact: the bend saturates at it
+    assert mid.alpha == pytest.approx(limit, abs=0.05)
+    assert big.alpha == pytest.approx(limit, abs=0.05)
+    # the real dynamics (nearly hard MuJoCo limits) agree within the limit's
+    # penetration (under 1° with ~100 N pulling against the limit)
+    end = spine1.run(_cc(spine1.design, [[40.0, 0.0]]), hold_s=1.0).end_poses[0]
+    assert end.alpha == pytest.approx(limit, abs=1.0)
+    small = spine1.settle(_cc(spine1.design, [5.0, 0.0]))
+    assert not small.at_bend_limit and small.alpha < limit
+
+
+def test_settle_many_equals_settle_and_is_deterministic(spine1, angles_close):
+    rng = np.random.default_rng(0)
+    L = _cc(spine1.design, rng.uniform(-40, 40, (6, 2)))
+    many = spine1.settle_many(L)
+    assert isinstance(many, Poses) and len(many) == 6
+    assert many.angles.shape == (6, 2) and many.backbone_mm.shape == (6, 6, 3)
+    single = np.array([spine1.settle(row).angles for row in L])
+    angles_close(many.angles, single, 0.05, "settle_many vs settle")
+    again = Simulator(spine1.design, threads=1).settle_many(L)
+    assert again.angles.tobytes() == many.angles.tobytes()
+    assert many[2].alpha == many.alpha[2] and many.converged.all()
+
+
+def test_settle_from_start_pose(spine1, angles_close):
+    L = _cc(spine1.design, [10.0, 0.0])
+    p = spine1.settle(L)
+    q = spine1.settle(L, start=p)
+    angles_close(q.angles, p.angles, 0.05)
+    with pytest.raises(CommandError, match="start"):
+        spine1.settle_many(np.zeros((2, 3)), start=spine1.settle_many(np.zeros((3, 3))))
+
+
+@pytest.mark.parametrize(
+    ("L", "needle"),
+    [
+        ([0.0, 0.0], "shape"),
+        ([0.0, np.nan, 0.0], "row 0, column L2"),
+        ([0.0, 0.0, 500.0], "row 0, column L3 = 500 mm is outside"),
+    ],
+)
+def test_bad_commands(spine1, L, needle):
+    with pytest.raises(CommandError, match=needle):
+        spine1.settle(L)
+
+
+def test_bad_command_rows_are_named(spine1):
+    L = np.zeros((4, 3))
+    L[2, 0] = np.inf
+    with pytest.raises(CommandError, match="row 2, column L1"):
+        spine1.settle_many(L)
+
+
+def test_blow_up_raises_simulation_error(spine1):
+    # static solve: a NaN force (sabotaged gravity) must not come back as a pose
+    sim = Simulator(spine1.design)
+    sim.model.opt.gravity[:] = np.nan
+    with pytest.raises(SimulationError, match="blew up"):
+        sim.settle([-5.0, 2.5, 2.5])
+    # real dynamics: absurd, explicitly integrated joint springs make MuJoCo warn
+    sim = Simulator(spine1.design)
+    sim.model.jnt_stiffness[:] *= 1e9
+    with pytest.raises(SimulationError, match="blew up"):
+        sim.run([[-5.0, 2.5, 2.5]], hold_s=0.2)
+    # dynamic settle (used with tendon friction), same sabotage
+    sim = Simulator(spine1.design.replace(tendon_friction_N=0.5))
+    sim._settle_model.jnt_stiffness[:] *= 1e9
+    with pytest.raises(SimulationError, match="blew up"):
+        sim.settle([-5.0, 2.5, 2.5])
+
+
+def test_friction_settle_is_deterministic_and_close_to_frictionless():
+    design = RobotDesign.preset(segments=1, tendon_friction_N=2.0)
+    sim = Simulator(design)
+    L = _cc(design, [15.0, 0.0])
+    up = sim.settle(L)  # dynamic settle from the straight state
+    assert up.converged
+    assert sim.settle(L).angles.tobytes() == up.angles.tobytes()
+    far = sim.settle(_cc(design, [25.0, 0.0]))
+    down = sim.settle(L, start=far)
+    assert down.converged
+    frictionless = Simulator(design.replace(tendon_friction_N=0.0)).settle(L)
+    # 2 N of friction against ~10 N·m/rad of joint springs: a band of a few 0.1°
+    assert abs(up.alpha - frictionless.alpha) < 0.5
+    assert abs(down.alpha - frictionless.alpha) < 0.5
+
+
+def test_run_records_motion_toward_settle(spine1, angles_close):
+    L = _cc(spine1.design, [[10.0, 0.0], [0.0, -10.0]])
+    traj = spine1.run(L, hold_s=[1.0, 1.0], record_hz=50)
+    assert traj.t.shape == traj.alpha.shape == traj.command_index.shape
+    assert traj.t[0] == 0 and 2.0 - 1 / 50 <= traj.t[-1] <= 2.0 + 1e-9
+    assert traj.commands.shape == (len(traj.t), 3)
+    assert traj.backbone_mm.shape == (len(traj.t), 6, 3)
+    assert (np.diff(traj.command_index) >= 0).all()
+    assert len(traj.end_poses) == 2 and traj.end_poses.converged.all()
+    # the end of each hold is the static equilibrium
+    eq = spine1.settle_many(L)
+    angles_close(traj.end_poses.angles, eq.angles, 0.05, "run end vs settle")
+    assert all(w.number == 0 for w in mujoco.MjData(spine1.model).warning)
