@@ -8,6 +8,7 @@ exit code 2, never a traceback.
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import typer
 
@@ -19,7 +20,14 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # help texts carry units in brackets ("[deg]"); they are not Rich markup
+    rich_markup_mode=None,
 )
+
+
+@app.callback()
+def _root() -> None:
+    """Tendon-driven continuum robots: simulate, validate, collect, learn, identify."""
 
 
 def fail(message: str) -> typer.Exit:
@@ -43,9 +51,395 @@ def main() -> None:
 
 # === robot / sweep (issue 2) ===
 
+
+@app.command("export-mjcf")
+def export_mjcf(
+    output: str = typer.Option(
+        ..., "-o", "--output", help="Path of the MJCF (.xml) file to write."
+    ),
+    segments: int = typer.Option(4, "--segments", help="Number of segments N (1 to 8)."),
+    preset: str = typer.Option(
+        "tensegrity-spine", "--preset", help="Design preset: tensegrity-spine or ideal."
+    ),
+) -> None:
+    """Write the robot's MuJoCo model, to open with `python -m mujoco.viewer --mjcf=FILE`."""
+    from continuumlab.io import atomic_path
+    from continuumlab.robot.design import RobotDesign
+    from continuumlab.robot.mjcf import build_mjcf
+
+    design = RobotDesign.preset(preset, segments=segments)
+    with atomic_path(output) as tmp:
+        tmp.write_text(build_mjcf(design))
+    typer.echo(f"wrote {output} ({design.n_vertebrae} vertebrae, sliders tendon1..tendon3 in m)")
+
+
+def _print_sweep_summary(result) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"Validation sweep: {result.controller_name} transfer function")
+    # "\[" keeps the unit brackets from being read as Rich markup
+    for col in (
+        "N",
+        "axis",
+        "RMS deviation \\[deg]",
+        "max |deviation| \\[deg]",
+        "max cross-coupling \\[deg]",
+    ):
+        table.add_column(col, justify="right")
+    cross = result.frame.groupby(["segments", "axis"])["cross_deg"].apply(
+        lambda c: float(c.abs().max())
+    )
+    for row in result.rms_deviation().itertuples():
+        table.add_row(
+            str(row.segments),
+            row.axis,
+            f"{row.rms_deg:.2f}",
+            f"{row.max_abs_deg:.2f}",
+            f"{cross[(row.segments, row.axis)]:.2f}",
+        )
+    Console().print(table)
+
+
+def segment_counts(values: list[str], extra: list[str]) -> list[int]:
+    """Parse ``--segments 1 2 3 4`` (or ``1,2,3,4``): Click gives the first value to
+    the option and leaves the rest as extra arguments."""
+    counts = []
+    for token in [*values, *extra]:
+        for part in str(token).replace(",", " ").split():
+            if not part.isdigit():
+                raise fail(f"--segments takes whole numbers of segments (1 to 8); got {part!r}")
+            counts.append(int(part))
+    return counts
+
+
+@app.command(context_settings={"allow_extra_args": True})
+def sweep(
+    ctx: typer.Context,
+    segments: list[str] = typer.Option(
+        ["1", "2", "3", "4"], "--segments", "-n", help="Numbers of segments N: --segments 1 2 3 4."
+    ),
+    preset: str = typer.Option("tensegrity-spine", help="Robot preset."),
+    out: Path = typer.Option(Path("results/sweep"), "--out", "-o", help="Output folder."),
+    step: float = typer.Option(10.0, help="Target step [deg]."),
+    limit: float = typer.Option(90.0, help="Targets from -LIMIT to +LIMIT [deg]."),
+    hold: float = typer.Option(1.5, help="Seconds each target is held."),
+) -> None:
+    """Validate the paper's baseline: sweep yaw then pitch from -90° to 90° for each N.
+
+    Writes OUT/sweep.csv, OUT/motion_N<N>.png per N and OUT/deviations.png.
+    """
+    from continuumlab.experiments.sweep import sweep as run_sweep
+    from continuumlab.report.figures.sweep import write_sweep_figures
+    from continuumlab.robot.design import RobotDesign
+
+    design = RobotDesign.preset(preset)
+    result = run_sweep(
+        design,
+        segments=segment_counts(segments, ctx.args),
+        limit_deg=limit,
+        step_deg=step,
+        hold_s=hold,
+    )
+    result.save_csv(out / "sweep.csv")
+    paths = write_sweep_figures(result, out)
+    _print_sweep_summary(result)
+    typer.echo(f"wrote {out / 'sweep.csv'} and {len(paths)} figures in {out}")
+
+
 # === data (issue 3) ===
 
+
+def _print_dataset_summary(title: str, summary: dict, ds) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=title, show_header=False)
+    table.add_column("what")
+    table.add_column("value", justify="right")
+    table.add_row("rows", str(summary["rows"]))
+    table.add_row("targets", str(summary["targets"]))
+    table.add_row(
+        "reachable targets",
+        f"{summary['reachable_targets']} ({summary['reachable_share']:.1%})",
+    )
+    table.add_row("converged rows", f"{summary['converged_share']:.1%}")
+    table.add_row("collection order known", "yes" if summary["has_order"] else "no")
+    units = {c: "deg" for c in ds.inputs} | {c: "mm" for c in ds.outputs}
+    for col, rng in summary["ranges"].items():
+        text = "n/a" if rng is None else f"{rng[0]:.3f} .. {rng[1]:.3f}"
+        table.add_row(f"range {col} ({units[col]})", text)
+    nf = summary["noise_floor"]
+    if nf is None:
+        table.add_row("noise floor", "n/a (no repeated targets)")
+    else:
+        per = ", ".join(f"{k} {v:.3g}" for k, v in nf["per_output_mse"].items())
+        table.add_row("noise floor MSE (mm²)", f"{nf['mean_mse']:.3g} ({per})")
+    if ds.n_dropped:
+        table.add_row("rows dropped (invalid)", str(ds.meta.get("dropped_invalid", 0)))
+    Console().print(table)
+    bad = summary["unreachable_targets"]
+    if bad:
+        shown = ", ".join(f"({a:g}, {b:g})" for a, b in bad[:12])
+        more = f" and {len(bad) - 12} more" if len(bad) > 12 else ""
+        typer.echo(f"unreachable targets (yaw, pitch) [deg]: {shown}{more}")
+
+
+@app.command("collect")
+def collect_command(
+    segments: int = typer.Option(4, "--segments", "-n", help="Number of segments N (1 to 8)."),
+    preset: str = typer.Option("tensegrity-spine", help="Robot preset: tensegrity-spine or ideal."),
+    design: str = typer.Option(
+        "grid", help="Design of experiment: grid, sobol, lhs (Latin hypercube) or trajectory."
+    ),
+    step: float = typer.Option(10.0, help="Grid step in yaw and pitch [deg] (grid, trajectory)."),
+    limit: float = typer.Option(90.0, help="Targets from -LIMIT to +LIMIT in yaw and pitch [deg]."),
+    samples: int = typer.Option(256, "--samples", help="Number of targets (sobol, lhs)."),
+    order: str = typer.Option(
+        "serpentine", help="Path through the targets (trajectory): serpentine or random."
+    ),
+    repeats: int = typer.Option(5, help="Measurements per target (>= 2 gives the noise floor)."),
+    angle_noise: float = typer.Option(0.1, help="Motion-capture angle noise, std [deg]."),
+    length_noise: float = typer.Option(0.02, help="Encoder length noise, std [mm]."),
+    seed: int = typer.Option(0, help="Seed of the design and the noise."),
+    workers: int = typer.Option(1, help="Worker processes (results do not depend on it)."),
+    out: str = typer.Option("data.parquet", "--out", "-o", help="Output Parquet file."),
+    figures: str = typer.Option(
+        "", "--figures", help="Also write the data-collection figures into this folder."
+    ),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
+) -> None:
+    """Collect a dataset: reach every target, measure it REPEATS times, save Parquet.
+
+    Finished chunks are kept in OUT.partial/; an interrupted run, started again
+    with the same arguments, continues where it stopped.
+    """
+    from continuumlab.data.collect import collect, remove_checkpoint
+    from continuumlab.data.designs import (
+        GridDesign,
+        LatinHypercubeDesign,
+        SobolDesign,
+        TrajectoryDesign,
+    )
+    from continuumlab.data.noise import Noise
+    from continuumlab.robot.design import RobotDesign
+    from continuumlab.robot.simulator import Simulator
+
+    box = (-limit, limit)
+    makers = {
+        "grid": lambda: GridDesign(step, box, box, seed),
+        "sobol": lambda: SobolDesign(samples, box, box, seed),
+        "lhs": lambda: LatinHypercubeDesign(samples, box, box, seed),
+        "trajectory": lambda: TrajectoryDesign(step, box, box, order, seed),
+    }
+    if design not in makers:
+        raise fail(f"--design must be one of {', '.join(makers)}, got {design!r}")
+    out = Path(out)
+    if out.suffix.lower() not in (".parquet", ".pq"):
+        raise fail(f"--out {out}: the dataset is written as Parquet; use a .parquet name")
+    doe = makers[design]()
+    sim = Simulator(RobotDesign.preset(preset, segments=segments))
+    checkpoint = out.with_name(out.name + ".partial")
+    ds = collect(
+        sim,
+        doe,
+        repeats=repeats,
+        noise=Noise(angle_deg=angle_noise, length_mm=length_noise),
+        seed=seed,
+        workers=workers,
+        checkpoint=checkpoint,
+        progress=progress,
+    )
+    ds.save(out)
+    remove_checkpoint(checkpoint)
+    _print_dataset_summary(f"Collected {out}", ds.summary(), ds)
+    if figures:
+        from continuumlab.report.figures.data import data_figures
+
+        paths = data_figures(ds, figures)
+        typer.echo(f"wrote {out} and {len(paths)} figures in {figures}")
+    else:
+        typer.echo(f"wrote {out}")
+
+
+@app.command("inspect")
+def inspect_command(
+    file: str = typer.Argument(..., help="A .parquet from 'continuumlab collect' or a .csv."),
+    inputs: str = typer.Option(
+        "alpha,beta", help="CSV only: input columns (tip angles [deg]), comma-separated."
+    ),
+    outputs: str = typer.Option(
+        "L1,L2,L3", help="CSV only: output columns (tendon lengths [mm]), comma-separated."
+    ),
+    drop_invalid: bool = typer.Option(
+        False, "--drop-invalid", help="CSV only: drop bad rows (and say how many), don't fail."
+    ),
+    figures: str = typer.Option(
+        "", "--figures", help="Also write the data-collection figures into this folder."
+    ),
+) -> None:
+    """Check a dataset; print rows, targets, reachable share, ranges and the noise floor."""
+    from continuumlab.data.dataset import Dataset
+
+    file = Path(file)
+    if not file.is_file():
+        raise fail(f"{file}: no such file")
+    if file.suffix.lower() == ".csv":
+        ins = [c.strip() for c in inputs.split(",") if c.strip()]
+        outs = [c.strip() for c in outputs.split(",") if c.strip()]
+        ds = Dataset.from_csv(file, inputs=ins, outputs=outs, drop_invalid=drop_invalid)
+        if ds.meta.get("dropped_invalid"):
+            typer.echo(f"dropped {ds.meta['dropped_invalid']} invalid row(s) of {file}", err=True)
+    else:
+        ds = Dataset.load(file)
+    _print_dataset_summary(f"Dataset {file}", ds.summary(), ds)
+    if figures:
+        from continuumlab.report.figures.data import data_figures
+
+        paths = data_figures(ds, figures)
+        typer.echo(f"wrote {len(paths)} figures in {figures}")
+
+
 # === models / benchmark (issue 4) ===
+
+
+def _column_list(option: str, text: str) -> list[str]:
+    """``"alpha, beta"`` -> ``["alpha", "beta"]``; empty or repeated names are an error."""
+    names = [part.strip() for part in text.split(",")]
+    if not names or any(not n for n in names):
+        raise fail(f"{option} takes comma-separated column names, e.g. 'alpha,beta'; got {text!r}")
+    if len(set(names)) != len(names):
+        raise fail(f"{option} names a column twice: {text!r}")
+    return names
+
+
+def _load_benchmark_data(path: Path, inputs: list[str], outputs: list[str]):
+    """A Dataset from collect's Parquet or a user's CSV, with the named columns."""
+    from continuumlab.data.dataset import Dataset
+
+    if not path.is_file():
+        raise fail(f"--data {path}: no such file")
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        return Dataset.from_csv(path, inputs=inputs, outputs=outputs)
+    if suffix not in (".parquet", ".pq"):
+        raise fail(f"--data {path}: expected a .parquet file from 'continuumlab collect' or a .csv")
+    ds = Dataset.load(path)
+    if list(ds.inputs) == inputs and list(ds.outputs) == outputs:
+        return ds
+    missing = [c for c in (*inputs, *outputs) if c not in ds.frame.columns]
+    if missing:
+        raise fail(
+            f"--data {path}: no column(s) {', '.join(map(repr, missing))}; "
+            f"it has {', '.join(map(repr, ds.frame.columns))}"
+        )
+    return Dataset(ds.frame, ds.meta, inputs, outputs)
+
+
+def _print_leaderboard(board) -> None:
+    """The main columns as a Rich table (all columns are in OUT/leaderboard.csv)."""
+    import math
+
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    def num(value: float, digits: int = 4) -> str:
+        return f"{value:.{digits}g}" if math.isfinite(value) else "–"
+
+    table = Table(title="Leaderboard: held-out targets, ranked by CV MSE (MSE in mm²)")
+    columns = ("model", "test MSE", "× floor", "CV MSE", "fit [s]", "query [µs]", "cov95")
+    for k, col in enumerate(columns):
+        # Text, not markup: "[s]" would be read as a style tag.
+        table.add_column(Text(col), justify="left" if k == 0 else "right", no_wrap=True)
+    for name, r in board.to_frame().iterrows():
+        table.add_row(
+            str(name),
+            num(r["mse"]),
+            num(r["mse_ratio_to_noise_floor"], 3),
+            f"{num(r['cv_mse'], 3)} ± {num(r['cv_mse_std'], 2)}",
+            num(r["fit_seconds"], 3),
+            num(r["predict_us_single"], 3),
+            num(r["coverage_95"], 2),
+        )
+    console = Console()
+    console.print(table)
+    console.print(board.caption(), markup=False)
+    for note in board.notes:
+        console.print(f"note: {note}", markup=False)
+
+
+@app.command("benchmark")
+def benchmark_command(
+    data: Path = typer.Option(
+        ...,
+        "--data",
+        "-d",
+        help="Parquet from 'continuumlab collect', or a CSV of your own measurements.",
+    ),
+    out: Path = typer.Option(
+        ..., "--out", "-o", help="Output folder: leaderboard.*, models/, figures/."
+    ),
+    inputs: str = typer.Option("alpha,beta", help="Input columns [deg], comma-separated."),
+    outputs: str = typer.Option("L1,L2,L3", help="Output columns [mm], comma-separated."),
+    models: str = typer.Option(
+        "", help="Models to compare, comma-separated (default: all eight: RF,GB,...,RNN)."
+    ),
+    folds: int = typer.Option(5, help="Cross-validation folds (by target), at least 2."),
+    test_size: float = typer.Option(0.2, help="Share of the targets held out for testing."),
+    seed: int = typer.Option(0, help="Seed of the split, the models and the search."),
+    tune: bool = typer.Option(False, "--tune", help="Search hyperparameters with Optuna first."),
+    trials: int = typer.Option(20, help="Optuna trials per model with --tune."),
+    workers: int = typer.Option(1, help="Processes for the fits (each fit on one thread)."),
+    figures: bool = typer.Option(True, help="Write the figures into OUT/figures."),
+) -> None:
+    """Compare the learning models on held-out targets, against the noise floor.
+
+    Writes OUT/leaderboard.{csv,md,tex,json}, OUT/test_predictions.csv,
+    OUT/histories.json, the fitted models in OUT/models/ and the figures in
+    OUT/figures/; prints the leaderboard.
+    """
+    from continuumlab.evaluate.benchmark import benchmark as run_benchmark
+    from continuumlab.models.zoo import MODEL_NAMES, default_zoo
+
+    in_cols = _column_list("--inputs", inputs)
+    out_cols = _column_list("--outputs", outputs)
+    names = _column_list("--models", models) if models.strip() else list(MODEL_NAMES)
+    unknown = [n for n in names if n not in MODEL_NAMES]
+    if unknown:
+        raise fail(
+            f"--models: unknown model(s) {', '.join(unknown)}; known: {', '.join(MODEL_NAMES)}"
+        )
+    if not 0.0 < test_size < 1.0:
+        raise fail(f"--test-size must be a share of the targets in (0, 1); got {test_size}")
+    limits = (("--folds", folds, 2), ("--trials", trials, 1), ("--workers", workers, 1))
+    for option, value, low in limits:
+        if value < low:
+            raise fail(f"{option} must be at least {low}; got {value}")
+    try:
+        ds = _load_benchmark_data(data, in_cols, out_cols)
+        zoo = default_zoo(seed=seed, names=names)
+        board = run_benchmark(
+            ds,
+            zoo,
+            folds=folds,
+            test_size=test_size,
+            seed=seed,
+            tune=tune,
+            n_trials=trials,
+            workers=workers,
+            progress=True,
+        )
+        # Nothing is written before the whole benchmark has run, and every file atomically.
+        written = board.save(out)
+        if figures:
+            from continuumlab.report.figures.models import write_benchmark_figures
+
+            written += write_benchmark_figures(board, out / "figures")
+    except ContinuumLabError as exc:
+        raise fail(str(exc)) from None
+    _print_leaderboard(board)
+    typer.echo(f"best: {board.best}; wrote {len(written)} files in {out}")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,590 @@
+"""The Dataset: one table of (yaw, pitch) -> tendon-length measurements.
+
+A :class:`Dataset` wraps a pandas DataFrame with one row per measurement:
+
+========== ===== ==============================================================
+column     unit  meaning
+========== ===== ==============================================================
+alpha      deg   measured yaw of the tip (model input)
+beta       deg   measured pitch of the tip (model input)
+L1..L3     mm    tendon length changes that produced it (model outputs)
+target_id        rows measured for the same target share it (repeats)
+repeat           number of the measurement of that target, 0, 1, ...
+trajectory       which collection path the row was measured on (-1: unknown)
+step             position along that path (-1: unknown)
+converged        the simulator (or the user) says the pose settled
+reachable        the target was reached within tolerance
+========== ===== ==============================================================
+
+Simulated datasets also carry ``target_alpha`` and ``target_beta`` (deg), the
+commanded target of each row. Metadata (the robot design, the design of
+experiment, the noise model, the seed, the package version, the source) travel
+with the table, inside the Parquet file.
+
+User files (CSV) are validated strictly: every problem raises one
+:class:`~continuumlab.errors.DatasetError` that names the file, the line as the
+user sees it in an editor (the header is line 1) and the column. Nothing is
+dropped or coerced silently; ``drop_invalid=True`` drops bad rows and records
+how many in ``meta["dropped_invalid"]``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike, NDArray
+
+from continuumlab.errors import DatasetError
+from continuumlab.io import atomic_path
+
+log = logging.getLogger(__name__)
+
+#: Default model inputs (deg) and outputs (mm).
+INPUTS: tuple[str, ...] = ("alpha", "beta")
+OUTPUTS: tuple[str, ...] = ("L1", "L2", "L3")
+#: Bookkeeping columns with their dtype and the value used when a file lacks them.
+INT_COLUMNS: tuple[str, ...] = ("target_id", "repeat", "trajectory", "step")
+BOOL_COLUMNS: tuple[str, ...] = ("converged", "reachable")
+#: Optional float columns kept when present (commanded targets of simulated data).
+EXTRA_FLOAT_COLUMNS: tuple[str, ...] = ("target_alpha", "target_beta")
+#: Fewest rows (and distinct targets) a file must have to train on part and test on the rest.
+MIN_ROWS = 10
+MIN_TARGETS = 2
+#: Key of the continuumlab metadata inside the Parquet schema metadata.
+PARQUET_KEY = b"continuumlab"
+
+_TRUE = {"true", "1", "yes", "y", "t"}
+_FALSE = {"false", "0", "no", "n", "f"}
+
+
+class Dataset:
+    """Measurements of tip angles and the tendon lengths that produced them.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        One row per measurement. Must hold the ``inputs`` and ``outputs``
+        columns (finite numbers). Missing bookkeeping columns are filled:
+        ``target_id`` groups rows with identical inputs, ``repeat`` numbers
+        the rows of a target, ``trajectory``/``step`` become -1 (order unknown),
+        ``converged``/``reachable`` become True.
+    meta : dict, optional
+        Metadata that travels with the data (JSON-serialisable).
+    inputs, outputs : sequence of str
+        Column names of the model inputs (deg) and outputs (mm).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[0.0, 0.0], [0.0, 0.0], [10.0, 0.0]])
+    >>> Y = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, -0.1], [6.7, -3.3, -3.3]])
+    >>> ds = Dataset.from_arrays(X, Y)
+    >>> len(ds), ds.groups.tolist(), ds.frame["repeat"].tolist()
+    (3, [0, 0, 1], [0, 1, 0])
+    """
+
+    def __init__(
+        self,
+        frame: pd.DataFrame,
+        meta: dict[str, Any] | None = None,
+        inputs: Sequence[str] = INPUTS,
+        outputs: Sequence[str] = OUTPUTS,
+    ) -> None:
+        self.inputs = tuple(inputs)
+        self.outputs = tuple(outputs)
+        self.meta: dict[str, Any] = dict(meta or {})
+        self.frame = _normalise_frame(frame, self.inputs, self.outputs)
+
+    # ------------------------------------------------------------------ views
+    @property
+    def X(self) -> NDArray[np.float64]:
+        """Inputs, ndarray of shape (n, n_inputs): yaw and pitch in degrees."""
+        return self.frame[list(self.inputs)].to_numpy(dtype=float)
+
+    @property
+    def Y(self) -> NDArray[np.float64]:
+        """Outputs, ndarray of shape (n, n_outputs): tendon length changes in mm."""
+        return self.frame[list(self.outputs)].to_numpy(dtype=float)
+
+    @property
+    def groups(self) -> NDArray[np.int64]:
+        """Target id of every row, ndarray of shape (n,): split by it, never across it."""
+        return self.frame["target_id"].to_numpy(dtype=np.int64)
+
+    @property
+    def has_order(self) -> bool:
+        """True when every row knows its trajectory and step along the collection path."""
+        f = self.frame
+        return len(f) > 0 and bool((f["trajectory"] >= 0).all() and (f["step"] >= 0).all())
+
+    @property
+    def n_dropped(self) -> int:
+        """Rows dropped by :meth:`usable` or ``drop_invalid`` on the way to this dataset."""
+        return int(self.meta.get("dropped_unusable", 0)) + int(self.meta.get("dropped_invalid", 0))
+
+    def __len__(self) -> int:
+        return len(self.frame)
+
+    def __repr__(self) -> str:
+        n_t = self.frame["target_id"].nunique()
+        return (
+            f"Dataset({len(self)} rows, {n_t} targets, inputs={list(self.inputs)}, "
+            f"outputs={list(self.outputs)})"
+        )
+
+    def in_order(self) -> Dataset:
+        """The rows sorted along the collection paths (trajectory, then step)."""
+        if not self.has_order:
+            return self
+        f = self.frame.sort_values(["trajectory", "step"], kind="stable").reset_index(drop=True)
+        return Dataset(f, self.meta, self.inputs, self.outputs)
+
+    def usable(self) -> Dataset:
+        """Only the rows whose target was reached and whose pose converged.
+
+        The count of dropped rows is in ``meta["dropped_unusable"]`` (and
+        :attr:`n_dropped`) and is logged; nothing disappears silently.
+        """
+        keep = self.frame["reachable"].to_numpy() & self.frame["converged"].to_numpy()
+        dropped = int((~keep).sum())
+        meta = dict(self.meta)
+        meta["dropped_unusable"] = int(meta.get("dropped_unusable", 0)) + dropped
+        if dropped:
+            log.info(
+                "usable(): dropped %d of %d rows (unreachable or not converged)", dropped, len(self)
+            )
+        f = self.frame.loc[keep].reset_index(drop=True)
+        return Dataset(f, meta, self.inputs, self.outputs)
+
+    def summary(self) -> dict[str, Any]:
+        """Rows, targets, reachable share, ranges and the noise floor from repeats.
+
+        Returns
+        -------
+        dict
+            ``rows``, ``targets``, ``reachable_targets``, ``reachable_share``
+            (fraction of targets reached), ``unreachable_targets`` (list of
+            [alpha, beta] targets in degrees), ``converged_share`` (rows),
+            ``ranges`` (column -> [min, max] over usable rows), ``has_order``,
+            ``noise_floor`` (per-output and mean MSE in mm², from the
+            repeats of usable rows; None without repeats).
+        """
+        f = self.frame
+        by_target = f.groupby("target_id", sort=True)
+        reach = by_target["reachable"].all()
+        n_targets = len(reach)
+        unreachable = reach.index[~reach.to_numpy()]
+        tcols = (
+            ["target_alpha", "target_beta"]
+            if {"target_alpha", "target_beta"} <= set(f.columns)
+            else list(self.inputs)
+        )
+        first = by_target[tcols].first()
+        good = self.usable()
+        ranges = {
+            c: [float(good.frame[c].min()), float(good.frame[c].max())] if len(good) else None
+            for c in (*self.inputs, *self.outputs)
+        }
+        floor = None
+        if len(good):
+            from continuumlab.evaluate.metrics import noise_floor
+
+            nf = noise_floor(good.X, good.Y, good.groups)
+            if nf is not None:
+                floor = {
+                    "per_output_mse": {
+                        o: float(v) for o, v in zip(self.outputs, nf.per_output_mse, strict=True)
+                    },
+                    "mean_mse": float(nf.mse),
+                    "targets_with_repeats": int(nf.n_targets),
+                }
+        return {
+            "rows": len(f),
+            "targets": n_targets,
+            "reachable_targets": int(reach.sum()),
+            "reachable_share": float(reach.mean()) if n_targets else 0.0,
+            "unreachable_targets": first.loc[unreachable].to_numpy().round(6).tolist(),
+            "converged_share": float(f["converged"].mean()) if len(f) else 0.0,
+            "ranges": ranges,
+            "has_order": self.has_order,
+            "noise_floor": floor,
+        }
+
+    # ------------------------------------------------------------ constructors
+    @classmethod
+    def from_arrays(
+        cls,
+        X: ArrayLike,
+        Y: ArrayLike,
+        *,
+        target_id: ArrayLike | None = None,
+        repeat: ArrayLike | None = None,
+        trajectory: ArrayLike | None = None,
+        step: ArrayLike | None = None,
+        inputs: Sequence[str] = INPUTS,
+        outputs: Sequence[str] = OUTPUTS,
+        meta: dict[str, Any] | None = None,
+    ) -> Dataset:
+        """Build a dataset from arrays.
+
+        Parameters
+        ----------
+        X : array_like of shape (n, n_inputs)
+            Inputs (deg).
+        Y : array_like of shape (n, n_outputs)
+            Outputs (mm).
+        target_id, repeat, trajectory, step : array_like of shape (n,), optional
+            Bookkeeping; filled as described in :class:`Dataset` when omitted.
+        """
+        X = np.asarray(X, dtype=float)
+        Y = np.asarray(Y, dtype=float)
+        if X.ndim != 2 or X.shape[1] != len(inputs):
+            raise DatasetError(f"X must have shape (n, {len(inputs)}), got {X.shape}")
+        if Y.ndim != 2 or Y.shape[1] != len(outputs) or len(Y) != len(X):
+            raise DatasetError(f"Y must have shape ({len(X)}, {len(outputs)}), got {Y.shape}")
+        data: dict[str, Any] = {c: X[:, j] for j, c in enumerate(inputs)}
+        data.update({c: Y[:, j] for j, c in enumerate(outputs)})
+        for name, v in (
+            ("target_id", target_id),
+            ("repeat", repeat),
+            ("trajectory", trajectory),
+            ("step", step),
+        ):
+            if v is not None:
+                v = np.asarray(v)
+                if v.shape != (len(X),):
+                    raise DatasetError(f"{name} must have shape ({len(X)},), got {v.shape}")
+                data[name] = v
+        return cls(pd.DataFrame(data), meta, inputs, outputs)
+
+    # --------------------------------------------------------------------- I/O
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the dataset as Parquet, with its metadata (JSON) inside the file."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pandas(self.frame, preserve_index=False)
+        info = {"meta": self.meta, "inputs": list(self.inputs), "outputs": list(self.outputs)}
+        md = dict(table.schema.metadata or {})
+        md[PARQUET_KEY] = json.dumps(info, sort_keys=True, default=_json_default).encode()
+        table = table.replace_schema_metadata(md)
+        final = Path(path)
+        with atomic_path(final) as tmp:
+            pq.write_table(table, tmp)
+        return final
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Dataset:
+        """Read a dataset written by :meth:`save` (or a ``.csv`` via :meth:`from_csv`)."""
+        p = Path(path)
+        if not p.is_file():
+            raise DatasetError(f"{p}: no such file")
+        if p.suffix.lower() == ".csv":
+            return cls.from_csv(p)
+        import pyarrow.parquet as pq
+
+        with open(p, "rb") as fh:
+            head = fh.read(4)
+        if head != b"PAR1":
+            raise DatasetError(
+                f"{p}: not a Parquet file (expected a file written by 'continuumlab collect', "
+                "or a .csv)"
+            )
+        try:
+            table = pq.read_table(p)
+        except Exception as exc:  # pyarrow raises several types for damaged files
+            raise DatasetError(f"{p}: damaged Parquet file ({exc})") from None
+        info: dict[str, Any] = {}
+        raw = (table.schema.metadata or {}).get(PARQUET_KEY)
+        if raw is not None:
+            info = json.loads(raw)
+        inputs = tuple(info.get("inputs", INPUTS))
+        outputs = tuple(info.get("outputs", OUTPUTS))
+        frame = table.to_pandas()
+        missing = [c for c in (*inputs, *outputs) if c not in frame.columns]
+        if missing:
+            raise DatasetError(f"{p}: missing column(s) {missing}; found {list(frame.columns)}")
+        meta = dict(info.get("meta", {}))
+        meta.setdefault("source", str(p))
+        try:
+            return cls(frame, meta, inputs, outputs)
+        except DatasetError as exc:
+            raise DatasetError(f"{p}: {exc}") from None
+
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Write the table as CSV (floats with full precision: the round trip is exact)."""
+        final = Path(path)
+        with atomic_path(final) as tmp:
+            # '%.17g' keeps every bit of a float64, so from_csv reads back the same numbers.
+            self.frame.to_csv(tmp, index=False, float_format="%.17g")
+        return final
+
+    @classmethod
+    def from_csv(
+        cls,
+        path: str | os.PathLike[str],
+        inputs: Sequence[str] | Mapping[str, str] | None = None,
+        outputs: Sequence[str] | Mapping[str, str] | None = None,
+        drop_invalid: bool = False,
+    ) -> Dataset:
+        """Read a user's own measurements from a CSV file, strictly validated.
+
+        Parameters
+        ----------
+        path : path-like
+            CSV with a header line. Columns are found by name.
+        inputs, outputs : sequence of str or mapping, optional
+            Names of the input (deg) and output (mm) columns; a mapping
+            ``{"file column": "name"}`` renames them (e.g. ``{"yaw": "alpha"}``).
+            Default ``alpha, beta`` and ``L1, L2, L3``.
+        drop_invalid : bool
+            Drop rows with non-numeric, empty, NaN or infinite values instead of
+            raising; how many is logged and stored in ``meta["dropped_invalid"]``.
+
+        Raises
+        ------
+        DatasetError
+            Empty file, binary content, header only, duplicated or missing
+            columns, ragged rows, non-numeric values, NaN/inf, too few rows.
+        """
+        p = Path(path)
+        in_map = _column_map(inputs, INPUTS)
+        out_map = _column_map(outputs, OUTPUTS)
+        header, rows = _read_csv_rows(p)
+        where = {name: j for j, name in enumerate(header)}
+        missing = [c for c in (*in_map, *out_map) if c not in where]
+        if missing:
+            raise DatasetError(
+                f"{p}: missing column(s) {', '.join(map(repr, missing))}; "
+                f"the header has {', '.join(map(repr, header))}"
+            )
+        numeric = [*in_map, *out_map]
+        optional = [c for c in (*INT_COLUMNS, *EXTRA_FLOAT_COLUMNS) if c in where]
+        flags = [c for c in BOOL_COLUMNS if c in where]
+        ignored = [c for c in header if c not in numeric and c not in optional and c not in flags]
+
+        values: dict[str, list[Any]] = {c: [] for c in (*numeric, *optional, *flags)}
+        bad: list[tuple[int, str, str, str]] = []  # line, column, text, kind
+        lines: list[int] = []
+        for line, fields in rows:
+            row_bad = []
+            parsed: dict[str, Any] = {}
+            for c in (*numeric, *optional):
+                text = fields[where[c]].strip()
+                try:
+                    v = float(text)
+                except ValueError:
+                    row_bad.append((line, c, text, "not a number" if text else "empty"))
+                    continue
+                if not math.isfinite(v):
+                    row_bad.append((line, c, text, "NaN or infinite"))
+                    continue
+                if c in INT_COLUMNS and v != int(v):
+                    row_bad.append((line, c, text, "not a whole number"))
+                    continue
+                parsed[c] = v
+            for c in flags:
+                text = fields[where[c]].strip().lower()
+                if text in _TRUE:
+                    parsed[c] = True
+                elif text in _FALSE:
+                    parsed[c] = False
+                else:
+                    row_bad.append((line, c, fields[where[c]].strip(), "not true/false"))
+            if row_bad:
+                bad.extend(row_bad)
+                continue
+            lines.append(line)
+            for c, v in parsed.items():
+                values[c].append(v)
+
+        dropped = 0
+        if bad:
+            bad_lines = sorted({b[0] for b in bad})
+            if not drop_invalid:
+                raise DatasetError(_describe_bad(p, bad, bad_lines))
+            dropped = len(bad_lines)
+            log.warning("%s: dropped %d invalid row(s) (lines %s)", p, dropped, _few(bad_lines))
+
+        frame = pd.DataFrame(values)
+        for c in optional:
+            if c in INT_COLUMNS:
+                frame[c] = frame[c].astype(np.int64)
+        rename = {**in_map, **out_map}
+        frame = frame.rename(columns=rename)
+        if len(frame) < MIN_ROWS or _n_targets(frame, list(in_map.values())) < MIN_TARGETS:
+            n_t = _n_targets(frame, list(in_map.values()))
+            extra = f" after dropping {dropped} invalid row(s)" if dropped else ""
+            raise DatasetError(
+                f"{p}: only {len(frame)} valid row(s) and {n_t} distinct target(s){extra}; "
+                f"at least {MIN_ROWS} rows and {MIN_TARGETS} targets are needed to train and test"
+            )
+        meta = {"source": str(p), "dropped_invalid": dropped}
+        if dropped:
+            meta["dropped_invalid_lines"] = sorted({b[0] for b in bad})[:50]
+        if ignored:
+            meta["ignored_columns"] = ignored
+        return cls(frame, meta, tuple(in_map.values()), tuple(out_map.values()))
+
+
+# ---------------------------------------------------------------------------
+# helpers
+# ---------------------------------------------------------------------------
+
+
+def _normalise_frame(frame: pd.DataFrame, inputs: tuple[str, ...], outputs: tuple[str, ...]):
+    """Check the model columns and fill the bookkeeping columns with their defaults."""
+    if not isinstance(frame, pd.DataFrame):
+        raise DatasetError(f"frame must be a pandas DataFrame, got {type(frame).__name__}")
+    if len(set(inputs)) != len(inputs) or len(set(outputs)) != len(outputs):
+        raise DatasetError(f"inputs {inputs} and outputs {outputs} must not repeat a name")
+    if set(inputs) & set(outputs):
+        raise DatasetError(f"columns {sorted(set(inputs) & set(outputs))} are inputs and outputs")
+    dup = frame.columns[frame.columns.duplicated()].tolist()
+    if dup:
+        raise DatasetError(f"duplicated column(s) {dup}")
+    missing = [c for c in (*inputs, *outputs) if c not in frame.columns]
+    if missing:
+        raise DatasetError(f"missing column(s) {missing}; found {list(frame.columns)}")
+    f = frame.reset_index(drop=True).copy()
+    for c in (*inputs, *outputs, *[e for e in EXTRA_FLOAT_COLUMNS if e in f.columns]):
+        try:
+            f[c] = pd.to_numeric(f[c], errors="raise").astype(np.float64)
+        except (ValueError, TypeError):
+            raise DatasetError(f"column {c!r} is not numeric") from None
+        finite = np.isfinite(f[c].to_numpy())
+        if not finite.all():
+            rows = np.flatnonzero(~finite)
+            raise DatasetError(f"column {c!r} has NaN or infinite values in rows {_few(rows)}")
+    if "target_id" not in f.columns:
+        # Rows with identical inputs are repeats of one target (a user's own repeated measurements).
+        f["target_id"] = f.groupby(list(inputs), sort=False).ngroup() if len(f) else []
+    if "repeat" not in f.columns:
+        f["repeat"] = f.groupby("target_id", sort=False).cumcount() if len(f) else []
+    for c in ("trajectory", "step"):
+        if c not in f.columns:
+            f[c] = -1
+    for c in INT_COLUMNS:
+        v = pd.to_numeric(f[c], errors="coerce").to_numpy(dtype=float)
+        if not np.isfinite(v).all() or (v != np.round(v)).any():
+            raise DatasetError(f"column {c!r} must hold whole numbers")
+        f[c] = v.astype(np.int64)
+    for c in BOOL_COLUMNS:
+        if c not in f.columns:
+            f[c] = True
+        f[c] = f[c].astype(bool)
+    known = [*inputs, *outputs, *INT_COLUMNS, *BOOL_COLUMNS]
+    return f[known + [c for c in f.columns if c not in known]]
+
+
+def _column_map(spec: Sequence[str] | Mapping[str, str] | None, default: tuple[str, ...]):
+    """File column -> dataset column name."""
+    if spec is None:
+        return {c: c for c in default}
+    if isinstance(spec, str):
+        spec = [s.strip() for s in spec.split(",") if s.strip()]
+    if isinstance(spec, Mapping):
+        return {str(k): str(v) for k, v in spec.items()}
+    return {str(c): str(c) for c in spec}
+
+
+def _read_csv_rows(p: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    """Header and (line number, fields) of every non-blank data row; structural checks."""
+    if not p.is_file():
+        raise DatasetError(f"{p}: no such file")
+    raw = p.read_bytes()
+    if not raw.strip():
+        raise DatasetError(f"{p}: the file is empty (expected a header line and data rows)")
+    nul = raw.find(b"\x00")
+    if nul >= 0:
+        raise DatasetError(f"{p}: binary content (NUL byte at offset {nul}); expected a text CSV")
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise DatasetError(
+            f"{p}: not UTF-8 text (undecodable byte at line {line}); expected a text CSV"
+        ) from None
+    bad_chars = sum(1 for ch in text if ord(ch) < 32 and ch not in "\r\n\t")
+    if bad_chars:
+        raise DatasetError(f"{p}: binary content ({bad_chars} control characters); expected CSV")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header: list[str] | None = None
+    header_line = 0
+    rows: list[tuple[int, list[str]]] = []
+    try:
+        for fields in reader:
+            if not fields or all(not f.strip() for f in fields):
+                continue  # blank line: not data
+            if header is None:
+                header = [f.strip() for f in fields]
+                header_line = reader.line_num
+                continue
+            if len(fields) != len(header):
+                raise DatasetError(
+                    f"{p}: line {reader.line_num} has {len(fields)} field(s) but the header "
+                    f"(line {header_line}) has {len(header)}"
+                )
+            rows.append((reader.line_num, fields))
+    except csv.Error as exc:
+        raise DatasetError(f"{p}: line {reader.line_num}: malformed CSV ({exc})") from None
+    assert header is not None  # non-blank file always yields a first row
+    empty = [j + 1 for j, h in enumerate(header) if not h]
+    if empty:
+        raise DatasetError(f"{p}: header (line {header_line}) has unnamed column(s) {empty}")
+    seen: dict[str, int] = {}
+    dups = []
+    for h in header:
+        seen[h] = seen.get(h, 0) + 1
+        if seen[h] == 2:
+            dups.append(h)
+    if dups:
+        raise DatasetError(f"{p}: duplicated column(s) {', '.join(map(repr, dups))} in the header")
+    if not rows:
+        raise DatasetError(f"{p}: only a header line, no data rows")
+    return header, rows
+
+
+def _describe_bad(p: Path, bad: list[tuple[int, str, str, str]], bad_lines: list[int]) -> str:
+    line, col, text, kind = bad[0]
+    what = f"{text!r} is {kind}" if text else f"{kind} value"
+    first = f"line {line}, column {col!r}: {what}"
+    more = ""
+    if len(bad_lines) > 1:
+        more = f" ({len(bad_lines)} bad rows in all: lines {_few(bad_lines)})"
+    return f"{p}: {first}{more}; fix the file or pass --drop-invalid / drop_invalid=True"
+
+
+def _few(items, n: int = 5) -> str:
+    """'3, 7, 9, ...': the first few row or line numbers of a list."""
+    items = [int(i) for i in items]
+    s = ", ".join(map(str, items[:n]))
+    return s + (", ..." if len(items) > n else "")
+
+
+def _n_targets(frame: pd.DataFrame, inputs: list[str]) -> int:
+    if not len(frame):
+        return 0
+    if "target_id" in frame.columns:
+        return int(frame["target_id"].nunique())
+    return int(frame.groupby(inputs).ngroups)
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON-serialisable: {type(o).__name__}")

@@ -1,0 +1,325 @@
+"""Designs of experiment: which targets to visit, and in which order.
+
+Target designs (:class:`GridDesign`, :class:`SobolDesign`,
+:class:`LatinHypercubeDesign`, :class:`TrajectoryDesign`) give target tip
+angles (yaw α, pitch β in degrees) for :func:`~continuumlab.data.collect.collect`;
+:class:`ForwardDesign` gives tendon commands (mm) for
+:func:`~continuumlab.data.collect.collect_forward`.
+
+Every design is a frozen dataclass with a ``seed`` and a ``to_dict()`` for the
+dataset's metadata. A target design's :meth:`paths` says in which order each
+repeat visits the targets: with tendon friction the robot's state depends on
+where it came from, so the order is part of the experiment.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import asdict, dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.stats import qmc
+
+from continuumlab.errors import ContinuumLabError
+
+Range = tuple[float, float]
+
+
+class TargetDesign(Protocol):
+    """What the collector needs from a design of target angles."""
+
+    seed: int
+
+    def targets(self) -> NDArray[np.float64]:
+        """Targets, ndarray of shape (n, 2): yaw and pitch in degrees."""
+        ...
+
+    def paths(self, repeats: int) -> list[NDArray[np.int64]]:
+        """One visiting order (indices into :meth:`targets`) per repeat."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON description."""
+        ...
+
+
+def _check_range(name: str, r: Range, limit: float = 180.0, *, single: bool = False) -> Range:
+    """Check (low, high) in degrees; ``single`` allows low == high (one grid line)."""
+    try:
+        lo, hi = (float(r[0]), float(r[1]))
+    except (TypeError, ValueError, IndexError):
+        raise ContinuumLabError(f"{name} must be (low, high) in degrees, got {r!r}") from None
+    ordered = lo <= hi if single else lo < hi
+    if not (np.isfinite(lo) and np.isfinite(hi) and -limit <= lo <= hi <= limit and ordered):
+        op = "<=" if single else "<"
+        raise ContinuumLabError(
+            f"{name} must satisfy -{limit:g} <= low {op} high <= {limit:g} (deg), got {r!r}"
+        )
+    return (lo, hi)
+
+
+def _check_count(name: str, n: int, low: int = 1) -> None:
+    if not isinstance(n, int | np.integer) or n < low:
+        raise ContinuumLabError(f"{name} must be an integer >= {low}, got {n!r}")
+
+
+def _same_order(n: int, repeats: int) -> list[NDArray[np.int64]]:
+    return [np.arange(n, dtype=np.int64) for _ in range(repeats)]
+
+
+@dataclass(frozen=True)
+class GridDesign:
+    """A full grid of targets, α outer, β inner (raster order).
+
+    Parameters
+    ----------
+    step : float
+        Grid spacing (deg), in yaw and pitch.
+    alpha_range, beta_range : (float, float)
+        Inclusive limits (deg); the end points are on the grid when the range
+        is a multiple of ``step``.
+    seed : int
+        Unused by the grid itself (kept for a uniform interface).
+
+    Examples
+    --------
+    >>> GridDesign().targets().shape
+    (361, 2)
+    >>> GridDesign(step=45).targets()[:3].tolist()
+    [[-90.0, -90.0], [-90.0, -45.0], [-90.0, 0.0]]
+    """
+
+    step: float = 10.0
+    alpha_range: Range = (-90.0, 90.0)
+    beta_range: Range = (-90.0, 90.0)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check_range("alpha_range", self.alpha_range, single=True)
+        _check_range("beta_range", self.beta_range, single=True)
+        if not (isinstance(self.step, int | float) and 0.1 <= self.step <= 180):
+            raise ContinuumLabError(f"step must be in [0.1, 180] deg, got {self.step!r}")
+
+    def axis(self, r: Range) -> NDArray[np.float64]:
+        """Grid values along one axis (deg)."""
+        lo, hi = r
+        n = int(np.floor((hi - lo) / self.step + 1e-9)) + 1
+        return lo + self.step * np.arange(n)
+
+    def targets(self) -> NDArray[np.float64]:
+        a = self.axis(self.alpha_range)
+        b = self.axis(self.beta_range)
+        A, B = np.meshgrid(a, b, indexing="ij")
+        return np.column_stack([A.ravel(), B.ravel()])
+
+    def paths(self, repeats: int) -> list[NDArray[np.int64]]:
+        return _same_order(len(self.targets()), repeats)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "grid", **asdict(self)}
+
+
+@dataclass(frozen=True)
+class SobolDesign:
+    """A scrambled Sobol' sequence over the target box (``scipy.stats.qmc.Sobol``).
+
+    Parameters
+    ----------
+    n : int
+        Number of targets; a power of two keeps Sobol's balance (every dyadic
+        cell of the box holds its share of points).
+    alpha_range, beta_range : (float, float)
+        Limits of the box (deg).
+    seed : int
+        Seed of the scrambling.
+
+    Examples
+    --------
+    >>> t = SobolDesign(n=64, seed=3).targets()
+    >>> t.shape, bool((t >= -90).all() and (t <= 90).all())
+    ((64, 2), True)
+    """
+
+    n: int = 256
+    alpha_range: Range = (-90.0, 90.0)
+    beta_range: Range = (-90.0, 90.0)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check_range("alpha_range", self.alpha_range)
+        _check_range("beta_range", self.beta_range)
+        _check_count("n", self.n, 2)
+
+    def targets(self) -> NDArray[np.float64]:
+        s = qmc.Sobol(d=2, scramble=True, seed=self.seed)
+        with warnings.catch_warnings():
+            # Balance is documented on the class; a non-power of two is the user's choice.
+            warnings.simplefilter("ignore", UserWarning)
+            u = s.random(self.n)
+        return _scale(u, self.alpha_range, self.beta_range)
+
+    def paths(self, repeats: int) -> list[NDArray[np.int64]]:
+        return _same_order(self.n, repeats)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "sobol", **asdict(self)}
+
+
+@dataclass(frozen=True)
+class LatinHypercubeDesign:
+    """A Latin hypercube over the target box (``scipy.stats.qmc.LatinHypercube``).
+
+    Each of the ``n`` equal strata of yaw, and of pitch, holds exactly one target.
+
+    Examples
+    --------
+    >>> t = LatinHypercubeDesign(n=10, seed=0).targets()
+    >>> sorted(np.floor((t[:, 0] + 90) / 18).astype(int).tolist()) == list(range(10))
+    True
+    """
+
+    n: int = 256
+    alpha_range: Range = (-90.0, 90.0)
+    beta_range: Range = (-90.0, 90.0)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check_range("alpha_range", self.alpha_range)
+        _check_range("beta_range", self.beta_range)
+        _check_count("n", self.n, 2)
+
+    def targets(self) -> NDArray[np.float64]:
+        u = qmc.LatinHypercube(d=2, seed=self.seed).random(self.n)
+        return _scale(u, self.alpha_range, self.beta_range)
+
+    def paths(self, repeats: int) -> list[NDArray[np.int64]]:
+        return _same_order(self.n, repeats)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "lhs", **asdict(self)}
+
+
+@dataclass(frozen=True)
+class TrajectoryDesign:
+    """Ordered paths through a grid of targets, one path per repeat.
+
+    Parameters
+    ----------
+    step, alpha_range, beta_range :
+        The grid of targets, as in :class:`GridDesign`.
+    order : {"serpentine", "random"}
+        ``"serpentine"``: a boustrophedon through the grid (neighbouring
+        targets follow each other), run backwards on every other repeat so
+        each target is approached from both sides. ``"random"``: a fresh
+        random order per repeat (large jumps, all approach directions).
+    seed : int
+        Seed of the random orders.
+
+    Examples
+    --------
+    >>> d = TrajectoryDesign(step=90, order="serpentine")
+    >>> d.targets()[d.paths(1)[0]].tolist()[:4]
+    [[-90.0, -90.0], [-90.0, 0.0], [-90.0, 90.0], [0.0, 90.0]]
+    """
+
+    step: float = 10.0
+    alpha_range: Range = (-90.0, 90.0)
+    beta_range: Range = (-90.0, 90.0)
+    order: str = "serpentine"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.order not in ("serpentine", "random"):
+            raise ContinuumLabError(f"order must be 'serpentine' or 'random', got {self.order!r}")
+        self._grid()  # validates the grid parameters
+
+    def _grid(self) -> GridDesign:
+        return GridDesign(self.step, self.alpha_range, self.beta_range, self.seed)
+
+    def targets(self) -> NDArray[np.float64]:
+        return self._grid().targets()
+
+    def paths(self, repeats: int) -> list[NDArray[np.int64]]:
+        g = self._grid()
+        na, nb = len(g.axis(self.alpha_range)), len(g.axis(self.beta_range))
+        idx = np.arange(na * nb, dtype=np.int64).reshape(na, nb)
+        if self.order == "serpentine":
+            idx[1::2] = idx[1::2, ::-1]  # every other row backwards: a boustrophedon
+            path = idx.ravel()
+            return [path if r % 2 == 0 else path[::-1].copy() for r in range(repeats)]
+        rng = np.random.default_rng(self.seed)
+        return [rng.permutation(na * nb).astype(np.int64) for _ in range(repeats)]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "trajectory", **asdict(self)}
+
+
+@dataclass(frozen=True)
+class ForwardDesign:
+    """Random tendon commands, for users who sweep actuators rather than targets.
+
+    Parameters
+    ----------
+    n : int
+        Number of commands.
+    max_mm : float
+        Each tendon length change is drawn uniformly in [-max_mm, max_mm] (mm).
+    sum_zero : bool
+        Project every command onto the plane L1 + L2 + L3 = 0 (pull one tendon
+        in as much as the others pay out), as the baseline transfer function does.
+    seed : int
+        Seed of the draw.
+
+    Examples
+    --------
+    >>> L = ForwardDesign(n=5, seed=0).commands()
+    >>> L.shape, bool(np.allclose(L.sum(axis=1), 0))
+    ((5, 3), True)
+    """
+
+    n: int = 500
+    max_mm: float = 60.0
+    sum_zero: bool = True
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check_count("n", self.n, 1)
+        if not (isinstance(self.max_mm, int | float) and 0 < self.max_mm <= 500):
+            raise ContinuumLabError(f"max_mm must be in (0, 500] mm, got {self.max_mm!r}")
+
+    def commands(self) -> NDArray[np.float64]:
+        """Tendon commands, ndarray of shape (n, 3) in mm."""
+        L = np.random.default_rng(self.seed).uniform(-self.max_mm, self.max_mm, (self.n, 3))
+        if self.sum_zero:
+            L -= L.mean(axis=1, keepdims=True)
+        return L
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "forward", **asdict(self)}
+
+
+def _scale(u: NDArray[np.float64], ar: Range, br: Range) -> NDArray[np.float64]:
+    return qmc.scale(u, [ar[0], br[0]], [ar[1], br[1]])
+
+
+_KINDS = {
+    "grid": GridDesign,
+    "sobol": SobolDesign,
+    "lhs": LatinHypercubeDesign,
+    "trajectory": TrajectoryDesign,
+    "forward": ForwardDesign,
+}
+
+
+def design_from_dict(d: dict[str, Any]):
+    """Rebuild a design from its :meth:`to_dict` output."""
+    d = dict(d)
+    kind = d.pop("kind", None)
+    if kind not in _KINDS:
+        raise ContinuumLabError(f"unknown design kind {kind!r}; known: {sorted(_KINDS)}")
+    for k in ("alpha_range", "beta_range"):
+        if k in d:
+            d[k] = tuple(d[k])
+    return _KINDS[kind](**d)

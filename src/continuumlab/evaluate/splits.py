@@ -1,0 +1,112 @@
+"""Splitting by target: repeats of one target never sit on both sides of a split.
+
+A dataset holds several measurements (repeats) of each commanded target. A row
+split would put some repeats of a target in training and others in testing, and
+a model that memorises targets would look as good as the noise: the split must
+be by target. Rows are grouped by ``target_id``; a user's CSV without one is
+grouped by identical inputs (:attr:`continuumlab.data.dataset.Dataset.groups`
+does that).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from sklearn.model_selection import GroupKFold, GroupShuffleSplit
+
+from continuumlab.errors import DatasetError
+
+
+@dataclass(frozen=True)
+class TargetSplit:
+    """A held-out test set and k cross-validation folds on the rest, all by target.
+
+    Attributes
+    ----------
+    train : ndarray of int, shape (n_train,)
+        Row indices of the training part (everything not held out), sorted.
+    test : ndarray of int, shape (n_test,)
+        Row indices of the held-out test set, sorted.
+    folds : list of (ndarray, ndarray)
+        ``(fit_rows, validation_rows)`` of each cross-validation fold, as row
+        indices into the full data (subsets of ``train``), sorted.
+    """
+
+    train: NDArray[np.intp]
+    test: NDArray[np.intp]
+    folds: list[tuple[NDArray[np.intp], NDArray[np.intp]]]
+
+    @property
+    def n_folds(self) -> int:
+        """Number of cross-validation folds."""
+        return len(self.folds)
+
+
+def split_by_target(
+    groups: ArrayLike, *, folds: int = 5, test_size: float = 0.2, seed: int = 0
+) -> TargetSplit:
+    """Hold out a share of the targets for testing and k-fold the rest, by target.
+
+    The test set is drawn with :class:`~sklearn.model_selection.GroupShuffleSplit`
+    (``test_size`` is a share of the targets, not of the rows); the rest is split
+    with a shuffled :class:`~sklearn.model_selection.GroupKFold`. Both are seeded,
+    so the same ``seed`` gives the same rows.
+
+    Parameters
+    ----------
+    groups : array_like of shape (n,)
+        Target id of each row; rows with the same id are repeats.
+    folds : int
+        Number of cross-validation folds, at least 2.
+    test_size : float
+        Share of targets held out, in (0, 1).
+    seed : int
+        Seed of both shuffles.
+
+    Returns
+    -------
+    TargetSplit
+
+    Raises
+    ------
+    DatasetError
+        If there are too few targets for one test target plus ``folds`` folds.
+
+    Examples
+    --------
+    >>> g = np.repeat(np.arange(20), 3)  # 20 targets, 3 repeats each
+    >>> s = split_by_target(g, folds=4, test_size=0.25, seed=0)
+    >>> len(np.unique(g[s.test])), s.n_folds
+    (5, 4)
+    >>> bool(np.intersect1d(g[s.train], g[s.test]).size)
+    False
+    """
+    groups = np.asarray(groups)
+    if groups.ndim != 1:
+        raise ValueError(f"groups must be one-dimensional, got shape {groups.shape}")
+    if not isinstance(folds, int | np.integer) or folds < 2:
+        raise DatasetError(f"folds must be an integer of at least 2, got {folds!r}")
+    if not 0.0 < test_size < 1.0:
+        raise DatasetError(f"test_size must be a share of the targets in (0, 1), got {test_size}")
+    n_targets = len(np.unique(groups))
+    n_test = int(np.ceil(test_size * n_targets))
+    if n_test < 1 or n_targets - n_test < folds:
+        need = folds + 1
+        while need - int(np.ceil(test_size * need)) < folds:
+            need += 1
+        raise DatasetError(
+            f"too little data: {n_targets} distinct targets, need at least {need} for "
+            f"{folds} cross-validation folds plus a held-out test share of {test_size:g}"
+        )
+    rows = np.arange(len(groups))
+    outer = GroupShuffleSplit(n_splits=1, test_size=test_size, random_state=seed)
+    train, test = next(outer.split(rows, groups=groups))
+    train, test = np.sort(train), np.sort(test)
+    inner = GroupKFold(n_splits=folds, shuffle=True, random_state=seed)
+    cv = [
+        (np.sort(train[fit]), np.sort(train[val]))
+        for fit, val in inner.split(train, groups=groups[train])
+    ]
+    return TargetSplit(train=train, test=test, folds=cv)

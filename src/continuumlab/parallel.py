@@ -1,0 +1,181 @@
+"""The one place that maps work over serial, local processes or a Dask cluster.
+
+Determinism is the caller's side of the bargain: every item carries its own seed
+(one per chunk of work, never one per worker), so the results are the same
+bytes whether the items run serially, on 2 processes or on 20. This module only
+decides *where* they run and hands the results back with their index.
+
+Worker processes are forked where the platform can (Linux): they start in
+milliseconds and do not re-run the user's script, which ``spawn`` does (and which
+breaks every script without an ``if __name__ == "__main__"`` guard). No
+simulation thread is alive when they fork (the simulator's threads live only
+inside one ``settle_many`` call; Rich's progress refresher, the one thread that
+may be, is never touched by a worker). Elsewhere, or with ``start_method="spawn"``, they are
+spawned. Either way their BLAS/OpenMP/torch threads are capped to one, so
+``workers`` processes use ``workers`` cores, not ``workers`` times all of them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import os
+import sys
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any, TypeVar
+
+from continuumlab.errors import ContinuumLabError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+def check_workers(workers: int) -> int:
+    """Validate a worker count: an integer from 1 to 256."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256:
+        raise ContinuumLabError(f"workers must be an integer from 1 to 256, got {workers!r}")
+    return workers
+
+
+def imap(
+    fn: Callable[[T], R],
+    items: Sequence[T],
+    *,
+    workers: int = 1,
+    client: Any = None,
+    start_method: str | None = None,
+) -> Iterator[tuple[int, R]]:
+    """Apply ``fn`` to every item; yield ``(index, result)`` as each one finishes.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function (it is pickled by name for worker processes).
+    items : sequence
+        Picklable work items, each carrying whatever seed it needs.
+    workers : int
+        1 runs in this process, in order; more starts that many local processes.
+    client : distributed.Client, optional
+        Run on a Dask cluster instead (``workers`` is then ignored). Dask is an
+        optional dependency; install ``distributed`` to use it.
+    start_method : {"fork", "spawn", "forkserver"}, optional
+        How local worker processes start; default "fork" where available.
+
+    Yields
+    ------
+    (int, result)
+        In completion order; sort by index for the input order. Stopping the
+        iteration (or Ctrl-C) cancels the work not yet started.
+
+    Examples
+    --------
+    >>> sorted(imap(abs, [-1, 2, -3]))
+    [(0, 1), (1, 2), (2, 3)]
+    """
+    check_workers(workers)
+    if client is not None:
+        yield from _imap_dask(fn, items, client)
+    elif workers == 1 or len(items) <= 1:
+        for i, item in enumerate(items):
+            yield i, fn(item)
+    else:
+        yield from _imap_processes(fn, items, min(workers, len(items)), start_method)
+
+
+def pmap(
+    fn: Callable[[T], R],
+    items: Sequence[T],
+    *,
+    workers: int = 1,
+    client: Any = None,
+    start_method: str | None = None,
+) -> list[R]:
+    """Like :func:`imap`, but return the results as a list in input order.
+
+    Examples
+    --------
+    >>> pmap(abs, [-1, 2, -3])
+    [1, 2, 3]
+    """
+    out: list[Any] = [None] * len(items)
+    for i, r in imap(fn, items, workers=workers, client=client, start_method=start_method):
+        out[i] = r
+    return out
+
+
+def dask_client(address: str | None = None) -> Any:
+    """Connect to (or start) a Dask cluster; a clear error if Dask is not installed."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ContinuumLabError(
+            "the Dask backend needs the optional 'distributed' package "
+            "(pip install 'distributed'); use workers=N for local processes instead"
+        ) from None
+    return Client(address) if address else Client()
+
+
+def limit_threads() -> None:
+    """Cap BLAS, OpenMP and torch to one thread in this process (worker initialiser)."""
+    for var in _THREAD_VARS:
+        os.environ[var] = "1"
+    with contextlib.suppress(ImportError):
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+
+
+@contextlib.contextmanager
+def _single_thread_env() -> Iterator[None]:
+    """Set the thread variables while workers spawn, so they start capped."""
+    old = {v: os.environ.get(v) for v in _THREAD_VARS}
+    try:
+        for v in _THREAD_VARS:
+            os.environ[v] = "1"
+        yield
+    finally:
+        for v, val in old.items():
+            if val is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = val
+
+
+def _imap_processes(
+    fn: Callable[[T], R], items: Sequence[T], workers: int, start_method: str | None
+):
+    if start_method is None:
+        start_method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+    ex = ProcessPoolExecutor(
+        max_workers=workers, mp_context=mp.get_context(start_method), initializer=limit_threads
+    )
+    try:
+        with _single_thread_env():
+            # Spawned workers start during these submissions, inside the capped environment.
+            pending = {ex.submit(fn, item): i for i, item in enumerate(items)}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in sorted(done, key=pending.__getitem__):
+                i = pending.pop(fut)
+                yield i, fut.result()
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+def _imap_dask(fn: Callable[[T], R], items: Iterable[T], client: Any):
+    try:
+        from distributed import as_completed
+    except ImportError:  # a client object without the package cannot happen, but say so
+        raise ContinuumLabError("the Dask backend needs the 'distributed' package") from None
+    futures = client.map(fn, list(items), pure=False)
+    index = {f.key: i for i, f in enumerate(futures)}
+    try:
+        for fut in as_completed(futures):
+            yield index[fut.key], fut.result()
+    finally:
+        client.cancel(futures)

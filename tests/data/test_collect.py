@@ -1,0 +1,254 @@
+"""Collection: exact inverse on a robot with a known inverse, repeats, noise, resume, parallel."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from continuumlab.data.collect import (
+    BASELINE,
+    AffineRobot,
+    collect,
+    collect_forward,
+    solve_targets,
+)
+from continuumlab.data.designs import ForwardDesign, GridDesign, SobolDesign, TrajectoryDesign
+from continuumlab.data.noise import Noise
+from continuumlab.errors import ContinuumLabError, DatasetError
+
+GAIN = [[0.82, 0.12], [-0.07, 0.91]]  # cross-coupled and weaker than the baseline assumes
+OFFSET = [-4.0, 1.5]  # a droop at zero command
+LIMIT = 75.0  # no grid point of step 10 lies exactly on it
+
+
+def _robot(**kw):
+    return AffineRobot(gain=GAIN, offset_deg=OFFSET, limit_deg=LIMIT, **kw)
+
+
+def test_baseline_matrix_is_the_papers_transfer_function():
+    a, b = 30.0, -12.0
+    L = BASELINE @ [a, b]
+    np.testing.assert_allclose(L, [a / 1.5, b / 1.732 - a / 3, -b / 1.732 - a / 3], rtol=1e-14)
+    np.testing.assert_allclose(BASELINE.sum(axis=0), 0, atol=1e-15)  # the sum-zero plane
+
+
+def test_inverse_solve_recovers_the_known_inverse_exactly():
+    robot = _robot()
+    t = GridDesign(step=10).targets()
+    inside = np.hypot(*t.T) < LIMIT - 1
+    sol = solve_targets(robot, t[inside], tol_deg=1e-9, max_iter=20)
+    assert sol.reachable.all()
+    np.testing.assert_allclose(sol.commands, robot.inverse(t[inside]), atol=1e-8)
+    np.testing.assert_allclose(sol.L.sum(axis=1), 0, atol=1e-9)  # the sum-zero plane
+    # few settles per target: Broyden from the baseline's Jacobian
+    assert sol.settles.mean() < 8
+
+
+def test_unreachable_targets_are_flagged_not_fitted():
+    robot = _robot()
+    t = GridDesign(step=10).targets()
+    ds = collect(robot, GridDesign(step=10), repeats=2, noise=Noise(0, 0), progress=False)
+    by_target = ds.frame.groupby("target_id")["reachable"].all().to_numpy()
+    outside = np.hypot(*t.T) > LIMIT
+    assert np.array_equal(~by_target, outside)
+    assert len(ds.meta["unreachable_targets"]) == outside.sum()
+    # their rows record where the robot went: the edge of its workspace, not the target
+    f = ds.frame[~ds.frame["reachable"]]
+    np.testing.assert_allclose(np.hypot(f["alpha"], f["beta"]), LIMIT, rtol=1e-9)
+    assert len(ds.usable()) == 2 * (~outside).sum()
+
+
+def test_repeats_share_a_target_id_and_follow_the_paths():
+    ds = collect(_robot(), SobolDesign(n=32, seed=2), repeats=4, progress=False)
+    f = ds.frame
+    assert len(f) == 32 * 4
+    for _, g in f.groupby("target_id"):
+        assert sorted(g["repeat"]) == [0, 1, 2, 3]
+        assert g["target_alpha"].nunique() == 1 and g["target_beta"].nunique() == 1
+    assert ds.has_order and np.array_equal(f["trajectory"], f["repeat"])
+    assert ds.meta["doe"]["kind"] == "sobol" and ds.meta["repeats"] == 4
+
+
+def test_noise_spread_in_the_data_is_what_was_asked():
+    sigma_a, sigma_L = 0.3, 0.05
+    robot = _robot()
+    ds = collect(
+        robot,
+        GridDesign(step=10),
+        repeats=5,
+        noise=Noise(sigma_a, sigma_L),
+        progress=False,
+        tol_deg=1e-9,
+    ).usable()
+    f = ds.frame
+    t = f[["target_alpha", "target_beta"]].to_numpy()
+    # reached angles equal the targets (tol 1e-9), lengths the known inverse: the rest is noise
+    da = f[["alpha", "beta"]].to_numpy() - t
+    dL = f[["L1", "L2", "L3"]].to_numpy() - robot.inverse(t) @ BASELINE.T
+    n = len(f)  # 313 targets x 5: relative standard error of the std about 1.3 %
+    np.testing.assert_allclose(np.sqrt((da**2).sum(axis=0) / n), sigma_a, rtol=0.06)
+    np.testing.assert_allclose(np.sqrt((dL**2).sum(axis=0) / n), sigma_L, rtol=0.06)
+
+
+def test_same_seed_same_bytes_other_seed_other_noise():
+    a = collect(_robot(), GridDesign(step=30), repeats=3, seed=5, progress=False)
+    b = collect(_robot(), GridDesign(step=30), repeats=3, seed=5, progress=False)
+    c = collect(_robot(), GridDesign(step=30), repeats=3, seed=6, progress=False)
+    pd.testing.assert_frame_equal(a.frame, b.frame, check_exact=True)
+    assert not np.array_equal(a.X, c.X)
+    np.testing.assert_allclose(a.X, c.X, atol=1.0)  # noise only
+
+
+def test_friction_makes_repeats_differ_and_each_still_reaches():
+    robot = _robot(friction_deg=1.5)
+    design = TrajectoryDesign(step=20, alpha_range=(-40, 40), beta_range=(-40, 40))
+    ds = collect(robot, design, repeats=2, noise=Noise(0, 0), progress=False, tol_deg=1e-6)
+    assert ds.meta["approach"] == "path"
+    f = ds.frame
+    assert f["reachable"].all()
+    np.testing.assert_allclose(f["alpha"], f["target_alpha"], atol=1e-6)
+    spread = f.groupby("target_id")[["L1", "L2", "L3"]].std().to_numpy()
+    # serpentine there and back: the same target approached from two sides needs other lengths
+    assert np.median(np.abs(spread)) > 0.05
+    rest = collect(robot, design, repeats=2, noise=Noise(0, 0), progress=False, approach="rest")
+    assert rest.frame.groupby("target_id")["L1"].std().max() == 0.0
+
+
+def test_interrupted_collection_resumes_to_exactly_the_same_rows(tmp_path):
+    design, kw = GridDesign(step=10), dict(repeats=3, seed=9, progress=False)
+    full = collect(_robot(), design, **kw)
+
+    def interrupt(settled):
+        if settled > 64 * 5:  # during the second chunk of targets
+            raise KeyboardInterrupt
+
+    ckpt = tmp_path / "ckpt"
+    with pytest.raises(KeyboardInterrupt):
+        collect(_robot(on_settle=interrupt), design, checkpoint=ckpt, **kw)
+    saved = sorted(p.name for p in ckpt.glob("*.npz"))
+    assert saved and not any(n.startswith("rows-") for n in saved)  # stopped while solving
+    assert not list(ckpt.glob(".*"))  # no half-written temporary files left
+    again = _robot()
+    resumed = collect(again, design, checkpoint=ckpt, **kw)
+    pd.testing.assert_frame_equal(resumed.frame, full.frame, check_exact=True)
+    first = _robot()
+    collect(first, design, **kw)
+    assert again.settled < first.settled  # the finished chunks were not solved again
+
+    # a finished checkpoint: rerunning does no work at all
+    third = _robot()
+    collect(third, design, checkpoint=ckpt, **kw)
+    assert third.settled == 0
+
+
+def test_checkpoint_of_another_collection_is_refused(tmp_path):
+    ckpt = tmp_path / "ckpt"
+    collect(_robot(), GridDesign(step=45), repeats=2, checkpoint=ckpt, progress=False)
+    with pytest.raises(DatasetError, match="different collection"):
+        collect(_robot(), GridDesign(step=45), repeats=3, checkpoint=ckpt, progress=False)
+
+
+def test_parallel_equals_serial():
+    robot = _robot(friction_deg=0.5)
+    design = TrajectoryDesign(step=15, order="random", seed=3)  # 169 targets: 3 chunks
+    kw = dict(repeats=2, seed=1, progress=False)
+    serial = collect(robot, design, workers=1, **kw)
+    par = collect(robot, design, workers=2, **kw)
+    pd.testing.assert_frame_equal(par.frame, serial.frame, check_exact=True)
+
+
+def test_forward_collection_measures_where_the_commands_go():
+    robot = _robot()
+    design = ForwardDesign(n=70, max_mm=40, seed=1)
+    ds = collect_forward(robot, design, repeats=2, noise=Noise(0, 0.0), progress=False)
+    assert len(ds) == 140 and ds.has_order
+    np.testing.assert_allclose(ds.X, robot.forward_angles(ds.Y))
+    np.testing.assert_array_equal(ds.Y[:70], design.commands())
+    np.testing.assert_array_equal(ds.Y[70:], design.commands()[::-1])
+
+
+def test_bad_arguments():
+    with pytest.raises(ContinuumLabError, match="repeats"):
+        collect(_robot(), repeats=0, progress=False)
+    with pytest.raises(ContinuumLabError, match="workers"):
+        collect(_robot(), workers=0, progress=False)
+    with pytest.raises(ContinuumLabError, match="approach"):
+        collect(_robot(), approach="sideways", progress=False)
+
+
+# --- the real MuJoCo robot, tiny: one segment, a coarse grid -------------------------------
+
+
+@pytest.fixture(scope="module")
+def ideal_sim():
+    from continuumlab.robot.design import RobotDesign
+    from continuumlab.robot.simulator import Simulator
+
+    return Simulator(RobotDesign.preset("ideal", segments=1))
+
+
+def test_real_robot_collected_lengths_reach_their_targets(ideal_sim):
+    design = GridDesign(step=30, alpha_range=(-60, 60), beta_range=(-60, 60))
+    ds = collect(ideal_sim, design, repeats=2, noise=Noise(0, 0), progress=False)
+    assert ds.frame["reachable"].all() and len(ds) == 50
+    assert ds.meta["design"] == ideal_sim.design.to_dict()
+    np.testing.assert_allclose(ds.Y.sum(axis=1), 0, atol=1e-9)
+    # independent check: settle each recorded command again, one at a time, from rest
+    first = ds.frame[ds.frame["repeat"] == 0]
+    for _, row in first.iloc[::4].iterrows():
+        pose = ideal_sim.settle([row.L1, row.L2, row.L3])
+        assert np.hypot(pose.alpha - row.target_alpha, pose.beta - row.target_beta) <= 0.05
+
+
+def test_real_robot_saturation_makes_far_targets_unreachable():
+    from continuumlab.robot.design import RobotDesign
+    from continuumlab.robot.simulator import Simulator
+
+    sim = Simulator(RobotDesign.preset("tensegrity-spine", segments=1, gravity=False))
+    # the robot's own limit, measured without the collector: full stroke on tendon 1
+    stroke = sim.design.max_stroke_mm
+    widest = abs(sim.settle(BASELINE @ [-1.499 * stroke, 0.0]).alpha)
+    far, near = -(widest + 15.0), -0.5 * widest
+    design = GridDesign(step=near - far, alpha_range=(far, near), beta_range=(0, 0))
+    ds = collect(sim, design, repeats=1, noise=Noise(0, 0), progress=False)
+    reach = ds.frame.set_index("target_alpha")["reachable"]
+    assert not reach[far] and reach[near]
+    assert ds.meta["unreachable_targets"] == [[far, 0.0]]
+    # where it went instead: no farther than the robot can bend
+    row = ds.frame[ds.frame["target_alpha"] == far].iloc[0]
+    assert abs(row.alpha) <= widest + 0.05
+
+
+def test_real_robot_parallel_equals_serial(ideal_sim):
+    design = SobolDesign(n=70, alpha_range=(-50, 50), beta_range=(-50, 50), seed=1)  # 2 chunks
+    kw = dict(repeats=1, seed=2, progress=False)
+    serial = collect(ideal_sim, design, workers=1, **kw)
+    par = collect(ideal_sim, design, workers=2, **kw)
+    pd.testing.assert_frame_equal(par.frame, serial.frame, check_exact=True)
+
+
+def test_neighbour_seeding_saves_settles_and_changes_no_answer():
+    from continuumlab.data.collect import _neighbour_seeds, _seeding_split
+
+    robot = _robot()
+    design = GridDesign(step=10)
+    t = design.targets()
+    first, rest = _seeding_split(t)
+    assert len(first) == len(t) // 4 and len(np.intersect1d(first, rest)) == 0
+    sol1 = solve_targets(robot, t[first], tol_deg=1e-10, max_iter=20).as_arrays()
+    c0, J0 = _neighbour_seeds(t[first], sol1, t[rest])
+    # the correction this robot needs is affine in the target: interpolated seeds are exact
+    inner = np.hypot(*t[rest].T) < 60
+    np.testing.assert_allclose(c0[inner], robot.inverse(t[rest][inner]), atol=1e-6)
+    assert J0.shape == (len(rest), 2, 2)
+
+    # few unreachable targets (their solves are tried twice): corners beyond 110 deg only
+    robot = AffineRobot(gain=GAIN, offset_deg=OFFSET, limit_deg=110.0)
+    plain = solve_targets(robot, t)
+    ds = collect(robot, design, repeats=1, noise=Noise(0, 0), progress=False)
+    assert ds.meta["solver"]["settles_per_target"] < 0.8 * plain.settles.mean()
+    f = ds.frame.sort_values("target_id")
+    np.testing.assert_array_equal(f["reachable"], plain.reachable)
+    ok = plain.reachable
+    np.testing.assert_allclose(f[["alpha", "beta"]].to_numpy()[ok], t[ok], atol=0.05)
