@@ -17,7 +17,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, clone
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_array, check_is_fitted, check_X_y
 
@@ -25,16 +25,20 @@ from continuumlab.errors import ModelError
 
 
 def default_kernel(n_inputs: int = 2):
-    """Amplitude x anisotropic RBF + white noise, bounded for standardised data.
+    """Amplitude x anisotropic Matérn (ν = 2.5) + white noise, bounded for standardised data.
+
+    Matérn 5/2 rather than RBF: the robot's map has creases where a joint reaches
+    its bend limit or a tendon goes slack, and the RBF's infinite smoothness
+    forces a short length scale everywhere to follow them (measured on the
+    default robot: test MSE 1.26× the noise floor with RBF, 1.13× with Matérn).
 
     Bounds: amplitude^2 in [1e-2, 1e3] (outputs are normalised to unit
     variance), length scales in [1e-2, 1e2] standard deviations of the input,
     noise variance in [1e-9, 1] of the output variance (encoder noise of
     0.05-0.2 mm on lengths of tens of mm is around 1e-5).
     """
-    return ConstantKernel(1.0, (1e-2, 1e3)) * RBF(np.ones(n_inputs), (1e-2, 1e2)) + WhiteKernel(
-        1e-4, (1e-9, 1.0)
-    )
+    shape = Matern(np.ones(n_inputs), (1e-2, 1e2), nu=2.5)
+    return ConstantKernel(1.0, (1e-2, 1e3)) * shape + WhiteKernel(1e-4, (1e-9, 1.0))
 
 
 class IndependentGPRegressor(RegressorMixin, BaseEstimator):

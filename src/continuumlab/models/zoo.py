@@ -68,6 +68,7 @@ TRUSTED_SKOPS_TYPES: tuple[str, ...] = (
     "sklearn.gaussian_process.kernels.ConstantKernel",
     "sklearn.gaussian_process.kernels.Product",
     "sklearn.gaussian_process.kernels.RBF",
+    "sklearn.gaussian_process.kernels.Matern",
     "sklearn.gaussian_process.kernels.Sum",
     "sklearn.gaussian_process.kernels.WhiteKernel",
     "sklearn.tree._tree.Tree",
@@ -153,7 +154,7 @@ _REGISTRY: dict[str, _Entry] = {
     "Lasso": _Entry(_lasso, "Lasso (L1) linear regression on standardised angles"),
     "Ridge": _Entry(_ridge, "Ridge (L2) linear regression on standardised angles"),
     "SVR": _Entry(_svr, "Support vector regression, RBF kernel, one per tendon"),
-    "GPR": _Entry(_gaussian_process, "Gaussian process per tendon, RBF + white noise"),
+    "GPR": _Entry(_gaussian_process, "Gaussian process per tendon, Matérn 5/2 + white noise"),
     "BNN": _Entry(_bayesian_nn, "Bayesian neural network (Pyro SVI), mean and std"),
     "RNN": _Entry(_recurrent, "GRU over the last 4 commanded targets of a trajectory"),
 }

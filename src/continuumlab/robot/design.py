@@ -123,7 +123,7 @@ class RobotDesign:
     bending_stiffness_Nm2: float = 0.3
     bend_limit_deg: float | None = 24.0
     cable_stiffness_N_per_m: float = 10000.0
-    pretension_N: float = 10.0
+    pretension_N: float = 40.0
     max_tension_N: float = 100.0
     max_stroke_mm: float = 120.0
     tendon_friction_N: float = 0.0
