@@ -442,5 +442,64 @@ def benchmark_command(
     typer.echo(f"best: {board.best}; wrote {len(written)} files in {out}")
 
 
+# === main job (make run) ===
+
+
+@app.command("run")
+def run_command(
+    out: Path = typer.Option(Path("results"), "--out", "-o", help="Output folder."),
+    preset: str = typer.Option("tensegrity-spine", help="Robot preset."),
+    segments: int = typer.Option(4, "--segments", "-n", help="N of the robot to learn (1 to 8)."),
+    repeats: int = typer.Option(5, help="Measurements per target in the dataset."),
+    seed: int = typer.Option(0, help="Seed of the data, the split and the models."),
+    workers: int = typer.Option(2, help="Processes for the model fits."),
+) -> None:
+    """The whole workflow on one robot: validate the baseline, collect, compare models.
+
+    1. OUT/sweep/: the paper's validation sweep of the baseline for N = 1..4.
+    2. OUT/data.parquet and OUT/data/: the grid dataset (step 10°, REPEATS each).
+    3. OUT/benchmark/: the eight models on held-out targets, with figures.
+    """
+    from rich.console import Console
+
+    from continuumlab.data.collect import collect, remove_checkpoint
+    from continuumlab.data.designs import GridDesign
+    from continuumlab.evaluate.benchmark import benchmark as run_benchmark
+    from continuumlab.experiments.sweep import sweep as run_sweep
+    from continuumlab.models.zoo import default_zoo
+    from continuumlab.report.figures.data import data_figures
+    from continuumlab.report.figures.models import write_benchmark_figures
+    from continuumlab.report.figures.sweep import write_sweep_figures
+    from continuumlab.robot.design import RobotDesign
+    from continuumlab.robot.simulator import Simulator
+
+    console = Console()
+    design = RobotDesign.preset(preset, segments=segments)
+
+    console.rule("1/3  Validation sweep of the baseline transfer function, N = 1..4")
+    result = run_sweep(design, segments=(1, 2, 3, 4))
+    result.save_csv(out / "sweep" / "sweep.csv")
+    write_sweep_figures(result, out / "sweep")
+    _print_sweep_summary(result)
+
+    console.rule(f"2/3  Data collection: N = {segments}, grid step 10°, {repeats} repeats")
+    data_path = out / "data.parquet"
+    checkpoint = data_path.with_name(data_path.name + ".partial")
+    ds = collect(
+        Simulator(design), GridDesign(step=10), repeats=repeats, seed=seed, checkpoint=checkpoint
+    )
+    ds.save(data_path)
+    remove_checkpoint(checkpoint)
+    data_figures(ds, out / "data")
+    _print_dataset_summary(f"Collected {data_path}", ds.summary(), ds)
+
+    console.rule("3/3  Eight learning models on held-out targets")
+    board = run_benchmark(ds, default_zoo(seed=seed), seed=seed, workers=workers)
+    board.save(out / "benchmark")
+    write_benchmark_figures(board, out / "benchmark" / "figures")
+    _print_leaderboard(board)
+    typer.echo(f"best model: {board.best}; everything is in {out}/")
+
+
 if __name__ == "__main__":
     main()

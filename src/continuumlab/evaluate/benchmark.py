@@ -264,6 +264,7 @@ class Leaderboard:
         hist_path = out / "histories.json"
         histories = json.loads(hist_path.read_text()) if hist_path.exists() else {}
         info_keys = ("n_rows", "n_usable", "n_left_out", "n_targets", "n_train", "n_test")
+        info_keys += ("n_test_targets",)
         info_keys += ("folds", "test_size", "seed", "tuned", "n_trials", "workers")
         info_keys += ("fit_phase_seconds", "tuning")
         return cls(
@@ -346,14 +347,14 @@ class Leaderboard:
         floor_txt = (
             "no repeats, no noise floor" if floor is None else f"noise floor {floor:.4g} mm²"
         )
-        n_test, n_targets = info.get("n_test", "?"), info.get("n_targets", "?")
+        n_test, n_targets = info.get("n_test", "?"), info.get("n_test_targets", "?")
         share, folds, seed = (
             info.get("test_size", "?"),
             info.get("folds", "?"),
             info.get("seed", "?"),
         )
         return (
-            f"{n_test} held-out test rows of {n_targets} targets (test share {share}), "
+            f"{n_test} held-out test rows of {n_targets} unseen targets (test share {share}), "
             f"{folds}-fold CV by target on the rest; {floor_txt}; ranked by CV MSE; seed {seed}."
         )
 
@@ -584,6 +585,7 @@ def benchmark(
             "n_targets": len(np.unique(groups)),
             "n_train": len(split.train),
             "n_test": len(split.test),
+            "n_test_targets": len(np.unique(groups[split.test])),
             "folds": split.n_folds,
             "test_size": test_size,
             "seed": seed,

@@ -15,6 +15,7 @@ import math
 import os
 from pathlib import Path
 
+import matplotlib as mpl
 import numpy as np
 from matplotlib.patches import Patch
 
@@ -153,6 +154,8 @@ def accuracy_time_figure(board: Leaderboard, path: str | os.PathLike[str]) -> Pa
             )
         ax.set_xscale("log")
         ax.set_yscale("log")
+        # a span of less than a decade gets minor tick labels that overlap
+        ax.xaxis.set_minor_formatter(mpl.ticker.NullFormatter())
         ax.margins(x=0.12, y=0.12)  # room for the names at the edges
         ax.set_xlabel(label)
         ax.set_title(title, loc="left")
