@@ -33,6 +33,8 @@ lint: $(STAMP)
 bench: $(STAMP)
 	mkdir -p $(OUT)/benchmarks
 	$(BIN)/python benchmarks/simulator.py --json $(OUT)/benchmarks/simulator.json
+	$(BIN)/python benchmarks/collect.py --json $(OUT)/benchmarks/collect.json
+	$(BIN)/python benchmarks/models.py --json $(OUT)/benchmarks/models.json
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

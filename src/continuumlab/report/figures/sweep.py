@@ -113,6 +113,7 @@ def deviation_figure(result: SweepResult, path: str | os.PathLike[str]) -> Path:
     for ax, (axis, symbol, other) in zip(
         axes, [("yaw", "α", "β"), ("pitch", "β", "α")], strict=True
     ):
+        curves = []
         for n in sorted(frame["segments"].unique()):
             rows = frame[(frame["segments"] == n) & (frame["axis"] == axis)]
             color = SEGMENT_COLORS[(int(n) - 1) % len(SEGMENT_COLORS)]
@@ -124,14 +125,32 @@ def deviation_figure(result: SweepResult, path: str | os.PathLike[str]) -> Path:
                 color=color,
                 label=f"N = {n}",
             )
+            curves.append((int(n), color, rows))
         ax.axhline(0, color="k", lw=0.8)
         ax.set_xlabel(f"desired {symbol} [deg]")
         ax.set_title(f"({'ab'[axis == 'pitch']}) {symbol} deviations (with {other} = 0)")
         ax.set_xticks(np.arange(-90, 91, 30))
+        _zoom_inset(ax, curves)
     axes[0].set_ylabel("actual − desired [deg]")
     axes[0].legend(title=f"{result.controller_name} transfer function", loc="upper right")
     fig.suptitle("Deviations of the reached angle from the target, per number of segments N")
     return save(fig, path)
+
+
+def _zoom_inset(ax, curves) -> None:
+    """Zoom on the robots that come close (|deviation| < 25°), which the
+    saturated short robots would otherwise squash flat. The curves fall from
+    upper left to lower right, so the lower-left corner is free."""
+    close = [(n, c, r) for n, c, r in curves if np.abs(r["deviation_deg"]).max() < 25]
+    if not close or len(close) == len(curves):
+        return
+    inset = ax.inset_axes([0.07, 0.07, 0.4, 0.36])
+    for _, color, rows in close:
+        inset.plot(rows["target_deg"], rows["deviation_deg"], "o-", ms=2.5, lw=1, color=color)
+    inset.axhline(0, color="k", lw=0.6)
+    inset.set_xticks(np.arange(-90, 91, 45))
+    inset.tick_params(labelsize=7)
+    inset.set_title("zoom: N = " + ", ".join(str(n) for n, _, _ in close), fontsize=8)
 
 
 def write_sweep_figures(result: SweepResult, out_dir: str | os.PathLike[str]) -> list[Path]:
