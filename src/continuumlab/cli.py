@@ -13,6 +13,7 @@ from pathlib import Path
 import typer
 
 from continuumlab.errors import ContinuumLabError
+from continuumlab.io import check_output_file, check_output_folder
 
 app = typer.Typer(
     name="continuumlab",
@@ -68,6 +69,7 @@ def export_mjcf(
     from continuumlab.robot.mjcf import build_mjcf
 
     design = RobotDesign.preset(preset, segments=segments)
+    check_output_file(output, create=False)
     with atomic_path(output) as tmp:
         tmp.write_text(build_mjcf(design))
     typer.echo(f"wrote {output} ({design.n_vertebrae} vertebrae, sliders tendon1..tendon3 in m)")
@@ -133,6 +135,7 @@ def sweep(
     from continuumlab.report.figures.sweep import write_sweep_figures
     from continuumlab.robot.design import RobotDesign
 
+    check_output_folder(out, create=False)
     design = RobotDesign.preset(preset)
     result = run_sweep(
         design,
@@ -237,6 +240,9 @@ def collect_command(
     out = Path(out)
     if out.suffix.lower() not in (".parquet", ".pq"):
         raise fail(f"--out {out}: the dataset is written as Parquet; use a .parquet name")
+    check_output_file(out, create=False)
+    if figures:
+        check_output_folder(figures, create=False)
     doe = makers[design]()
     sim = Simulator(RobotDesign.preset(preset, segments=segments))
     checkpoint = out.with_name(out.name + ".partial")
@@ -282,8 +288,12 @@ def inspect_command(
     from continuumlab.data.dataset import Dataset
 
     file = Path(file)
+    if file.is_dir():
+        raise fail(f"{file} is a folder; give a .parquet or .csv file")
     if not file.is_file():
         raise fail(f"{file}: no such file")
+    if figures:
+        check_output_folder(figures, create=False)
     if file.suffix.lower() == ".csv":
         ins = [c.strip() for c in inputs.split(",") if c.strip()]
         outs = [c.strip() for c in outputs.split(",") if c.strip()]
@@ -303,17 +313,17 @@ def inspect_command(
 # === models / benchmark (issue 4) ===
 
 
-def _column_list(option: str, text: str) -> list[str]:
+def _column_list(option: str, text: str, example: str = "alpha,beta") -> list[str]:
     """``"alpha, beta"`` -> ``["alpha", "beta"]``; empty or repeated names are an error."""
     names = [part.strip() for part in text.split(",")]
     if not names or any(not n for n in names):
-        raise fail(f"{option} takes comma-separated column names, e.g. 'alpha,beta'; got {text!r}")
+        raise fail(f"{option} takes comma-separated names, e.g. {example!r}; got {text!r}")
     if len(set(names)) != len(names):
         raise fail(f"{option} names a column twice: {text!r}")
     return names
 
 
-def _load_benchmark_data(path: Path, inputs: list[str], outputs: list[str]):
+def _load_benchmark_data(path: Path, inputs: list[str], outputs: list[str], drop_invalid: bool):
     """A Dataset from collect's Parquet or a user's CSV, with the named columns."""
     from continuumlab.data.dataset import Dataset
 
@@ -321,7 +331,7 @@ def _load_benchmark_data(path: Path, inputs: list[str], outputs: list[str]):
         raise fail(f"--data {path}: no such file")
     suffix = path.suffix.lower()
     if suffix == ".csv":
-        return Dataset.from_csv(path, inputs=inputs, outputs=outputs)
+        return Dataset.from_csv(path, inputs=inputs, outputs=outputs, drop_invalid=drop_invalid)
     if suffix not in (".parquet", ".pq"):
         raise fail(f"--data {path}: expected a .parquet file from 'continuumlab collect' or a .csv")
     ds = Dataset.load(path)
@@ -392,6 +402,9 @@ def benchmark_command(
     trials: int = typer.Option(20, help="Optuna trials per model with --tune."),
     workers: int = typer.Option(1, help="Processes for the fits (each fit on one thread)."),
     figures: bool = typer.Option(True, help="Write the figures into OUT/figures."),
+    drop_invalid: bool = typer.Option(
+        False, "--drop-invalid", help="CSV only: drop bad rows (and say how many), don't fail."
+    ),
 ) -> None:
     """Compare the learning models on held-out targets, against the noise floor.
 
@@ -404,8 +417,11 @@ def benchmark_command(
 
     in_cols = _column_list("--inputs", inputs)
     out_cols = _column_list("--outputs", outputs)
-    names = _column_list("--models", models) if models.strip() else list(MODEL_NAMES)
-    unknown = [n for n in names if n not in MODEL_NAMES]
+    names = _column_list("--models", models, "GB,GPR") if models.strip() else list(MODEL_NAMES)
+    # model names are case-insensitive, as in the zoo
+    canonical = {n.lower(): n for n in MODEL_NAMES}
+    unknown = [n for n in names if n.lower() not in canonical]
+    names = [canonical.get(n.lower(), n) for n in names]
     if unknown:
         raise fail(
             f"--models: unknown model(s) {', '.join(unknown)}; known: {', '.join(MODEL_NAMES)}"
@@ -416,8 +432,9 @@ def benchmark_command(
     for option, value, low in limits:
         if value < low:
             raise fail(f"{option} must be at least {low}; got {value}")
+    check_output_folder(out, create=False)
     try:
-        ds = _load_benchmark_data(data, in_cols, out_cols)
+        ds = _load_benchmark_data(data, in_cols, out_cols, drop_invalid)
         zoo = default_zoo(seed=seed, names=names)
         board = run_benchmark(
             ds,
@@ -474,6 +491,7 @@ def run_command(
     from continuumlab.robot.simulator import Simulator
 
     console = Console()
+    check_output_folder(out, create=False)
     design = RobotDesign.preset(preset, segments=segments)
 
     console.rule("1/3  Validation sweep of the baseline transfer function, N = 1..4")

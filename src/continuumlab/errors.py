@@ -30,3 +30,8 @@ class DatasetError(ContinuumLabError, ValueError):
 
 class ModelError(ContinuumLabError, ValueError):
     """Unknown model name, unfitted model, or a model file that fails to load."""
+
+
+class OutputError(ContinuumLabError, OSError):
+    """An output path cannot be written (a folder where a file should go, a file in
+    the way of a folder, no permission)."""

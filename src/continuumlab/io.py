@@ -12,6 +12,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from continuumlab.errors import OutputError
+
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
@@ -38,15 +40,58 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     >>> (d / "a.txt").read_text()
     'done'
     """
-    final = Path(path)
-    final.parent.mkdir(parents=True, exist_ok=True)
+    final = check_output_file(path)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=final.suffix, dir=final.parent)
     os.close(fd)
     tmp = Path(tmp_name)
     try:
         yield tmp
-        os.replace(tmp, final)
+        try:
+            os.replace(tmp, final)
+        except OSError as exc:
+            raise OutputError(f"cannot write {final}: {exc.strerror or exc}") from None
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
         raise
+
+
+def check_output_file(path: str | os.PathLike[str], *, create: bool = True) -> Path:
+    """Make sure ``path`` can become a file: refuse a folder in its place.
+
+    Called by :func:`atomic_path` (which also creates the parent folder), and by
+    commands with ``create=False`` before long work, so that a bad ``--out`` is
+    one clear error at once, not after minutes of work, and leaves nothing behind.
+
+    Raises
+    ------
+    OutputError
+        ``path`` is a folder, or its folder cannot be created (a file is in the way).
+    """
+    final = Path(path)
+    if final.is_dir():
+        raise OutputError(f"cannot write {final}: it is a folder; give a file name")
+    check_output_folder(final.parent, create=create)
+    return final
+
+
+def check_output_folder(path: str | os.PathLike[str], *, create: bool = True) -> Path:
+    """Make sure ``path`` is or can become a folder; create it unless ``create=False``.
+
+    Raises
+    ------
+    OutputError
+        A file stands at ``path`` or at one of its parents.
+    """
+    folder = Path(path)
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if existing.exists() and not existing.is_dir():
+        raise OutputError(f"cannot create the folder {folder}: {existing} is a file")
+    if create:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create the folder {folder}: {exc.strerror or exc}") from None
+    return folder

@@ -170,7 +170,7 @@ def test_malformed_csv_gives_one_clear_error(tmp_path, content, expected):
 def test_drop_invalid_drops_and_counts(tmp_path, caplog):
     path = tmp_path / "some_bad.csv"
     path.write_text(GOOD_HEADER + _good_rows(6) + "1,x,3,4,5\n" + "1,2,3,nan,5\n" + _good_rows(6))
-    with caplog.at_level(logging.WARNING):
+    with caplog.at_level(logging.INFO):
         ds = Dataset.from_csv(path, drop_invalid=True)
     assert len(ds) == 12 and ds.meta["dropped_invalid"] == 2
     assert ds.meta["dropped_invalid_lines"] == [8, 9]

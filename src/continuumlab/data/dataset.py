@@ -414,7 +414,8 @@ class Dataset:
             if not drop_invalid:
                 raise DatasetError(_describe_bad(p, bad, bad_lines))
             dropped = len(bad_lines)
-            log.warning("%s: dropped %d invalid row(s) (lines %s)", p, dropped, _few(bad_lines))
+            # asked for explicitly, and recorded in meta["dropped_invalid"]: info, not a warning
+            log.info("%s: dropped %d invalid row(s) (lines %s)", p, dropped, _few(bad_lines))
 
         frame = pd.DataFrame(values)
         for c in optional:

@@ -48,6 +48,7 @@ from typing import overload
 
 import mujoco
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from continuumlab.errors import CommandError, SimulationError
@@ -100,7 +101,10 @@ class Pose:
         Integration steps taken.
     buckled : bool
         The robot folded away from the commanded bend (tip more than 45° from the
-        constant-curvature prediction without resting on a bend limit).
+        constant-curvature prediction without resting on a bend limit), or the
+        static solve found an unstable equilibrium (its stiffness has a negative
+        direction, e.g. saturated cables compressing a soft chain): the real robot
+        would buckle away from the returned pose.
     at_bend_limit : bool
         At least one joint rests on its bend limit.
     qpos : ndarray of shape (2 n_vertebrae,)
@@ -454,15 +458,44 @@ class Simulator:
                 d.qpos[:] = q
                 d.qvel[:] = 0
                 self._check_health(d, index, it)
-                return self._pose(m, d, L_mm, True, it)
+                free = ~((q >= lim - 1e-12) | (q <= -lim + 1e-12))
+                return self._pose(m, d, L_mm, True, it, unstable=self._unstable(K, free))
         return None
 
     @staticmethod
     def _solve_free(K: FloatArray, f: FloatArray, free: NDArray[np.bool_]) -> FloatArray:
+        """Newton step of the free joints, with the stiffness made positive definite.
+
+        Cables pulling hard (saturated at ``max_tension_N``, so without axial
+        stiffness) load the chain in compression; their chord-shortening term can
+        exceed the joint springs and make K indefinite. A plain Newton step then
+        climbs the energy, away from the bend limits the cables press the joints
+        onto, and never converges. Shifting K's spectrum (Levenberg) keeps every
+        step a descent step; the equilibrium it finds is checked for stability
+        afterwards (:meth:`_unstable`).
+        """
         dq = np.zeros(len(f))
         if free.any():
-            dq[free] = np.linalg.solve(K[np.ix_(free, free)], f[free])
+            Kf = K[np.ix_(free, free)]
+            try:
+                c = np.linalg.cholesky(Kf)
+            except np.linalg.LinAlgError:
+                lam = np.linalg.eigvalsh(Kf)
+                shift = -lam[0] + 0.1 * max(abs(lam[-1]), 1e-9)
+                c = np.linalg.cholesky(Kf + shift * np.eye(len(Kf)))
+            dq[free] = scipy.linalg.cho_solve((c, True), f[free])
         return dq
+
+    @staticmethod
+    def _unstable(K: FloatArray, free: NDArray[np.bool_]) -> bool:
+        """Whether the stiffness of the free joints has a negative direction.
+
+        An equilibrium there is a saddle (e.g. cables saturated at ``max_tension_N``
+        compressing a soft chain): the robot would buckle away from it sideways.
+        """
+        if not free.any():
+            return False
+        return bool(np.linalg.eigvalsh(K[np.ix_(free, free)])[0] < 0)
 
     def _settle_dynamic(self, L_mm: FloatArray, q0: FloatArray, index: int) -> Pose:
         """Heavily damped time stepping until the joint velocities vanish."""
@@ -499,7 +532,14 @@ class Simulator:
             )
 
     def _pose(
-        self, m: mujoco.MjModel, d: mujoco.MjData, L_mm: FloatArray, converged: bool, steps: int
+        self,
+        m: mujoco.MjModel,
+        d: mujoco.MjData,
+        L_mm: FloatArray,
+        converged: bool,
+        steps: int,
+        *,
+        unstable: bool = False,
     ) -> Pose:
         mujoco.mj_forward(m, d)
         rb = d.xmat[self._base_id].reshape(3, 3)
@@ -523,7 +563,7 @@ class Simulator:
             tensions_N=-d.actuator_force.copy(),
             converged=converged,
             steps=steps,
-            buckled=bool(off > _BUCKLE_DEG and not at_limit),
+            buckled=bool(unstable or (off > _BUCKLE_DEG and not at_limit)),
             at_bend_limit=at_limit,
             qpos=q,
         )

@@ -1,0 +1,82 @@
+"""The static solve on stiff robots pressed onto their bend limits, and on random designs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from continuumlab.controllers import DecoupledTransferFunction
+from continuumlab.robot.design import RobotDesign
+from continuumlab.robot.simulator import Simulator
+
+
+def _chord_buckling(design: RobotDesign, total_tension_N: float) -> bool:
+    """S-shaped (zig-zag) modes leave the tendon lengths unchanged to first order, so
+    only the joint springs hold them; the chord law 2h·cos(θ/2) gives every joint a
+    destabilising stiffness of tension·h/2 (h: half the disk spacing)."""
+    h = design.vertebra_spacing_mm * 1e-3 / 2
+    return total_tension_N * h / 2 > design.joint_stiffness_Nm_per_rad
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_stiff_ideal_robot_saturates_at_its_bend_limit(axis, angles_close):
+    # 200 kN/m cables pulling hard against a 20° limit: commands up to 4.5x the limit
+    design = RobotDesign.preset("ideal", segments=1, bend_limit_deg=20.0)
+    sim = Simulator(design)
+    targets = np.zeros((6, 2))
+    targets[:, axis] = [22.0, 40.0, 90.0, -22.0, -40.0, -90.0]
+    poses = sim.settle_many(DecoupledTransferFunction()(targets))
+    assert poses.converged.all() and poses.at_bend_limit.all()
+    assert (poses.steps < 150).all()  # the static solve, not the damped fallback
+    bend = poses.angles[:, axis]
+    angles_close(bend, np.sign(targets[:, axis]) * 20.0, 0.05, "bend at the limit")
+    if axis == 0:  # yaw: symmetric tendons 2 and 3, no pitch
+        angles_close(poses.beta, np.zeros(6), 0.05, "pitch under yaw commands")
+    assert all(w.number == 0 for w in sim._data("run").warning)
+    # the equilibrium is flagged exactly when the chord law says it is unstable
+    expected = [_chord_buckling(design, t) for t in poses.tensions_N.sum(axis=1)]
+    assert poses.buckled.tolist() == expected
+    assert not expected[0] and expected[2]  # just past the limit: stable; far past: unstable
+
+
+def _random_designs(n: int, seed: int):
+    """(design, commands) pairs drawn within the documented ranges of the key parameters."""
+    # designs drawn within the documented ranges; the pretension stays below the one
+    # that buckles the straight rest state (3·T0·h/2 > joint stiffness), which is a
+    # genuinely unstable robot, and below max_tension_N (above it every cable is
+    # saturated at rest and has no stiffness)
+    rng = np.random.default_rng(seed)
+    ctrl = DecoupledTransferFunction()
+    for _ in range(n):
+        preset = str(rng.choice(["tensegrity-spine", "ideal"]))
+        base = RobotDesign.preset(preset)
+        h = base.vertebra_spacing_mm * 1e-3 / 2
+        t_buckle = base.joint_stiffness_Nm_per_rad / (3 * h / 2)
+        limit = None if rng.random() < 0.2 else float(rng.uniform(5.0, 120.0))
+        design = base.replace(
+            segments=int(rng.integers(1, 4)),
+            cable_stiffness_N_per_m=float(10 ** rng.uniform(1, 6)),
+            pretension_N=float(rng.uniform(0.0, 0.8 * min(t_buckle, base.max_tension_N))),
+            vertebra_mass_g=float(10 ** rng.uniform(-1, 2.5)),
+            bend_limit_deg=limit,
+        )
+        yield design, np.clip(ctrl(rng.uniform(-90, 90, (3, 2))), -100.0, 100.0)
+
+
+def test_random_designs_settle_without_blowing_up():
+    for design, L in _random_designs(30, seed=7):
+        poses = Simulator(design).settle_many(L)  # a SimulationError fails the test
+        assert np.isfinite(poses.angles).all() and np.isfinite(poses.qpos).all(), design
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known: near-inextensible cables saturating at max_tension_N make the static "
+    "solve fall back to damped stepping, whose soft limits penetrate by degrees",
+)
+def test_random_designs_converge_onto_exact_limits():
+    for design, L in _random_designs(30, seed=7):
+        poses = Simulator(design).settle_many(L)
+        assert poses.converged.all(), design
+        if design.bend_limit_deg is not None:  # the static solve treats limits as exact
+            assert np.abs(poses.qpos).max() <= np.radians(design.joint_limit_deg) + 1e-6, design
