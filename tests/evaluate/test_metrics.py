@@ -82,3 +82,32 @@ def test_noise_floor_adds_input_noise_through_the_slope():
 def test_noise_floor_needs_repeats():
     X = np.arange(10.0)[:, None]
     assert noise_floor(X, X, np.arange(10)) is None
+
+
+@pytest.mark.parametrize("kinked", [False, True])
+def test_noise_floor_with_noisy_inputs_matches_the_oracle_error(kinked):
+    # Noisy angles *and* lengths on a map with (or without) a crease, like a bend
+    # limit. The floor must match the error of the exact map evaluated at the
+    # measured inputs: the best a model can do (independently computed here).
+    # At a crease the local slopes average the two sides, so the estimate may err
+    # low (a stricter target for the models), but it must never flatter them: a
+    # global polynomial slope put it 10 % above the oracle on this map.
+    rng = np.random.default_rng(11)
+    grid = np.stack(np.meshgrid(np.arange(-90, 91, 10.0), np.arange(-90, 91, 10.0)), -1)
+    targets = grid.reshape(-1, 2)
+    reps = 5
+
+    def f(x):
+        crease = 2.0 * np.abs(x[:, 0] - 5) if kinked else 0.004 * x[:, 0] ** 2
+        return np.column_stack([x[:, 0] / 1.5 + crease, x[:, 1] / 1.732 - x[:, 0] / 3])
+
+    x_true = np.repeat(targets, reps, axis=0)
+    groups = np.repeat(np.arange(len(targets)), reps)
+    x_meas = x_true + rng.normal(0, 0.3, x_true.shape)
+    y_meas = f(x_true) + rng.normal(0, 0.05, (len(x_true), 2))
+    oracle = np.mean((y_meas - f(x_meas)) ** 2)
+    floor = noise_floor(x_meas, y_meas, groups).mse
+    if kinked:
+        assert 0.85 * oracle < floor < 1.05 * oracle
+    else:
+        assert floor == pytest.approx(oracle, rel=0.05)

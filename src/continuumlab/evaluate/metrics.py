@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from sklearn.preprocessing import PolynomialFeatures
+from scipy.spatial import cKDTree
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ def noise_floor(X: ArrayLike, Y: ArrayLike, groups: ArrayLike) -> NoiseFloor | N
     model can do is predict ``f(x)``, whose error ``e_y − ∇f·e_x`` has variance
     ``σ_y² + ∇fᵀ Σ_x ∇f``. Both noise terms are pooled within-target variances
     (unbiased, rows − targets degrees of freedom); the slope ``∇f`` comes from
-    a quadratic fit of the target means, evaluated at each target.
+    a plane through each target's nearest target means.
 
     Parameters
     ----------
@@ -101,8 +101,8 @@ def noise_floor(X: ArrayLike, Y: ArrayLike, groups: ArrayLike) -> NoiseFloor | N
     cov_x = dx.T @ dx / dof
 
     input_part = np.zeros(Y.shape[1])
-    if np.any(np.diag(cov_x) > 0) and n_targets >= 6:
-        slopes = _quadratic_slopes(mx, my)  # (targets, outputs, inputs)
+    if np.any(np.diag(cov_x) > 0) and n_targets > 2 * (X.shape[1] + 1):
+        slopes = _local_slopes(mx, my)  # (targets, outputs, inputs)
         input_part = np.einsum("toi,ij,toj->o", slopes, cov_x, slopes) / n_targets
     return NoiseFloor(
         per_output_mse=var_y + input_part,
@@ -113,20 +113,26 @@ def noise_floor(X: ArrayLike, Y: ArrayLike, groups: ArrayLike) -> NoiseFloor | N
     )
 
 
-def _quadratic_slopes(mx: NDArray[np.float64], my: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Gradient of a least-squares quadratic through target means, at each target."""
-    poly = PolynomialFeatures(degree=2, include_bias=True)
-    Phi = poly.fit_transform(mx)
-    coef, *_ = np.linalg.lstsq(Phi, my, rcond=None)  # (features, outputs)
-    # d/dx_i of each monomial prod_k x_k^p_k is p_i x^(p - e_i).
-    powers = poly.powers_  # (features, inputs)
-    slopes = np.zeros((mx.shape[0], my.shape[1], mx.shape[1]))
-    for i in range(mx.shape[1]):
-        p = powers.copy()
-        factor = p[:, i].astype(float)
-        p[:, i] = np.maximum(p[:, i] - 1, 0)
-        dphi = factor * np.prod(mx[:, None, :] ** p[None, :, :], axis=2)
-        slopes[:, :, i] = dphi @ coef
+def _local_slopes(
+    mx: NDArray[np.float64], my: NDArray[np.float64], k: int | None = None
+) -> NDArray[np.float64]:
+    """Gradient of the map at each target: a least-squares plane through its k nearest
+    target means (inputs standardised for the distance).
+
+    Local, not one global polynomial: the robot's map has creases (bend limits,
+    slack tendons) where a global fit would invent slopes and inflate the floor.
+    """
+    n, d = mx.shape
+    k = min(n, k or max(3 * (d + 1), 9))
+    scale = mx.std(axis=0)
+    scale[scale == 0] = 1.0
+    _, neighbours = cKDTree(mx / scale).query(mx / scale, k=k)
+    slopes = np.zeros((n, my.shape[1], d))
+    for t in range(n):
+        idx = neighbours[t]
+        A = np.column_stack([np.ones(k), mx[idx] - mx[t]])
+        coef, *_ = np.linalg.lstsq(A, my[idx], rcond=None)  # (1 + d, outputs)
+        slopes[t] = coef[1:].T
     return slopes
 
 
