@@ -44,6 +44,7 @@ def test_json_round_trip():
         ({"mounting": "sideways"}, "mounting must be one of upright, horizontal, hanging"),
         ({"gravity": "yes"}, "gravity"),
         ({"disk_radius_mm": 10.0}, "disk_radius_mm must be at least"),
+        ({"pretension_N": 150.0}, "pretension_N must be below max_tension_N"),
         ({"colour": "red"}, "unknown design parameter 'colour'"),
     ],
 )

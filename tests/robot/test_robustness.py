@@ -63,20 +63,12 @@ def _random_designs(n: int, seed: int):
         yield design, np.clip(ctrl(rng.uniform(-90, 90, (3, 2))), -100.0, 100.0)
 
 
-def test_random_designs_settle_without_blowing_up():
+def test_random_designs_settle_onto_exact_limits():
+    # (seeds 1-5, 11, 12 pass as well)
     for design, L in _random_designs(30, seed=7):
         poses = Simulator(design).settle_many(L)  # a SimulationError fails the test
         assert np.isfinite(poses.angles).all() and np.isfinite(poses.qpos).all(), design
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="known: near-inextensible cables saturating at max_tension_N make the static "
-    "solve fall back to damped stepping, whose soft limits penetrate by degrees",
-)
-def test_random_designs_converge_onto_exact_limits():
-    for design, L in _random_designs(30, seed=7):
-        poses = Simulator(design).settle_many(L)
         assert poses.converged.all(), design
+        assert (poses.steps <= 150).all(), design  # the static solve, not the fallback
         if design.bend_limit_deg is not None:  # the static solve treats limits as exact
-            assert np.abs(poses.qpos).max() <= np.radians(design.joint_limit_deg) + 1e-6, design
+            assert np.abs(poses.qpos).max() <= np.radians(design.joint_limit_deg) + 1e-9, design

@@ -133,11 +133,12 @@ def test_blow_up_raises_simulation_error(spine1):
     sim.model.jnt_stiffness[:] *= 1e9
     with pytest.raises(SimulationError, match="blew up"):
         sim.run([[-5.0, 2.5, 2.5]], hold_s=0.2)
-    # dynamic settle (used with tendon friction), same sabotage
+    # the damped dynamic settle (the fallback when the static solve stalls), same
+    # sabotage
     sim = Simulator(spine1.design.replace(tendon_friction_N=0.5))
     sim._settle_model.jnt_stiffness[:] *= 1e9
     with pytest.raises(SimulationError, match="blew up"):
-        sim.settle([-5.0, 2.5, 2.5])
+        sim._settle_dynamic(np.array([-5.0, 2.5, 2.5]), np.zeros(sim.model.nv), 0)
 
 
 def test_friction_settle_is_deterministic_and_close_to_frictionless():
@@ -154,6 +155,34 @@ def test_friction_settle_is_deterministic_and_close_to_frictionless():
     # 2 N of friction against ~10 N·m/rad of joint springs: a band of a few 0.1°
     assert abs(up.alpha - frictionless.alpha) < 0.5
     assert abs(down.alpha - frictionless.alpha) < 0.5
+    # Coulomb band of the bend (sum) mode, all three tendons sliding: friction moment
+    # F·r·Σ|cos φ| = 2·F·r against the joint springs in series (k/n) and the cables
+    # (k_c·r²·Σcos²φ = 1.5·k_c·r²)
+    r = design.tendon_radius_mm * 1e-3
+    stiffness = design.joint_stiffness_Nm_per_rad / design.n_vertebrae
+    stiffness += 1.5 * design.cable_stiffness_N_per_m * r**2
+    half_band = np.degrees(2 * design.tendon_friction_N * r / stiffness)
+    assert frictionless.alpha - up.alpha == pytest.approx(half_band, rel=0.05)
+    assert down.alpha - frictionless.alpha == pytest.approx(half_band, rel=0.05)
+    assert abs(up.beta - frictionless.beta) < 0.01
+
+
+def test_vanishing_friction_gives_the_frictionless_equilibrium(angles_close):
+    design = RobotDesign.preset(segments=2)
+    L = _cc(design, np.random.default_rng(3).uniform(-60, 60, (6, 2)))
+    frictionless = Simulator(design).settle_many(L)
+    tiny = Simulator(design.replace(tendon_friction_N=1e-6)).settle_many(L)
+    assert tiny.converged.all()
+    angles_close(tiny.angles, frictionless.angles, 1e-3, "friction 1 µN vs none")
+
+
+def test_friction_settle_many_equals_settle_along_a_path(angles_close):
+    sim = Simulator(RobotDesign.preset(segments=2, tendon_friction_N=2.0))
+    L = _cc(sim.design, np.random.default_rng(4).uniform(-60, 60, (6, 2)))
+    first = sim.settle_many(L[:-1])
+    path = sim.settle_many(L[1:], start=first)
+    single = np.array([sim.settle(L[i + 1], start=first[i]).angles for i in range(5)])
+    assert path.angles.tobytes() == single.tobytes() and path.converged.all()
 
 
 def test_run_records_motion_toward_settle(spine1, angles_close):

@@ -177,6 +177,12 @@ class RobotDesign:
                 f"disk_radius_mm must be at least tendon_radius_mm ({self.tendon_radius_mm}), "
                 f"got {self.disk_radius_mm!r}"
             )
+        if self.pretension_N >= self.max_tension_N:
+            # every cable would sit at its force limit at rest: no stiffness, no control
+            raise DesignError(
+                f"pretension_N must be below max_tension_N ({self.max_tension_N}), "
+                f"got {self.pretension_N!r}"
+            )
 
     # ------------------------------------------------------------------ derived
     @property

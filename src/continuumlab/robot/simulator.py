@@ -11,11 +11,16 @@ questions:
     actuators, gravity), the stiffness is approximated analytically (joint springs
     plus k·JᵀJ of every taut cable), bend limits are exact box bounds, and the solve
     starts from the constant-curvature prediction (4-13 iterations for N = 1..4).
-    With tendon friction the rest pose depends on the path, so the robot is settled
-    dynamically instead, from its start state, with heavy Rayleigh damping and a
-    large step until the joint velocities vanish (the friction band's edge nearest
-    the start, as a slow quasi-static motion would find it). ``settle_many`` runs the
-    same solver on two threads; it returns the same bytes as ``settle``.
+    An equilibrium whose stiffness has a negative direction (e.g. cables saturated
+    at ``max_tension_N`` compressing a soft chain) is unstable and flagged buckled.
+    With tendon friction the rest pose depends on the path: it is the quasi-static
+    increment from the start state (Coulomb friction F on each tendon, opposing its
+    slide from the start; a tendon that does not slide sticks), i.e. the edge of the
+    friction band nearest the start. It is solved by the same quasi-Newton
+    iteration, started from the frictionless equilibrium. Only if the static solve
+    stalls is the robot settled dynamically, with heavy Rayleigh damping and a
+    large step until the joint velocities vanish. ``settle_many`` runs the same
+    solver on two threads; it returns the same bytes as ``settle``.
 ``run(commands, hold_s)``
     Real dynamics with the design's realistic damping: each command is held in
     turn and the motion recorded (:class:`Trajectory`).
@@ -39,6 +44,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 from collections.abc import Sequence
@@ -48,7 +54,7 @@ from typing import overload
 
 import mujoco
 import numpy as np
-import scipy.linalg
+import scipy.linalg.lapack
 from numpy.typing import ArrayLike, NDArray
 
 from continuumlab.errors import CommandError, SimulationError
@@ -69,6 +75,10 @@ _SETTLE_STIFFNESS_DAMPING_S = 0.03
 _SETTLE_TIMESTEP_S = 0.005
 #: Iteration budget of the quasi-Newton static solve.
 _NEWTON_MAX_ITER = 150
+#: Largest number of step halvings of the static solve's line search.
+_LINE_SEARCH_HALVINGS = 12
+#: Largest elastic slip of a sticking tendon in the static solve with friction, m.
+_SLIP_M = 1e-6
 #: Steps between convergence checks.
 _CHECK_EVERY = 5
 #: A settled pose whose tip is this far from the constant-curvature prediction of its
@@ -255,8 +265,8 @@ class Simulator:
         joint moves more than this per iteration, rad. The iteration's step is its
         joint velocity; tip angles are not used to judge convergence.
     tol_rad_per_s : float
-        Convergence tolerance of the dynamic settle used with tendon friction: every
-        joint slower than this, rad/s.
+        Convergence tolerance of the damped dynamic settle (the fallback when the
+        static solve stalls): every joint slower than this, rad/s.
     max_steps : int
         Step budget of one settle; a pose that needs more is flagged not converged.
 
@@ -378,13 +388,34 @@ class Simulator:
     def _settle_one(self, L_mm: FloatArray, q0: FloatArray, index: int) -> Pose:
         if self.design.tendon_friction_N == 0:
             pose = self._settle_newton(L_mm, q0, index)
-            if pose is not None:
-                return pose
-            # Newton stalled (tendons switching between slack and taut): settle
-            # dynamically from the warm start instead
+        else:
+            # the frictionless equilibrium (from the constant-curvature warm start) is
+            # within the friction band's width of the answer: start the friction
+            # solve there; the slip is still measured from the start state q0
+            free = self._settle_newton(L_mm, self._initial_qpos(L_mm), index)
+            pose = None
+            if free is not None:
+                ell0 = self._tendon_lengths(q0)
+                pose = self._settle_newton(L_mm, free.qpos, index, ell0=ell0)
+                if pose is not None:
+                    pose = dataclasses.replace(pose, steps=pose.steps + free.steps)
+        if pose is not None:
+            return pose
+        # Newton stalled (tendons switching between slack and taut): settle
+        # dynamically from the warm start instead
         return self._settle_dynamic(L_mm, q0, index)
 
-    def _settle_newton(self, L_mm: FloatArray, q0: FloatArray, index: int) -> Pose | None:
+    def _tendon_lengths(self, q: FloatArray) -> FloatArray:
+        """Lengths of the three tendons at joint angles q, m."""
+        m, d = self.model, self._data("run")
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_tendon(m, d)
+        return d.ten_length.copy()
+
+    def _settle_newton(
+        self, L_mm: FloatArray, q0: FloatArray, index: int, ell0: FloatArray | None = None
+    ) -> Pose | None:
         """Quasi-Newton solve of the joint force balance, with hard bend limits.
 
         The force f(q) = springs + cable actuators + gravity comes from MuJoCo (at
@@ -392,10 +423,23 @@ class Simulator:
         analytically: joint springs + k·JᵀJ of every taut cable (J: the tendon's
         length Jacobian) − the tension's chord-shortening term. Bend limits are
         box bounds handled by an active set. Returns None if it does not converge.
+
+        With ``ell0`` (the tendon lengths at the start state, m) tendon friction
+        (Coulomb, ``tendon_friction_N``) is solved as the quasi-static increment
+        from the start: each tendon's friction force is
+        λ = clamp(k_s·(ℓ − ell0), −F, F), a stiff elastic-plastic slip law (k_s
+        makes the elastic slip at most 1 µm) that adds λ to the tendon's tension.
+        A tendon that slides ends with |λ| = F opposing its slide from the start,
+        one that sticks keeps its length: the edge of the friction band nearest
+        the start, as a slow motion from q0 would find it.
         """
         m = self.model
         d = self._data("run")
         nv = m.nv
+        friction = self.design.tendon_friction_N if ell0 is not None else 0.0
+        k_slip = 0.0
+        if ell0 is not None:
+            k_slip = max(100.0 * self.design.cable_stiffness_N_per_m, friction / _SLIP_M)
         mujoco.mj_resetData(m, d)
         d.ctrl[:] = L_mm * 1e-3
         lim = self._joint_limit_rad
@@ -406,15 +450,17 @@ class Simulator:
         geo = self.design.vertebra_spacing_mm * 1e-3 / 4.0
         tol = self._newton_tol_rad
         was_taut = np.zeros(3, dtype=bool)
+        was_stick = np.zeros(3, dtype=bool)
         gravity = np.zeros(nv)
-        relax, last_big = 1.0, math.inf
+        energy = math.nan  # potential at q once known (from the line search)
         for it in range(1, _NEWTON_MAX_ITER + 1):
-            d.qpos[:] = q
             # only the pipeline stages a static force balance needs (no mass matrix,
-            # no constraints); qvel = 0, so the bias force is gravity alone
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            mujoco.mj_tendon(m, d)
+            # no constraints); qvel = 0, so the bias force is gravity alone. The
+            # line search leaves the kinematics and tendons of the accepted q in d.
+            if math.isnan(energy):
+                d.qpos[:] = q
+                self._kinematics(m, d)
+                energy = self._energy(m, d, ell0, k_slip, friction)
             mujoco.mj_transmission(m, d)
             mujoco.mj_passive(m, d)
             mujoco.mj_rne(m, d, 0, gravity)
@@ -432,6 +478,15 @@ class Simulator:
             stiff = taut | was_taut
             was_taut = taut
             K = (J[stiff].T * kp) @ J[stiff]
+            if friction > 0:
+                slip = d.ten_length - ell0
+                lam = np.clip(k_slip * slip, -friction, friction)
+                f = f - J.T @ lam
+                stick = np.abs(k_slip * slip) < friction
+                sticky = stick | was_stick
+                was_stick = stick
+                K += (J[sticky].T * k_slip) @ J[sticky]
+                tension = tension + lam
             K[np.diag_indices(nv)] += k_joint - geo * tension.sum()
             # active set: a joint on its limit stays there while the force left on it
             # after the free joints have moved (its multiplier) still pushes outward;
@@ -448,12 +503,26 @@ class Simulator:
             big = np.abs(dq).max()
             if big > 0.1:
                 dq *= 0.1 / big
-            # a step that does not shrink means the active set (cables going slack,
-            # joints touching limits) is cycling: damp the steps until it settles
-            if it > 10 and big > 0.95 * last_big:
-                relax = max(0.5 * relax, 0.05)
-            last_big = big
-            q = np.clip(q + relax * dq, -lim, lim)
+            step = dq
+            q_new = np.clip(q + step, -lim, lim)
+            # line search on the potential energy: the piecewise stiffness (cables
+            # slack, taut or saturated; joints on or off their limits) can make a
+            # full step overshoot into another piece and the iteration cycle
+            # between two states; halving until the energy does not rise makes
+            # every iteration a descent step
+            if big >= tol:
+                for _ in range(_LINE_SEARCH_HALVINGS):
+                    d.qpos[:] = q_new
+                    self._kinematics(m, d)
+                    e_new = self._energy(m, d, ell0, k_slip, friction)
+                    if e_new - energy <= 1e-12 * (1.0 + abs(energy)):
+                        break
+                    step *= 0.5
+                    q_new = np.clip(q + step, -lim, lim)
+                else:  # no descent found: take the smallest step, evaluate afresh
+                    e_new = math.nan
+                energy = e_new
+            q = q_new
             if big < tol:
                 d.qpos[:] = q
                 d.qvel[:] = 0
@@ -461,6 +530,44 @@ class Simulator:
                 free = ~((q >= lim - 1e-12) | (q <= -lim + 1e-12))
                 return self._pose(m, d, L_mm, True, it, unstable=self._unstable(K, free))
         return None
+
+    @staticmethod
+    def _kinematics(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """Body poses, centres of mass and tendons at d.qpos (the Jacobians need the COMs)."""
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_tendon(m, d)
+
+    def _energy(
+        self,
+        m: mujoco.MjModel,
+        d: mujoco.MjData,
+        ell0: FloatArray | None,
+        k_slip: float,
+        friction: float,
+    ) -> float:
+        """Potential of the static solve at d's kinematics (after ``mj_tendon``), J.
+
+        Joint springs + gravity + the cables' clamped elastic potential (the
+        integral of tension over length: zero while slack, quadratic while taut,
+        linear once saturated) + the friction slip's (Huber) potential.
+        """
+        des = self.design
+        e = 0.5 * float(m.jnt_stiffness @ d.qpos**2)
+        e -= float(m.body_mass @ (d.xipos @ m.opt.gravity))
+        kp, t0, t_max = des.cable_stiffness_N_per_m, des.pretension_N, des.max_tension_N
+        stretch = d.ten_length - m.tendon_length0 - d.ctrl
+        e_slack = -t0 / kp
+        e_sat = (t_max - t0) / kp
+        taut = np.clip(stretch, e_slack, e_sat) - e_slack
+        e += float(0.5 * kp * taut @ taut + t_max * np.maximum(stretch - e_sat, 0.0).sum())
+        if ell0 is not None and friction > 0:
+            x = np.abs(d.ten_length - ell0)
+            x_el = friction / k_slip
+            e += float(
+                np.where(x < x_el, 0.5 * k_slip * x**2, friction * x - 0.5 * friction * x_el).sum()
+            )
+        return e
 
     @staticmethod
     def _solve_free(K: FloatArray, f: FloatArray, free: NDArray[np.bool_]) -> FloatArray:
@@ -477,13 +584,12 @@ class Simulator:
         dq = np.zeros(len(f))
         if free.any():
             Kf = K[np.ix_(free, free)]
-            try:
-                c = np.linalg.cholesky(Kf)
-            except np.linalg.LinAlgError:
+            _, x, info = scipy.linalg.lapack.dposv(Kf, f[free])  # Cholesky solve
+            if info != 0:  # not positive definite
                 lam = np.linalg.eigvalsh(Kf)
                 shift = -lam[0] + 0.1 * max(abs(lam[-1]), 1e-9)
-                c = np.linalg.cholesky(Kf + shift * np.eye(len(Kf)))
-            dq[free] = scipy.linalg.cho_solve((c, True), f[free])
+                x = np.linalg.solve(Kf + shift * np.eye(len(Kf)), f[free])
+            dq[free] = x
         return dq
 
     @staticmethod
@@ -495,7 +601,8 @@ class Simulator:
         """
         if not free.any():
             return False
-        return bool(np.linalg.eigvalsh(K[np.ix_(free, free)])[0] < 0)
+        _, info = scipy.linalg.lapack.dpotrf(K[np.ix_(free, free)])
+        return info != 0  # the Cholesky factorisation exists iff K is positive definite
 
     def _settle_dynamic(self, L_mm: FloatArray, q0: FloatArray, index: int) -> Pose:
         """Heavily damped time stepping until the joint velocities vanish."""
