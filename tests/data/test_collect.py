@@ -252,3 +252,78 @@ def test_neighbour_seeding_saves_settles_and_changes_no_answer():
     np.testing.assert_array_equal(f["reachable"], plain.reachable)
     ok = plain.reachable
     np.testing.assert_allclose(f[["alpha", "beta"]].to_numpy()[ok], t[ok], atol=0.05)
+
+
+# --- review fixes ----------------------------------------------------------------------------
+
+
+def test_fixed_noise_seed_gives_every_chunk_its_own_noise():
+    # The robot is the identity and noise is all that separates measured from target angles.
+    robot = AffineRobot()
+    design = GridDesign(step=10)  # 361 targets: six chunks of 64 rows
+    kw = dict(repeats=1, noise=Noise(angle_deg=0.1, length_mm=0.02, seed=3), progress=False)
+    ds = collect(robot, design, **kw)
+    f = ds.frame
+    da = f[["alpha", "beta"]].to_numpy() - f[["target_alpha", "target_beta"]].to_numpy()
+    dL = ds.Y - robot.inverse(f[["target_alpha", "target_beta"]].to_numpy()) @ BASELINE.T
+    assert not np.allclose(da[:64], da[64:128])
+    assert not np.allclose(dL[:64], dL[64:128])
+    # the whole table's spread is the requested one, which a repeating block would also give,
+    # but its rows must also be uncorrelated across chunks
+    assert abs(np.corrcoef(da[:64, 0], da[64:128, 0])[0, 1]) < 0.5
+    # deterministic, independent of the collector's seed and of the number of processes
+    again = collect(robot, design, seed=99, **kw)
+    pd.testing.assert_frame_equal(again.frame, f, check_exact=True)
+    par = collect(robot, design, workers=2, **kw)
+    pd.testing.assert_frame_equal(par.frame, f, check_exact=True)
+    # forward collection: the same rule
+    fw = collect_forward(robot, ForwardDesign(n=130, max_mm=20), **kw)
+    noise_L = fw.Y - ForwardDesign(n=130, max_mm=20).commands()
+    assert not np.allclose(noise_L[:64], noise_L[64:128])
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(tol_deg=-0.1), "tol_deg"),
+        (dict(tol_deg=0.0), "tol_deg"),
+        (dict(tol_deg=float("nan")), "tol_deg"),
+        (dict(tol_deg="0.1"), "tol_deg"),
+        (dict(max_iter=0), "max_iter"),
+        (dict(max_iter=2.5), "max_iter"),
+    ],
+)
+def test_solver_settings_are_checked_before_any_work(kw, match):
+    robot = _robot()
+    with pytest.raises(ContinuumLabError, match=match):
+        collect(robot, GridDesign(step=45), repeats=1, progress=False, **kw)
+    assert robot.settled == 0
+    with pytest.raises(ContinuumLabError, match=match):
+        solve_targets(robot, [[0.0, 0.0]], **kw)
+
+
+def test_checkpoint_path_that_is_a_file_is_refused(tmp_path):
+    ckpt = tmp_path / "ckfile"
+    ckpt.write_text("x")
+    with pytest.raises(DatasetError, match=r"ckfile.*is a file"):
+        collect(_robot(), GridDesign(step=45), repeats=1, checkpoint=ckpt, progress=False)
+    with pytest.raises(DatasetError, match=r"ckfile.*is a file"):
+        collect_forward(_robot(), ForwardDesign(n=5), checkpoint=ckpt, progress=False)
+    assert ckpt.read_text() == "x"
+
+
+def test_path_repeat_starts_from_the_previous_targets_solve_from_rest():
+    # What the collect docstring promises: the start pose of step k is the robot settled,
+    # from rest, at the lengths solved from rest for the target at step k-1.
+    robot = _robot(friction_deg=1.5)
+    design = TrajectoryDesign(step=40, alpha_range=(-40, 40), beta_range=(-40, 40))
+    ds = collect(robot, design, repeats=1, noise=Noise(0, 0), progress=False, tol_deg=1e-9)
+    f = ds.frame.sort_values("step")
+    targets = f[["target_alpha", "target_beta"]].to_numpy()
+    rest = solve_targets(robot, targets, tol_deg=1e-9, max_iter=12)
+    for k in range(1, len(f)):
+        start = robot.settle_many(rest.L[k - 1 : k])
+        row = f.iloc[k]
+        L = row[["L1", "L2", "L3"]].to_numpy(dtype=float)[None]
+        reached = robot.settle_many(L, start=start).angles[0]
+        np.testing.assert_allclose(reached, targets[k], atol=1e-8)

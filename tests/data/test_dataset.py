@@ -201,3 +201,110 @@ def test_summary_counts_targets_and_uses_the_noise_floor():
     np.testing.assert_allclose(s["unreachable_targets"], [t[7]], atol=1e-6)
     # the floor of the outputs' own scatter is sigma² (known noise), within sampling error
     assert s["noise_floor"]["mean_mse"] == pytest.approx(sigma**2, rel=0.15)
+
+
+# --- review fixes ----------------------------------------------------------------------------
+
+
+def _measured_repeats(n_targets: int = 6, repeats: int = 3, seed: int = 1) -> pd.DataFrame:
+    """Noisy measurements of repeated commanded targets: no two rows share inputs."""
+    rng = np.random.default_rng(seed)
+    t = np.repeat(rng.uniform(-60, 60, (n_targets, 2)), repeats, axis=0)
+    X = t + rng.normal(0, 0.2, t.shape)
+    Y = rng.normal(0, 10, (len(t), 3))
+    return pd.DataFrame(
+        {"alpha": X[:, 0], "beta": X[:, 1], "L1": Y[:, 0], "L2": Y[:, 1], "L3": Y[:, 2]}
+        | {"target_alpha": t[:, 0], "target_beta": t[:, 1]}
+    )
+
+
+def test_user_csv_without_target_id_groups_by_the_commanded_target(tmp_path):
+    f = _measured_repeats()
+    f.to_csv(tmp_path / "m.csv", index=False)
+    ds = Dataset.from_csv(tmp_path / "m.csv")
+    # 6 physical targets, 3 repeats each, although every row's measured inputs differ
+    assert ds.frame["target_id"].nunique() == 6
+    assert ds.frame.groupby("target_id").size().tolist() == [3] * 6
+    assert ds.frame.groupby("target_id")["repeat"].apply(list).tolist() == [[0, 1, 2]] * 6
+    assert ds.meta["grouping"] == "commanded target columns" and "no_repeats" not in ds.meta
+    # the rule survives a save and load
+    ds.save(tmp_path / "m.parquet")
+    assert Dataset.load(tmp_path / "m.parquet").meta["grouping"] == "commanded target columns"
+
+
+def test_grouping_rule_and_no_repeats_are_recorded(tmp_path):
+    f = _measured_repeats().drop(columns=["target_alpha", "target_beta"])
+    ds = Dataset(f)
+    assert ds.meta["grouping"] == "identical inputs"
+    assert ds.frame["target_id"].nunique() == len(f) and ds.meta["no_repeats"] is True
+    exact = pd.concat([f.iloc[:6], f.iloc[:6]], ignore_index=True)  # true repeats
+    d2 = Dataset(exact)
+    assert d2.meta["grouping"] == "identical inputs" and "no_repeats" not in d2.meta
+    d3 = Dataset(exact.assign(target_id=np.arange(12) % 6))
+    assert d3.meta["grouping"] == "target_id column" and "no_repeats" not in d3.meta
+    # a stale flag from another table is not carried over
+    assert "no_repeats" not in Dataset(exact, meta={"no_repeats": True}).meta
+
+
+def _flag_frame(col):
+    n = len(col)
+    base = {c: np.arange(n, dtype=float) for c in ("alpha", "beta", "L1", "L2", "L3")}
+    return pd.DataFrame({**base, "converged": col})
+
+
+@pytest.mark.parametrize(
+    "values, expected",
+    [
+        ([True, False, True], [True, False, True]),
+        ([1, 0, 1], [True, False, True]),
+        ([1.0, 0.0, 0.0], [True, False, False]),
+        (["False", "TRUE", "no"], [False, True, False]),
+        ([" yes ", "0", "1"], [True, False, True]),
+        (pd.array([True, False, True], dtype="boolean"), [True, False, True]),
+    ],
+)
+def test_flags_accept_real_booleans_01_and_true_false_words(values, expected):
+    ds = Dataset(_flag_frame(values))
+    assert ds.frame["converged"].dtype == bool
+    assert ds.frame["converged"].tolist() == expected
+
+
+@pytest.mark.parametrize(
+    "values, bad_row",
+    [
+        ([True, np.nan, True], 1),
+        ([1, 0, 2], 2),
+        (["true", "maybe", "false"], 1),
+        (pd.array([True, pd.NA, False], dtype="boolean"), 1),
+        ([True, False, None], 2),
+        (["", "true", "true"], 0),
+    ],
+)
+def test_bad_flags_raise_naming_column_and_row(values, bad_row):
+    with pytest.raises(DatasetError, match=rf"'converged'.*row {bad_row}\b"):
+        Dataset(_flag_frame(values))
+
+
+def test_bad_flags_in_parquet_and_csv_name_the_file(tmp_path):
+    f = _flag_frame(["False"] * 11 + ["2"])
+    f.to_parquet(tmp_path / "f.parquet")
+    with pytest.raises(DatasetError, match=r"f\.parquet.*'converged'.*row 11"):
+        Dataset.load(tmp_path / "f.parquet")
+    f.to_csv(tmp_path / "f.csv", index=False)
+    # CSV: the line as the user sees it (header is line 1, so row 11 is line 13)
+    with pytest.raises(DatasetError, match=r"f\.csv: line 13, column 'converged'"):
+        Dataset.from_csv(tmp_path / "f.csv")
+
+
+@pytest.mark.parametrize(
+    "raw",
+    [b"{not json", b"\xff\xfe", b"[1, 2]", b'{"inputs": "alpha"}', b'{"meta": 3}'],
+)
+def test_damaged_parquet_metadata_raises_dataset_error_naming_the_file(tmp_path, raw):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(_measured_repeats())
+    pq.write_table(table.replace_schema_metadata({b"continuumlab": raw}), tmp_path / "b.parquet")
+    with pytest.raises(DatasetError, match=r"b\.parquet: .*continuumlab metadata"):
+        Dataset.load(tmp_path / "b.parquet")

@@ -36,3 +36,23 @@ def test_round_trip_and_bad_values():
     for bad in (dict(angle_deg=-1), dict(length_mm=float("nan")), dict(seed="x")):
         with pytest.raises(ContinuumLabError):
             Noise(**bad)
+
+
+def test_a_chunk_stream_overrides_the_fixed_seed():
+    n = Noise(0.1, 0.1, seed=3)
+    a = n.apply(
+        np.zeros((4, 2)), np.zeros((4, 3)), n.rng(np.random.SeedSequence(3, spawn_key=(0,)))
+    )
+    b = n.apply(
+        np.zeros((4, 2)), np.zeros((4, 3)), n.rng(np.random.SeedSequence(3, spawn_key=(1,)))
+    )
+    assert not np.array_equal(a[0], b[0])
+    c = n.apply(
+        np.zeros((4, 2)), np.zeros((4, 3)), n.rng(np.random.SeedSequence(3, spawn_key=(1,)))
+    )
+    assert np.array_equal(b[0], c[0]) and np.array_equal(b[1], c[1])
+    # without a stream the fixed seed is used
+    assert np.array_equal(
+        n.apply(np.zeros((4, 2)), np.zeros((4, 3)))[0],
+        n.apply(np.zeros((4, 2)), np.zeros((4, 3)), np.random.default_rng(3))[0],
+    )

@@ -21,7 +21,8 @@ per repeat). Measured angles = reached angles + motion-capture noise; recorded
 lengths = solved lengths + encoder noise. With tendon friction the approach
 matters: each repeat approaches its target from the previous target on its path
 and is solved again from there, so repeats of a target differ in their lengths
-(hysteresis). Without friction the first solve is reused.
+(hysteresis). Without friction the first solve is reused. The history this
+carries is one move deep; :func:`collect` says exactly what the start state is.
 
 Work is cut into fixed chunks, each with its own seed, so the result is the
 same bytes serially or on any number of processes; every finished chunk is
@@ -97,7 +98,10 @@ class InverseSolution:
     settles : ndarray of int, shape (n,)
         Settles spent on each target.
     jacobian : ndarray of shape (n, 2, 2)
-        Broyden estimate of d(reached)/d(commands) at the solution.
+        Broyden estimate of d(reached)/d(commands) (dimensionless) after the
+        last iteration, i.e. at the last iterate, which is not always
+        ``commands`` (the best iterate is returned). Good enough as a first
+        guess for a nearby solve, which is what the collector uses it for.
     """
 
     targets: NDArray[np.float64]
@@ -150,9 +154,9 @@ def solve_targets(
     jacobian0 : array_like of shape (n, 2, 2), optional
         First Jacobian estimate; default the identity (the baseline's).
     tol_deg : float
-        A target is reached when the tip is within this angle of it (deg).
+        A target is reached when the tip is within this angle of it (deg, > 0).
     max_iter : int
-        Most Broyden iterations per target (settles = 1 + iterations).
+        Most Broyden iterations per target (>= 1; settles = 1 + iterations).
     max_step_deg : float
         Largest change of the commanded angles in one iteration (deg).
 
@@ -167,6 +171,7 @@ def solve_targets(
     >>> np.allclose(sol.commands, robot.inverse([[20.0, -10.0]])), bool(sol.reachable[0])
     (True, True)
     """
+    _check_solver(tol_deg, max_iter)
     t = _as_targets(targets)
     n = len(t)
     c = t.copy() if commands0 is None else np.array(commands0, dtype=float).reshape(n, 2)
@@ -353,13 +358,14 @@ def collect(
     progress : bool
         Show a Rich progress bar with rate and time remaining.
     tol_deg : float
-        Angle within which a target counts as reached (deg).
+        Angle within which a target counts as reached (deg, > 0).
     max_iter : int
-        Most Broyden iterations per target.
+        Most Broyden iterations per target (>= 1).
     approach : {"auto", "path", "rest"}
         How repeats approach their target: "path" re-solves each repeat from
         the previous target on its path (friction makes this differ), "rest"
         reuses the first solve, "auto" is "path" when the robot has tendon friction.
+        See Notes for the exact start state.
     client : distributed.Client, optional
         Run the chunks on a Dask cluster.
 
@@ -369,6 +375,24 @@ def collect(
         ``repeats`` rows per target, in path order; unreachable targets kept
         with ``reachable = False`` and listed in ``meta["unreachable_targets"]``.
 
+    Notes
+    -----
+    Start state of each measurement. Phase 1 solves every target once from
+    rest (the robot settled at L = 0), giving lengths L_rest(t). With
+    ``approach="rest"`` every repeat of target t reuses that solve: its rows
+    differ only by the measurement noise. With ``approach="path"`` the row at
+    step k of repeat r, for target t = path_r[k], starts from the pose the
+    robot settles at when the lengths L_rest(path_r[k-1]) of the *previous*
+    target are applied *from rest* (step 0: the rest pose itself); every
+    Broyden iteration of its re-solve settles from that same start pose.
+
+    So the data carry a history one move deep: rest -> previous target's
+    from-rest lengths -> this target. They do not carry the robot's real state
+    along the path: not the lengths re-solved for the previous row, not the
+    state it was left in after being measured, nor any move before it. Friction
+    effects that need a longer history (hysteresis loops, drift along a
+    trajectory) are not in the data.
+
     Examples
     --------
     >>> robot = AffineRobot(gain=[[0.9, 0.0], [0.0, 0.9]], limit_deg=50.0)
@@ -376,39 +400,22 @@ def collect(
     >>> len(ds), ds.summary()["reachable_share"] < 1.0   # the corners are out of reach
     (98, True)
     """
-    check_workers(workers)
-    if not isinstance(repeats, int | np.integer) or repeats < 1:
-        raise ContinuumLabError(f"repeats must be an integer >= 1, got {repeats!r}")
-    if approach not in ("auto", "path", "rest"):
-        raise ContinuumLabError(f"approach must be 'auto', 'path' or 'rest', got {approach!r}")
-    use_path = path_dependent(sim) if approach == "auto" else approach == "path"
+    use_path = _check_run(sim, workers, repeats, approach)
+    _check_solver(tol_deg, max_iter)
     targets = _as_targets(design.targets())
     paths = design.paths(repeats)
     n_t = len(targets)
     parallel = workers > 1 or client is not None
     sim_ref = _SimSpec.of(sim) if parallel else sim
     settings = {"tol_deg": tol_deg, "max_iter": max_iter}
-    key = {
-        "what": "collect",
-        "robot": _describe_sim(sim),
-        "robot_settings": _sim_settings(sim),
-        "doe": design.to_dict(),
-        "repeats": int(repeats),
-        "noise": noise.to_dict(),
-        "seed": int(seed),
-        "approach": "path" if use_path else "rest",
-        "chunk": CHUNK,
-        **settings,
-        "version": __version__,
-    }
+    key = _run_key("collect", sim, design, repeats, noise, seed, use_path, **settings)
     store = _Checkpoint(checkpoint, key)
 
     # Phase 1: the inverse solve of every target, from rest. First a well-spread quarter of
     # them from the baseline; then the rest, each seeded with the commands interpolated from
     # its solved neighbours and the Jacobian of the nearest: fewer settles per target.
     first, rest = _seeding_split(targets)
-    row_plan = [(r, k) for r, p in enumerate(paths) for k in range(len(p))]
-    entropy = noise.seed if noise.seed is not None else seed
+    n_rows = sum(len(p) for p in paths)
     with _Progress(progress) as bar:
         task_id = bar.add("solving targets", n_t, 0)
         sol1 = _solve_phase(
@@ -424,10 +431,7 @@ def collect(
             v[first], v[rest] = sol1[k], sol2[k]
             sol[k] = v
         row_tasks = []
-        for j, lo in enumerate(range(0, len(row_plan), CHUNK)):
-            rk = np.array(row_plan[lo : lo + CHUNK], dtype=np.int64).reshape(-1, 2)
-            tid = np.array([paths[r][k] for r, k in rk], dtype=np.int64)
-            prev = np.array([paths[r][k - 1] if k > 0 else -1 for r, k in rk], dtype=np.int64)
+        for rk, tid, prev, chunk_seed in _path_chunks(paths, noise, seed):
             row_tasks.append(
                 {
                     "kind": "rows",
@@ -439,26 +443,19 @@ def collect(
                     "sol": {k: v[tid] for k, v in sol.items()},
                     "prev_L": np.where(prev[:, None] >= 0, sol["L"][np.maximum(prev, 0)], 0.0),
                     "noise": noise.to_dict(),
-                    "seed": np.random.SeedSequence(entropy, spawn_key=(j,)),
+                    "seed": chunk_seed,
                     **settings,
                 }
             )
         rows = _run_phase(
-            store, "rows", row_tasks, workers, client, bar, bar.add("measuring", len(row_plan), 0)
+            store, "rows", row_tasks, workers, client, bar, bar.add("measuring", n_rows, 0)
         )
-    frame = pd.DataFrame({k: np.concatenate([r[k] for r in rows]) for k in rows[0]})
+    frame = _frame(rows)
     # A target counts as reached when every one of its measurements reached it.
     reached_all = frame.groupby("target_id")["reachable"].all()
     unreachable = reached_all.index[~reached_all.to_numpy()].to_numpy()
     meta = {
-        "design": _describe_sim(sim),
-        "doe": design.to_dict(),
-        "noise": noise.to_dict(),
-        "seed": int(seed),
-        "repeats": int(repeats),
-        "version": __version__,
-        "source": "simulation",
-        "approach": "path" if use_path else "rest",
+        **_run_meta(sim, design, repeats, noise, seed, use_path, "simulation"),
         "solver": {**settings, "settles_per_target": float(sol["settles"].mean())},
         "unreachable_targets": targets[unreachable].tolist(),
     }
@@ -499,36 +496,15 @@ def collect_forward(
     >>> bool(np.allclose(ds.X, robot.forward_angles(ds.Y)))
     True
     """
-    check_workers(workers)
-    if not isinstance(repeats, int | np.integer) or repeats < 1:
-        raise ContinuumLabError(f"repeats must be an integer >= 1, got {repeats!r}")
-    if approach not in ("auto", "path", "rest"):
-        raise ContinuumLabError(f"approach must be 'auto', 'path' or 'rest', got {approach!r}")
-    use_path = path_dependent(sim) if approach == "auto" else approach == "path"
+    use_path = _check_run(sim, workers, repeats, approach)
     L = design.commands()
     n = len(L)
     sim_ref = _SimSpec.of(sim) if (workers > 1 or client is not None) else sim
-    key = {
-        "what": "collect_forward",
-        "robot": _describe_sim(sim),
-        "robot_settings": _sim_settings(sim),
-        "doe": design.to_dict(),
-        "repeats": int(repeats),
-        "noise": noise.to_dict(),
-        "seed": int(seed),
-        "approach": "path" if use_path else "rest",
-        "chunk": CHUNK,
-        "version": __version__,
-    }
+    key = _run_key("collect_forward", sim, design, repeats, noise, seed, use_path)
     store = _Checkpoint(checkpoint, key)
     paths = [np.arange(n) if r % 2 == 0 else np.arange(n)[::-1] for r in range(repeats)]
-    plan = [(r, k) for r, p in enumerate(paths) for k in range(n)]
-    entropy = noise.seed if noise.seed is not None else seed
     tasks = []
-    for j, lo in enumerate(range(0, len(plan), CHUNK)):
-        rk = np.array(plan[lo : lo + CHUNK], dtype=np.int64).reshape(-1, 2)
-        cid = np.array([paths[r][k] for r, k in rk], dtype=np.int64)
-        prev = np.array([paths[r][k - 1] if k > 0 else -1 for r, k in rk], dtype=np.int64)
+    for rk, cid, prev, chunk_seed in _path_chunks(paths, noise, seed):
         tasks.append(
             {
                 "kind": "forward",
@@ -541,25 +517,15 @@ def collect_forward(
                     np.where(prev[:, None] >= 0, L[np.maximum(prev, 0)], 0.0) if use_path else None
                 ),
                 "noise": noise.to_dict(),
-                "seed": np.random.SeedSequence(entropy, spawn_key=(j,)),
+                "seed": chunk_seed,
             }
         )
     with _Progress(progress) as bar:
         rows = _run_phase(
-            store, "forward", tasks, workers, client, bar, bar.add("settling", len(plan), 0)
+            store, "forward", tasks, workers, client, bar, bar.add("settling", n * repeats, 0)
         )
-    frame = pd.DataFrame({k: np.concatenate([r[k] for r in rows]) for k in rows[0]})
-    meta = {
-        "design": _describe_sim(sim),
-        "doe": design.to_dict(),
-        "noise": noise.to_dict(),
-        "seed": int(seed),
-        "repeats": int(repeats),
-        "version": __version__,
-        "source": "simulation (forward)",
-        "approach": "path" if use_path else "rest",
-    }
-    return Dataset(frame, meta)
+    meta = _run_meta(sim, design, repeats, noise, seed, use_path, "simulation (forward)")
+    return Dataset(_frame(rows), meta)
 
 
 def remove_checkpoint(path: str | os.PathLike[str]) -> None:
@@ -567,6 +533,96 @@ def remove_checkpoint(path: str | os.PathLike[str]) -> None:
     p = Path(path)
     if (p / _Checkpoint.MANIFEST).is_file():
         shutil.rmtree(p)
+
+
+# ---------------------------------------------------------------------------
+# what collect and collect_forward share
+# ---------------------------------------------------------------------------
+
+
+def _check_run(sim: Any, workers: int, repeats: int, approach: str) -> bool:
+    """Check the arguments of both collectors; True when repeats approach along their path."""
+    check_workers(workers)
+    if isinstance(repeats, bool) or not isinstance(repeats, int | np.integer) or repeats < 1:
+        raise ContinuumLabError(f"repeats must be an integer >= 1, got {repeats!r}")
+    if approach not in ("auto", "path", "rest"):
+        raise ContinuumLabError(f"approach must be 'auto', 'path' or 'rest', got {approach!r}")
+    return path_dependent(sim) if approach == "auto" else approach == "path"
+
+
+def _check_solver(tol_deg: float, max_iter: int) -> None:
+    """The inverse solve's settings: a tolerance <= 0 would make every target unreachable."""
+    number = isinstance(tol_deg, int | float | np.integer | np.floating)
+    if isinstance(tol_deg, bool) or not number or not (np.isfinite(tol_deg) and tol_deg > 0):
+        raise ContinuumLabError(f"tol_deg must be a finite angle > 0 (deg), got {tol_deg!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer) or max_iter < 1:
+        raise ContinuumLabError(f"max_iter must be an integer >= 1, got {max_iter!r}")
+
+
+def _run_key(
+    what: str,
+    sim: Any,
+    design: Any,
+    repeats: int,
+    noise: Noise,
+    seed: int,
+    use_path: bool,
+    **settings: Any,
+) -> dict[str, Any]:
+    """Everything the result depends on: the checkpoint is valid only for the same key."""
+    return {
+        "what": what,
+        "robot": _describe_sim(sim),
+        "robot_settings": _sim_settings(sim),
+        "doe": design.to_dict(),
+        "repeats": int(repeats),
+        "noise": noise.to_dict(),
+        "seed": int(seed),
+        "approach": "path" if use_path else "rest",
+        "chunk": CHUNK,
+        **settings,
+        "version": __version__,
+    }
+
+
+def _run_meta(
+    sim: Any, design: Any, repeats: int, noise: Noise, seed: int, use_path: bool, source: str
+) -> dict[str, Any]:
+    """The metadata both collectors record."""
+    return {
+        "design": _describe_sim(sim),
+        "doe": design.to_dict(),
+        "noise": noise.to_dict(),
+        "seed": int(seed),
+        "repeats": int(repeats),
+        "version": __version__,
+        "source": source,
+        "approach": "path" if use_path else "rest",
+    }
+
+
+def _path_chunks(paths: Sequence[NDArray[np.int64]], noise: Noise, seed: int):
+    """The rows of every path in CHUNK-sized pieces, with each piece's own noise seed.
+
+    Yields ``(rk, ids, prev, chunk_seed)``: (m, 2) repeat and step of each row,
+    the id (target or command) of each row, the id of the one before it on its
+    path (-1 at the start of a path), and the SeedSequence of the chunk. The
+    seed is built from ``noise.seed`` when set (else ``seed``) and the chunk's
+    number, so chunks draw different noise and the bytes do not depend on how
+    many processes run them.
+    """
+    entropy = noise.seed if noise.seed is not None else seed
+    plan = [(r, k) for r, p in enumerate(paths) for k in range(len(p))]
+    for j, lo in enumerate(range(0, len(plan), CHUNK)):
+        rk = np.array(plan[lo : lo + CHUNK], dtype=np.int64).reshape(-1, 2)
+        ids = np.array([paths[r][k] for r, k in rk], dtype=np.int64)
+        prev = np.array([paths[r][k - 1] if k > 0 else -1 for r, k in rk], dtype=np.int64)
+        yield rk, ids, prev, np.random.SeedSequence(entropy, spawn_key=(j,))
+
+
+def _frame(chunks: Sequence[dict[str, NDArray[Any]]]) -> pd.DataFrame:
+    """One table from the chunks' column arrays, in chunk order."""
+    return pd.DataFrame({k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]})
 
 
 # ---------------------------------------------------------------------------
@@ -624,20 +680,8 @@ def _measure_rows(task: dict[str, Any]) -> dict[str, NDArray[Any]]:
         )
         # Each row stands for itself: a target missed from rest may be reached from a neighbour.
         L, reached, converged, reachable = re.L, re.reached, re.converged, re.reachable
-    rng = Noise.from_dict(task["noise"]).rng(task["seed"])
-    noisy_a, noisy_L = Noise.from_dict(task["noise"]).apply(reached, L, rng)
     return {
-        "alpha": noisy_a[:, 0],
-        "beta": noisy_a[:, 1],
-        "L1": noisy_L[:, 0],
-        "L2": noisy_L[:, 1],
-        "L3": noisy_L[:, 2],
-        "target_id": task["target_id"],
-        "repeat": task["repeat"],
-        "trajectory": task["repeat"],
-        "step": task["step"],
-        "converged": converged,
-        "reachable": reachable,
+        **_measured(task, reached, L, converged, reachable),
         "target_alpha": sol["targets"][:, 0],
         "target_beta": sol["targets"][:, 1],
     }
@@ -653,6 +697,18 @@ def _forward_rows(task: dict[str, Any]) -> dict[str, NDArray[Any]]:
     angles = np.asarray(poses.angles, dtype=float).reshape(len(L), 2)
     converged = np.asarray(poses.converged, dtype=bool)
     ok = converged & ~np.asarray(poses.buckled, dtype=bool)
+    return _measured(task, angles, L, converged, ok)
+
+
+def _measured(
+    task: dict[str, Any],
+    angles: NDArray[np.float64],
+    L: NDArray[np.float64],
+    converged: NDArray[np.bool_],
+    reachable: NDArray[np.bool_],
+) -> dict[str, NDArray[Any]]:
+    """A chunk's rows: angles (m, 2) deg and lengths (m, 3) mm with noise, and bookkeeping."""
+    # task["seed"] already holds Noise.seed (or the collector's seed) and the chunk number.
     noise = Noise.from_dict(task["noise"])
     noisy_a, noisy_L = noise.apply(angles, L, noise.rng(task["seed"]))
     return {
@@ -666,7 +722,7 @@ def _forward_rows(task: dict[str, Any]) -> dict[str, NDArray[Any]]:
         "trajectory": task["repeat"],
         "step": task["step"],
         "converged": converged,
-        "reachable": ok,
+        "reachable": reachable,
     }
 
 
@@ -741,6 +797,11 @@ class _Checkpoint:
         self.digest = hashlib.sha256(text.encode()).hexdigest()[:16]
         if self.path is None:
             return
+        if self.path.exists() and not self.path.is_dir():
+            raise DatasetError(
+                f"{self.path}: checkpoint must be a folder (or a path that does not exist yet), "
+                "but it is a file"
+            )
         manifest = self.path / self.MANIFEST
         if manifest.is_file():
             try:
@@ -1040,7 +1101,9 @@ class AffineRobot:
             a = a - self.friction_deg * np.tanh((c - start.commands) / 2.0)
         mag = np.hypot(a[:, 0], a[:, 1])
         sat = mag > self.limit_deg
-        a = np.where(sat[:, None], a * (self.limit_deg / np.maximum(mag, 1e-300))[:, None], a)
+        scale = np.ones_like(mag)
+        scale[sat] = self.limit_deg / mag[sat]  # only where saturated: no 1/0 at the origin
+        a = a * scale[:, None]
         self.settled += len(L)
         if self.on_settle is not None:
             self.on_settle(self.settled)

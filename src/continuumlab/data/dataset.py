@@ -75,9 +75,16 @@ class Dataset:
     frame : DataFrame
         One row per measurement. Must hold the ``inputs`` and ``outputs``
         columns (finite numbers). Missing bookkeeping columns are filled:
-        ``target_id`` groups rows with identical inputs, ``repeat`` numbers
-        the rows of a target, ``trajectory``/``step`` become -1 (order unknown),
-        ``converged``/``reachable`` become True.
+        ``target_id`` groups the rows of one commanded target (``target_alpha``,
+        ``target_beta``) when the frame has those columns, else rows with
+        identical inputs; ``repeat`` numbers the rows of a target,
+        ``trajectory``/``step`` become -1 (order unknown), ``converged``/
+        ``reachable`` become True. Given flags must be booleans, 0/1 or
+        true/false/yes/no strings (any case). The rule used is recorded in
+        ``meta["grouping"]`` ("target_id column", "commanded target columns"
+        or "identical inputs"); when every row is its own target,
+        ``meta["no_repeats"]`` is True: a split by target is then a split by
+        row, and the data give no noise floor.
     meta : dict, optional
         Metadata that travels with the data (JSON-serialisable).
     inputs, outputs : sequence of str
@@ -103,7 +110,18 @@ class Dataset:
         self.inputs = tuple(inputs)
         self.outputs = tuple(outputs)
         self.meta: dict[str, Any] = dict(meta or {})
+        had_ids = isinstance(frame, pd.DataFrame) and "target_id" in frame.columns
         self.frame = _normalise_frame(frame, self.inputs, self.outputs)
+        if not had_ids:
+            self.meta["grouping"] = _grouping_rule(frame)
+        else:
+            # Ids derived earlier (a user file saved to Parquet, a subset) keep their rule.
+            self.meta.setdefault("grouping", "target_id column")
+        n_groups = self.frame["target_id"].nunique()
+        if len(self.frame) and n_groups == len(self.frame):
+            self.meta["no_repeats"] = True
+        else:
+            self.meta.pop("no_repeats", None)
 
     # ------------------------------------------------------------------ views
     @property
@@ -304,10 +322,7 @@ class Dataset:
             table = pq.read_table(p)
         except Exception as exc:  # pyarrow raises several types for damaged files
             raise DatasetError(f"{p}: damaged Parquet file ({exc})") from None
-        info: dict[str, Any] = {}
-        raw = (table.schema.metadata or {}).get(PARQUET_KEY)
-        if raw is not None:
-            info = json.loads(raw)
+        info = _parquet_info(p, (table.schema.metadata or {}).get(PARQUET_KEY))
         inputs = tuple(info.get("inputs", INPUTS))
         outputs = tuple(info.get("outputs", OUTPUTS))
         frame = table.to_pandas()
@@ -468,8 +483,10 @@ def _normalise_frame(frame: pd.DataFrame, inputs: tuple[str, ...], outputs: tupl
             rows = np.flatnonzero(~finite)
             raise DatasetError(f"column {c!r} has NaN or infinite values in rows {_few(rows)}")
     if "target_id" not in f.columns:
-        # Rows with identical inputs are repeats of one target (a user's own repeated measurements).
-        f["target_id"] = f.groupby(list(inputs), sort=False).ngroup() if len(f) else []
+        # Repeats of one target share its commanded target; measured inputs are noisy, so
+        # without those columns only rows with identical inputs can be told to be repeats.
+        by = _target_columns(f, inputs)
+        f["target_id"] = f.groupby(by, sort=False).ngroup() if len(f) else []
     if "repeat" not in f.columns:
         f["repeat"] = f.groupby("target_id", sort=False).cumcount() if len(f) else []
     for c in ("trajectory", "step"):
@@ -481,9 +498,7 @@ def _normalise_frame(frame: pd.DataFrame, inputs: tuple[str, ...], outputs: tupl
             raise DatasetError(f"column {c!r} must hold whole numbers")
         f[c] = v.astype(np.int64)
     for c in BOOL_COLUMNS:
-        if c not in f.columns:
-            f[c] = True
-        f[c] = f[c].astype(bool)
+        f[c] = _as_flags(f[c], c) if c in f.columns else True
     known = [*inputs, *outputs, *INT_COLUMNS, *BOOL_COLUMNS]
     return f[known + [c for c in f.columns if c not in known]]
 
@@ -578,7 +593,77 @@ def _n_targets(frame: pd.DataFrame, inputs: list[str]) -> int:
         return 0
     if "target_id" in frame.columns:
         return int(frame["target_id"].nunique())
-    return int(frame.groupby(inputs).ngroups)
+    return int(frame.groupby(_target_columns(frame, inputs)).ngroups)
+
+
+def _target_columns(frame: pd.DataFrame, inputs: Sequence[str]) -> list[str]:
+    """Columns whose equal values mark repeats of one target (when there is no target_id)."""
+    if set(EXTRA_FLOAT_COLUMNS) <= set(frame.columns):
+        return list(EXTRA_FLOAT_COLUMNS)
+    return list(inputs)
+
+
+def _grouping_rule(frame: Any) -> str:
+    """How target_id was found, in words (goes to ``meta["grouping"]``)."""
+    if set(EXTRA_FLOAT_COLUMNS) <= set(frame.columns):
+        return "commanded target columns"
+    return "identical inputs"
+
+
+def _flag(v: Any) -> bool | None:
+    """A flag value as bool, or None when it is not a recognisable true/false."""
+    if isinstance(v, bool | np.bool_):
+        return bool(v)
+    if isinstance(v, int | float | np.integer | np.floating):
+        return True if v == 1 else False if v == 0 else None  # NaN and 2 are neither
+    if isinstance(v, str):
+        t = v.strip().lower()
+        return True if t in _TRUE else False if t in _FALSE else None
+    return None  # None, pd.NA, objects
+
+
+def _as_flags(col: pd.Series, name: str) -> NDArray[np.bool_]:
+    """Strict bool conversion: booleans, 0/1 and true/false-like strings; nothing guessed."""
+    if col.dtype == bool:
+        return col.to_numpy(dtype=bool)
+    values = col.to_numpy(dtype=object)
+    out = np.zeros(len(values), dtype=bool)
+    bad = []
+    for i, v in enumerate(values):
+        b = _flag(v)
+        if b is None:
+            bad.append(i)
+        else:
+            out[i] = b
+    if bad:
+        raise DatasetError(
+            f"column {name!r} must hold true/false values (booleans, 0/1, or true/false/yes/no "
+            f"in any case); row {bad[0]} has {values[bad[0]]!r} "
+            f"({len(bad)} bad row(s): {_few(bad)})"
+        )
+    return out
+
+
+def _parquet_info(p: Path, raw: bytes | None) -> dict[str, Any]:
+    """The continuumlab metadata of a Parquet file, checked ({} when it has none)."""
+    if raw is None:
+        return {}
+    try:
+        info = json.loads(raw)
+    except ValueError as exc:  # JSONDecodeError and UnicodeDecodeError
+        raise DatasetError(
+            f"{p}: damaged continuumlab metadata in the Parquet file ({exc}); "
+            "write it again with 'continuumlab collect' or Dataset.save"
+        ) from None
+    if not isinstance(info, dict):
+        raise DatasetError(f"{p}: continuumlab metadata must be a JSON object")
+    for k in ("inputs", "outputs"):
+        v = info.get(k)
+        if v is not None and not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
+            raise DatasetError(f"{p}: continuumlab metadata {k!r} must be a list of column names")
+    if not isinstance(info.get("meta", {}), dict):
+        raise DatasetError(f"{p}: continuumlab metadata 'meta' must be a JSON object")
+    return info
 
 
 def _json_default(o: Any) -> Any:

@@ -265,18 +265,23 @@ class ForwardDesign:
     n : int
         Number of commands.
     max_mm : float
-        Each tendon length change is drawn uniformly in [-max_mm, max_mm] (mm).
+        Each tendon length change is first drawn uniformly in [-max_mm, max_mm]
+        (mm). With ``sum_zero`` the projection then subtracts the row's mean, so
+        a projected length lies in [-4/3 max_mm, 4/3 max_mm] (reached when one
+        tendon is at +max_mm and the other two at -max_mm) and is no longer
+        uniform; keep 4/3 max_mm within the robot's stroke.
     sum_zero : bool
         Project every command onto the plane L1 + L2 + L3 = 0 (pull one tendon
-        in as much as the others pay out), as the baseline transfer function does.
+        in as much as the others pay out), as the baseline transfer function
+        does: L_i - mean(L).
     seed : int
         Seed of the draw.
 
     Examples
     --------
-    >>> L = ForwardDesign(n=5, seed=0).commands()
-    >>> L.shape, bool(np.allclose(L.sum(axis=1), 0))
-    ((5, 3), True)
+    >>> L = ForwardDesign(n=5, max_mm=30, seed=0).commands()
+    >>> L.shape, bool(np.allclose(L.sum(axis=1), 0)), bool(np.abs(L).max() <= 40)
+    ((5, 3), True, True)
     """
 
     n: int = 500

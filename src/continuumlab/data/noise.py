@@ -32,6 +32,8 @@ class Noise:
     seed : int or None
         Seed of the noise stream. None: the collector derives it from its own
         ``seed`` (the usual case); an int fixes the noise independently of it.
+        Either way each chunk of a collection draws its own stream from it
+        (see :meth:`rng`), so the noise never repeats from chunk to chunk.
 
     Examples
     --------
@@ -53,9 +55,19 @@ class Noise:
         if self.seed is not None and not isinstance(self.seed, int | np.integer):
             raise ContinuumLabError(f"Noise seed must be an int or None, got {self.seed!r}")
 
-    def rng(self, fallback: np.random.SeedSequence | int | None = None) -> np.random.Generator:
-        """Random generator for the noise: from :attr:`seed` if set, else from ``fallback``."""
-        return np.random.default_rng(self.seed if self.seed is not None else fallback)
+    def rng(self, stream: np.random.SeedSequence | int | None = None) -> np.random.Generator:
+        """Random generator for the noise.
+
+        Parameters
+        ----------
+        stream : SeedSequence or int, optional
+            The seed of one chunk of work. The collector builds it from
+            :attr:`seed` (or, when that is None, from its own ``seed``) plus the
+            chunk's number, so every chunk draws different noise and the
+            result is still the same for any number of processes. Given, it is
+            used as is; omitted, the generator comes from :attr:`seed` alone.
+        """
+        return np.random.default_rng(self.seed if stream is None else stream)
 
     def apply(
         self,
@@ -65,8 +77,9 @@ class Noise:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Return noisy copies of angles (n, 2) in deg and lengths (n, 3) in mm.
 
-        The angle noise is drawn first, then the length noise, row by row, so a
-        given generator state always gives the same numbers.
+        The angle noise is drawn first, as one (n, 2) array, then the length
+        noise as one (n, 3) array (each in row-major order), so a given
+        generator state always gives the same numbers.
         """
         rng = self.rng() if rng is None else rng
         a = np.array(angles_deg, dtype=float)
