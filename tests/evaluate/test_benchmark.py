@@ -283,7 +283,7 @@ def test_cli_writes_the_leaderboard_and_figures(tmp_path):
     [
         (["--models", "Ridge,XGB"], "unknown model(s) XGB; known: RF, GB, Lasso, Ridge"),
         (["--outputs", "L1,L2,L9"], "missing column(s) 'L9'"),
-        (["--inputs", "alpha,,beta"], "--inputs takes comma-separated column names"),
+        (["--inputs", "alpha,,beta"], "--inputs takes comma-separated names"),
         (["--folds", "9"], "too little data: 10 distinct targets, need at least 12"),
         (["--test-size", "1.5"], "--test-size must be a share"),
         (["--folds", "1"], "--folds must be at least 2; got 1"),
@@ -314,3 +314,93 @@ def test_cli_parquet_with_unknown_columns(tmp_path):
     result = _cli("--data", path, "--inputs", "yaw,pitch", "--out", tmp_path / "out")
     assert result.exit_code == 2 and "no column(s) 'yaw', 'pitch'" in result.output
     assert not (tmp_path / "out").exists()
+
+
+# -- the noise floor on the test rows, and what the notes say about it -------------------
+
+
+def test_noise_floor_is_that_of_the_held_out_targets():
+    # Each target has its own known noise level: the floor must follow the test targets'.
+    rng = np.random.default_rng(4)
+    n, repeats = 60, 6
+    sigma = rng.choice([0.05, 0.4], n)
+    targets = rng.uniform(-90, 90, (n, 2))
+    X = np.repeat(targets, repeats, axis=0)
+    g = np.repeat(np.arange(n), repeats)
+    Y = tendon_map(X) + rng.normal(0, 1, (len(X), 3)) * sigma[g, None]
+    board = benchmark(
+        Dataset.from_arrays(X, Y, target_id=g), {"Quad": quad()}, folds=3, progress=False
+    )
+    test_targets = np.unique(g[board.test_rows])
+    expected = np.mean(sigma[test_targets] ** 2)  # known, not estimated
+    everyone = np.mean(sigma**2)
+    assert abs(expected - everyone) > 0.1 * everyone  # the two differ on this draw
+    assert board.noise_floor_mse == pytest.approx(expected, rel=0.15)
+    assert not board.notes
+
+
+def test_floor_falls_back_to_all_rows_when_the_test_targets_are_single():
+    from continuumlab.evaluate.splits import split_by_target
+
+    n = 40
+    # The held-out targets depend only on how many targets there are and on the seed.
+    test_targets = np.unique(split_by_target(np.arange(n), folds=3, seed=0).test)
+    repeats = np.where(np.isin(np.arange(n), test_targets), 1, 4)
+    g = np.repeat(np.arange(n), repeats)
+    rng = np.random.default_rng(0)
+    X = np.repeat(rng.uniform(-90, 90, (n, 2)), repeats, axis=0)
+    Y = tendon_map(X) + rng.normal(0, SIGMA, (len(X), 3))
+    board = benchmark(
+        Dataset.from_arrays(X, Y, target_id=g), {"Quad": quad()}, folds=3, seed=0, progress=False
+    )
+    assert set(g[board.test_rows]) == set(test_targets)
+    assert board.noise_floor_mse == pytest.approx(SIGMA**2, rel=0.25)
+    assert any("estimated from the repeats of all usable rows" in n for n in board.notes)
+
+
+@pytest.mark.parametrize(
+    "meta",
+    [{"approach": "path"}, {"approach": "rest", "design": {"tendon_friction_N": 2.0}}],
+)
+def test_friction_note_says_the_floor_bounds_static_models_only(meta):
+    base = synthetic(n_targets=30, repeats=3)
+    data = Dataset(base.frame, meta)
+    board = benchmark(data, {"Quad": quad()}, folds=3, progress=False)
+    assert any("bounds static (history-free) models only" in n for n in board.notes)
+    # Without friction there is no such note.
+    plain = Dataset(base.frame, {"approach": "rest", "design": {"tendon_friction_N": 0.0}})
+    board = benchmark(plain, {"Quad": quad()}, folds=3, progress=False)
+    assert not any("history-free" in n for n in board.notes)
+
+
+def test_no_repeats_flag_says_the_split_is_by_row():
+    base = synthetic(n_targets=40, repeats=1)
+    for data in (base, Dataset(base.frame, {"no_repeats": True})):
+        board = benchmark(data, {"Quad": quad()}, folds=3, progress=False)
+        assert board.noise_floor is None
+        assert any("effectively a split by row" in n for n in board.notes)
+    repeated = benchmark(synthetic(n_targets=30, repeats=3), {"Quad": quad()}, progress=False)
+    assert repeated.noise_floor is not None
+    assert not any("split by row" in n for n in repeated.notes)
+
+
+class NanModel(RegressorMixin, BaseEstimator):
+    """A broken model: it predicts NaN everywhere."""
+
+    def fit(self, X, Y):
+        self.n_outputs_ = np.shape(Y)[1]
+        return self
+
+    def predict(self, X):
+        return np.full((len(X), self.n_outputs_), np.nan)
+
+
+def test_a_model_with_nan_cv_ranks_last():
+    board = benchmark(
+        synthetic(n_targets=30, repeats=3),
+        {"AAA": NanModel(), "Quad": quad(), "Ridge": Ridge()},
+        folds=3,
+        progress=False,
+    )
+    assert np.isnan(board.to_frame().loc["AAA", "cv_mse"])
+    assert board.models == ["Quad", "Ridge", "AAA"] and board.best == "Quad"

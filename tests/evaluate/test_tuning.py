@@ -97,3 +97,28 @@ def test_every_zoo_model_has_a_space_of_its_own_parameters_holding_its_defaults(
         # Non-empty only if every searched name is a parameter and its default is inside.
         assert first, name
         model.set_params(**first)  # names that set_params accepts
+
+
+def test_tuned_cv_is_reported_on_other_folds_than_the_search(monkeypatch):
+    """The table's CV of a tuned model is its CV on the split's own folds, not the minimum
+    the search found on its folds (that minimum is biased low)."""
+    from continuumlab.evaluate import tuning
+    from continuumlab.evaluate.splits import refold
+
+    X, Y, g = data()
+    ds = Dataset.from_arrays(X, Y, target_id=g)
+    monkeypatch.setitem(tuning.SEARCH_SPACES, "Quad", space)
+    board = benchmark(ds, {"Quad": model()}, folds=3, tune=True, n_trials=6, progress=False)
+    params = board.info["tuning"]["Quad"]["params"]
+    # The search ran on the training part folded with seed + 1.
+    split = split_by_target(ds.groups, folds=3, seed=0)
+    search = tune_model(model(), X, Y, g, refold(split, g, 1), space, n_trials=6, seed=0)
+    assert search.params == params
+    assert search.cv_mse == pytest.approx(board.info["tuning"]["Quad"]["cv_mse"], rel=1e-12)
+    # The same configuration, untuned, on the same split: identical CV figures.
+    again = benchmark(ds, {"Quad": model().set_params(**params)}, folds=3, progress=False)
+    cv = board.to_frame().loc["Quad", "cv_mse"]
+    assert cv == pytest.approx(again.to_frame().loc["Quad", "cv_mse"], rel=1e-9)
+    # ... which is not what the search reported for its own folds.
+    assert cv != pytest.approx(board.info["tuning"]["Quad"]["cv_mse"], rel=1e-6)
+    assert "not the search's own optimistic minimum" in board.notes[-1]

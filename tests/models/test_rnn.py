@@ -123,3 +123,26 @@ def test_wrong_number_of_columns_names_the_fix():
         RNNRegressor(window=4).fit(X, np.zeros((40, 3)))
     with pytest.raises(ModelError, match="cell"):
         RNNRegressor(cell="transformer").fit(X, np.zeros((40, 3)))
+
+
+def test_lagged_targets_refuses_duplicate_steps():
+    X = np.arange(8.0).reshape(4, 2)
+    with pytest.raises(ModelError, match="trajectory 0 has two rows at step 1"):
+        lagged_targets(X, [0, 0, 0, 1], [0, 1, 1, 1], window=2)
+    with pytest.raises(ModelError, match="integer"):
+        lagged_targets(X, [0, 0, 0, 0], [0, 0.5, 1, 2], window=2)
+
+
+def test_lagged_targets_pads_across_a_gap_with_the_last_row_before_it():
+    # Steps 2 and 3 were dropped from this trajectory. The row at step 4 must see
+    # steps 2, 3, 4: the missing two filled with step 1 (the last row before the gap),
+    # never step 1 as if it were the step just before.
+    X = np.array([[0.0, 0], [10, 1], [40, 4], [50, 5]])
+    step = np.array([0, 1, 4, 5])
+    out = lagged_targets(X, np.zeros(4), step, window=3)
+    np.testing.assert_array_equal(out[2], [10, 1, 10, 1, 40, 4])  # steps 2, 3 -> step 1
+    np.testing.assert_array_equal(out[3], [10, 1, 40, 4, 50, 5])  # step 3 -> step 1
+    # Without the gap, the same rows are plain neighbours.
+    full = lagged_targets(X, np.zeros(4), np.arange(4), window=3)
+    np.testing.assert_array_equal(full[3], [10, 1, 40, 4, 50, 5])
+    np.testing.assert_array_equal(full[2], [0, 0, 10, 1, 40, 4])

@@ -279,3 +279,42 @@ def test_one_dimensional_target_gives_one_dimensional_predictions(name, small_da
     X, Y = small_data
     model = fast_model(name).fit(X, Y[:, 0])
     assert model.predict(X[:4]).shape == (4,)
+
+
+@pytest.mark.parametrize("name", ["RNN", "BNN"])
+@pytest.mark.parametrize(
+    ("tamper", "message"),
+    [
+        (lambda d: d.update(tensors_file="sub/X.pt"), "bare name"),
+        (lambda d: d.update(tensors_file="../X.pt"), "bare name"),
+        (lambda d: d.update(tensors_file=7), "bare name"),
+        (lambda d: d.update(params=[1, 2]), "'params' must be a JSON object"),
+        (lambda d: d.update(state=5), "'state' must be a JSON object"),
+        (lambda d: d["state"].update(history=[1]), "'history' must be a JSON object"),
+        (lambda d: d["state"].update(history={"epoch": "abc"}), "'history' must be a JSON"),
+        (lambda d: d["state"].update(x_scaler=[0.0]), "inconsistent model description"),
+        (lambda d: d["state"].pop("n_outputs"), "inconsistent model description"),
+        (lambda d: d["params"].update(no_such_param=1), "inconsistent model description"),
+    ],
+)
+def test_tampered_torch_description_raises_model_error(name, tamper, message, small_data, tmp_path):
+    X, Y = small_data
+    meta = save_model(fast_model(name).fit(X[:40], Y[:40]), tmp_path / name)
+    document = json.loads(meta.read_text())
+    assert load_model(meta).predict(X[:2]).shape == (2, 3)  # untouched, it loads
+    tamper(document)
+    meta.write_text(json.dumps(document))
+    with pytest.raises(ModelError, match=message) as info:
+        load_model(meta)
+    assert str(meta) in str(info.value)  # the message names the file
+
+
+@pytest.mark.parametrize("name", ["RNN", "BNN"])
+def test_fit_and_predict_leave_the_callers_torch_random_state_alone(name, small_data):
+    X, Y = small_data
+    torch.manual_seed(123)
+    expected = torch.rand(5)
+    torch.manual_seed(123)
+    model = fast_model(name).fit(X[:40], Y[:40])
+    model.predict(X[:5])
+    np.testing.assert_array_equal(torch.rand(5).numpy(), expected.numpy())

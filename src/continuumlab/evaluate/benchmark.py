@@ -19,21 +19,28 @@ Protocol
    :data:`SINGLE_QUERIES` predict calls of one row each, what a control loop pays
    per step, input checks included.
 4. The noise floor (:func:`continuumlab.evaluate.metrics.noise_floor`) is the
-   MSE no model can beat, from the scatter of repeats; each model's test MSE is
-   reported as a ratio to it. A ratio near 1 means nothing is left to learn.
+   MSE no model can beat, from the scatter of repeats of the held-out test
+   targets (all usable rows when those have too few repeats; a note says so);
+   each model's test MSE is reported as a ratio to it. A ratio near 1 means
+   nothing is left to learn. With tendon friction the scatter includes
+   hysteresis, so the floor bounds history-free models only (a note says so).
 5. The best model is chosen by cross-validated MSE (training part only), so the
    choice does not peek at the test set; its test MSE is then an honest estimate.
+   Models whose CV MSE is not finite rank last. With ``tune=True`` the search
+   selects on folds drawn with ``seed + 1`` and the table's CV is on the folds of
+   ``seed``, so a tuned model's CV MSE is not the search's (optimistic) minimum.
 
 The RNN reads a window of the model inputs along the collection trajectory
 (:func:`continuumlab.models.rnn.lagged_targets` on the dataset's ``trajectory``
-and ``step``): the same yaw and pitch columns every other model gets, for this
-row and the ones before it on its path. Its history holds inputs only, never
-measured outputs, so no output of a test target can leak into training through
+and ``step``): the same measured yaw and pitch columns every other model gets,
+for this row and the ones before it on its path (in deployment that history
+would be the commanded angles of the previous steps). Its history holds inputs
+only, never measured outputs, so no output of a test target can leak into training through
 it: the RNN is split by target exactly like the other seven models and tested on
 the same rows, which keeps the comparison fair. (Grouping by trajectory would be
 needed only if past outputs were fed back.) Unusable rows stay in the history,
-since they were commanded too. Data without trajectory order give the RNN a
-window of 1, and the leaderboard says so.
+since the robot passed through them too. Data without trajectory order give the
+RNN a window of 1, and the leaderboard says so.
 """
 
 from __future__ import annotations
@@ -63,7 +70,7 @@ from continuumlab.evaluate.metrics import (
     noise_floor,
     output_errors,
 )
-from continuumlab.evaluate.splits import TargetSplit, split_by_target
+from continuumlab.evaluate.splits import TargetSplit, refold, split_by_target
 from continuumlab.io import atomic_path
 
 if TYPE_CHECKING:
@@ -85,7 +92,8 @@ class Leaderboard:
         One dict per model, ranked by cross-validated MSE (best first); the keys
         are the columns of :meth:`to_frame`.
     noise_floor : NoiseFloor or None
-        The floor estimated from repeats (None without repeats).
+        The floor estimated from the repeats of the held-out test targets (from
+        all usable rows when those have too few repeats; None without repeats).
     inputs, outputs : tuple of str
         Column names, e.g. ``("alpha", "beta")`` (degrees) and ``("L1", "L2", "L3")`` (mm).
     X_test, Y_test : ndarray of shape (n_test, n_inputs), (n_test, n_outputs)
@@ -462,23 +470,23 @@ def benchmark(
     >>> from sklearn.linear_model import LinearRegression
     >>> from continuumlab.data.dataset import Dataset
     >>> rng = np.random.default_rng(0)
-    >>> X = np.repeat(rng.uniform(-90, 90, (30, 2)), 3, axis=0)
+    >>> X = np.repeat(rng.uniform(-90, 90, (60, 2)), 3, axis=0)
     >>> law = np.array([[1 / 1.5, -1 / 3, -1 / 3], [0.0, 1 / 1.732, -1 / 1.732]])
-    >>> Y = X @ law + rng.normal(0, 0.1, (90, 3))
+    >>> Y = X @ law + rng.normal(0, 0.1, (180, 3))
     >>> ds = Dataset.from_arrays(X, Y)  # repeats found by their identical inputs
     >>> board = benchmark(ds, {"linear": LinearRegression()}, folds=3, progress=False)
-    >>> board.info["n_test"], round(board.noise_floor_mse, 3)
-    (18, 0.011)
+    >>> board.info["n_test"], round(board.noise_floor_mse, 3)  # floor of the 36 test rows
+    (36, 0.011)
     >>> round(float(board.to_frame().loc["linear", "mse_ratio_to_noise_floor"]), 1)
-    0.9
+    1.0
     """
     if not zoo:
         raise ModelError("no models to benchmark: the zoo is empty")
     if not isinstance(workers, int | np.integer) or workers < 1:
         raise ModelError(f"workers must be a positive integer, got {workers!r}")
-    n_rows = len(data.X)
-    usable = _usable_mask(data)
-    n_usable = int(usable.sum())
+    n_rows = len(data)
+    clean = data.usable()
+    n_usable = len(clean)
     notes: list[str] = []
     if n_usable < n_rows:
         notes.append(
@@ -487,20 +495,17 @@ def benchmark(
         )
     if n_usable == 0:
         raise DatasetError("too little data: no usable rows (all unreachable or not converged)")
-    X = np.asarray(data.X, dtype=float)[usable]
-    Y = np.asarray(data.Y, dtype=float)[usable]
-    groups = np.asarray(data.groups)[usable]
+    X = np.asarray(clean.X, dtype=float)
+    Y = np.asarray(clean.Y, dtype=float)
+    groups = np.asarray(clean.groups)
     split = split_by_target(groups, folds=folds, test_size=test_size, seed=seed)
-    floor = noise_floor(X, Y, groups)
-    if floor is None:
-        notes.append("no target is repeated, so there is no noise floor to compare against.")
-
+    floor = _test_noise_floor(data, X, Y, groups, split, notes)
     models: dict[str, Any] = {}
     features: dict[str, NDArray[np.float64]] = {}
     for name, estimator in zoo.items():
         model = clone(estimator)
         if "window" in model.get_params():
-            model, features[name] = _history_features(name, model, data, usable, notes)
+            model, features[name] = _history_features(name, model, data, X, notes)
         else:
             features[name] = X
         models[name] = model
@@ -509,12 +514,17 @@ def benchmark(
     if tune:
         from continuumlab.evaluate.tuning import tune_zoo
 
+        # The search selects on folds of its own (seed + 1); the leaderboard's CV below
+        # uses the split's folds (seed). Reported on the folds it was picked on, the
+        # tuned model's CV MSE would be the search's minimum: biased low, and it would
+        # rank the tuned models ahead for that reason alone.
+        search_split = refold(split, groups, seed + 1)
         tuned = tune_zoo(
             {n: models[n] for n in models},
             features,
             Y,
             groups,
-            split,
+            search_split,
             n_trials=n_trials,
             seed=seed,
             workers=workers,
@@ -524,7 +534,8 @@ def benchmark(
         skipped = sorted(set(models) - set(tuned))
         notes.append(
             f"hyperparameters tuned with Optuna (TPE, seed {seed}, {n_trials} trials, CV on the "
-            "training part only)"
+            f"training part only, on folds drawn with seed {seed + 1}); the CV MSE in the table "
+            f"is on other folds (seed {seed}), not the search's own optimistic minimum"
             + (f"; no search space for {', '.join(skipped)}" if skipped else "")
             + "."
         )
@@ -563,7 +574,7 @@ def benchmark(
                 single_us=single_us,
             )
         )
-    rows.sort(key=lambda r: (r["cv_mse"], r["model"]))
+    rows.sort(key=_rank_key)
     return Leaderboard(
         rows=rows,
         noise_floor=floor,
@@ -609,20 +620,71 @@ def benchmark(
 # -- fitting ----------------------------------------------------------------------------
 
 
-def _usable_mask(data: Any) -> NDArray[np.bool_]:
-    """Rows whose target was reached and whose simulation converged."""
-    frame = data.frame
-    mask = np.ones(len(frame), dtype=bool)
-    for col in ("reachable", "converged"):
-        if col in frame:
-            mask &= frame[col].to_numpy(dtype=bool)
-    return mask
+def _rank_key(row: Mapping[str, Any]) -> tuple[bool, float, str]:
+    """Order of the leaderboard: finite CV MSE first (lowest first), NaN or inf last."""
+    cv = float(row["cv_mse"])
+    finite = math.isfinite(cv)
+    return (not finite, cv if finite else math.inf, str(row["model"]))
+
+
+def _test_noise_floor(
+    data: Any,
+    X: NDArray[np.float64],
+    Y: NDArray[np.float64],
+    groups: NDArray[Any],
+    split: TargetSplit,
+    notes: list[str],
+) -> NoiseFloor | None:
+    """The noise floor of the held-out test rows (what test MSE is compared with).
+
+    Falls back to every usable row when the test targets carry too few repeats
+    for an estimate, and adds notes on what the floor means for these data.
+    """
+    counts = np.unique(groups, return_counts=True)[1]
+    if bool(data.meta.get("no_repeats")) or (len(counts) and counts.max() < 2):
+        notes.append(
+            "the data have no repeated targets: every target is one row, so the split by "
+            "target is effectively a split by row, and there is no noise floor to compare "
+            "against."
+        )
+        return None
+    test = split.test
+    floor = noise_floor(X[test], Y[test], groups[test])
+    if floor is None:
+        floor = noise_floor(X, Y, groups)
+        if floor is not None:
+            notes.append(
+                "the held-out test targets have too few repeats to estimate the noise floor, "
+                "so it is estimated from the repeats of all usable rows."
+            )
+    if floor is None:
+        notes.append("no target is repeated, so there is no noise floor to compare against.")
+        return None
+    design = data.meta.get("design")
+    friction = isinstance(design, Mapping) and _positive(design.get("tendon_friction_N"))
+    if data.meta.get("approach") == "path" or friction:
+        notes.append(
+            "with tendon friction the scatter of repeats includes hysteresis (the lengths that "
+            "hold a target depend on the path there): the noise floor then bounds static "
+            "(history-free) models only, and a history-aware model (the RNN) may go below it."
+        )
+    return floor
+
+
+def _positive(value: Any) -> bool:
+    try:
+        return float(value) > 0.0
+    except (TypeError, ValueError):
+        return False
 
 
 def _history_features(
-    name: str, model: Any, data: Any, usable: NDArray[np.bool_], notes: list[str]
+    name: str, model: Any, data: Any, X: NDArray[np.float64], notes: list[str]
 ) -> tuple[Any, NDArray[np.float64]]:
-    """Lagged commanded targets for a model with a ``window`` (the RNN)."""
+    """Lagged measured angles along the collection path for a model with a ``window`` (the RNN).
+
+    ``X`` holds the usable rows' inputs (what the model gets without order).
+    """
     from continuumlab.models.rnn import lagged_targets
 
     window = int(model.get_params()["window"])
@@ -631,15 +693,17 @@ def _history_features(
             model = clone(model).set_params(window=1)
             notes.append(
                 f"{name}: the data have no trajectory order, so its window is 1 (it sees only "
-                f"the current target, not the {window} before)."
+                f"the current angles, not the {window} steps before)."
             )
-        window = 1
+        return model, X
     frame = data.frame
-    trajectory = frame["trajectory"].to_numpy() if "trajectory" in frame else np.zeros(len(frame))
-    step = frame["step"].to_numpy() if "step" in frame else np.arange(len(frame))
-    # Lag over the whole commanded sequence, unusable rows included: they were commanded too.
-    lagged = lagged_targets(np.asarray(data.X, dtype=float), trajectory, step, window)
-    return model, np.asarray(lagged, dtype=float)[usable]
+    # Lag over the whole collection path, unusable rows included (they were visited
+    # too), then keep the rows Dataset.usable() keeps, in the same order.
+    lagged = lagged_targets(
+        np.asarray(data.X, dtype=float), frame["trajectory"], frame["step"], window
+    )
+    keep = frame["reachable"].to_numpy(dtype=bool) & frame["converged"].to_numpy(dtype=bool)
+    return model, np.asarray(lagged, dtype=float)[keep]
 
 
 def _accepts(method: Any, name: str) -> bool:

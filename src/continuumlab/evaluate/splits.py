@@ -110,3 +110,45 @@ def split_by_target(
         for fit, val in inner.split(train, groups=groups[train])
     ]
     return TargetSplit(train=train, test=test, folds=cv)
+
+
+def refold(split: TargetSplit, groups: ArrayLike, seed: int) -> TargetSplit:
+    """The same training and test rows, with the training part k-folded afresh by ``seed``.
+
+    The hyperparameter search picks its configuration on one set of folds; the
+    leaderboard then reports cross-validation on folds drawn with another seed,
+    so the reported CV MSE is not the minimum the search selected (which is
+    biased low on the folds it was selected on).
+
+    Parameters
+    ----------
+    split : TargetSplit
+        A split from :func:`split_by_target`; its ``train`` and ``test`` are kept.
+    groups : array_like of shape (n,)
+        Target id of each row, as given to :func:`split_by_target`.
+    seed : int
+        Seed of the new shuffled :class:`~sklearn.model_selection.GroupKFold`.
+
+    Returns
+    -------
+    TargetSplit
+        ``train`` and ``test`` unchanged, ``n_folds`` new folds, still by target.
+
+    Examples
+    --------
+    >>> g = np.repeat(np.arange(20), 3)
+    >>> s = split_by_target(g, folds=4, test_size=0.25, seed=0)
+    >>> t = refold(s, g, seed=1)
+    >>> np.array_equal(s.test, t.test), t.n_folds
+    (True, 4)
+    >>> any(not np.array_equal(a[1], b[1]) for a, b in zip(s.folds, t.folds))
+    True
+    """
+    groups = np.asarray(groups)
+    train = split.train
+    inner = GroupKFold(n_splits=split.n_folds, shuffle=True, random_state=seed)
+    cv = [
+        (np.sort(train[fit]), np.sort(train[val]))
+        for fit, val in inner.split(train, groups=groups[train])
+    ]
+    return TargetSplit(train=train, test=split.test, folds=cv)

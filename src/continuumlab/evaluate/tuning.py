@@ -115,7 +115,10 @@ class TuningResult:
     params : dict
         Best ``set_params`` keywords found.
     cv_mse : float
-        Their cross-validated MSE on the training part (mm², mean over outputs).
+        Their cross-validated MSE on the training part (mm², mean over outputs),
+        on the folds the search selected them on: the minimum over the trials,
+        so biased low. :func:`continuumlab.evaluate.benchmark.benchmark` hands the
+        search folds of their own and reports CV on other folds.
     default_cv_mse : float
         The same for the model's defaults (the first trial).
     trial_mse : list of float

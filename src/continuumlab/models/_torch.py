@@ -60,10 +60,13 @@ class Standardizer:
 
 @contextlib.contextmanager
 def torch_session(seed: int | None, n_threads: int) -> Iterator[torch.Generator]:
-    """Seed torch, force deterministic kernels and cap threads for one fit.
+    """Seed torch, force deterministic kernels and cap threads for one fit or predict.
 
-    The previous thread count and determinism flag are restored afterwards, so
-    a fit never changes the process for the code around it.
+    The previous thread count, determinism flag and torch's global random state
+    are restored afterwards (the seeding happens inside
+    :func:`torch.random.fork_rng`), so a fit or a predict never changes the
+    process for the code around it: the caller's ``torch.rand`` draws stay the
+    same whether or not a model ran in between.
 
     Parameters
     ----------
@@ -84,12 +87,33 @@ def torch_session(seed: int | None, n_threads: int) -> Iterator[torch.Generator]
     old_det = torch.are_deterministic_algorithms_enabled()
     torch.set_num_threads(int(n_threads))
     torch.use_deterministic_algorithms(True)
-    torch.manual_seed(seed)
     try:
-        yield torch.Generator().manual_seed(seed)
+        # fork_rng saves the CPU generator and restores it on exit; devices=[] because
+        # these models run on the CPU only (and it would warn about CUDA otherwise).
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            yield torch.Generator().manual_seed(seed)
     finally:
         torch.set_num_threads(old_threads)
         torch.use_deterministic_algorithms(old_det)
+
+
+def history_from_json(value: object) -> dict[str, list[float]]:
+    """A saved ``history_`` (name -> list of per-epoch numbers), checked.
+
+    Raises
+    ------
+    ModelError
+        If ``value`` is not a JSON object of lists of numbers.
+    """
+    if not isinstance(value, dict) or not all(
+        isinstance(v, list) and all(isinstance(x, int | float) for x in v) for v in value.values()
+    ):
+        raise ModelError(
+            "the saved 'history' must be a JSON object of lists of numbers (epoch, train_mae, "
+            f"val_mae), got {type(value).__name__}"
+        )
+    return {str(k): list(v) for k, v in value.items()}
 
 
 def check_fit_data(X, y) -> tuple[np.ndarray, np.ndarray, bool]:

@@ -29,6 +29,7 @@ from continuumlab.models._torch import (
     Standardizer,
     check_fit_data,
     check_predict_data,
+    history_from_json,
     mae_mm,
     torch_session,
     validation_split,
@@ -374,7 +375,7 @@ class BayesianNNRegressor(RegressorMixin, BaseEstimator):
         self.single_output_ = bool(state["single_output"])
         self.x_scaler_ = Standardizer.from_json(state["x_scaler"])
         self.y_scaler_ = Standardizer.from_json(state["y_scaler"])
-        self.history_ = {key: list(val) for key, val in state["history"].items()}
+        self.history_ = history_from_json(state["history"])
         self.best_epoch_ = int(state["best_epoch"])
         size = self._layout().size
         expected = {

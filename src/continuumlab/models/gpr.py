@@ -34,8 +34,9 @@ def default_kernel(n_inputs: int = 2):
 
     Bounds: amplitude^2 in [1e-2, 1e3] (outputs are normalised to unit
     variance), length scales in [1e-2, 1e2] standard deviations of the input,
-    noise variance in [1e-9, 1] of the output variance (encoder noise of
-    0.05-0.2 mm on lengths of tens of mm is around 1e-5).
+    noise variance in [1e-9, 1] of the output variance (the default noise, 0.02 mm
+    on the lengths plus 0.1 deg on the angles, about 0.07 mm per length through
+    the map's slope, on lengths of tens of mm is a few 1e-6).
     """
     shape = Matern(np.ones(n_inputs), (1e-2, 1e2), nu=2.5)
     return ConstantKernel(1.0, (1e-2, 1e3)) * shape + WhiteKernel(1e-4, (1e-9, 1.0))

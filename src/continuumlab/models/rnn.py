@@ -1,9 +1,14 @@
-"""Recurrent network (``RNN``): the recent history of commanded targets to tendon lengths.
+"""Recurrent network (``RNN``): the recent angle history along the path to tendon lengths.
 
 With tendon friction the lengths that hold a target depend on how the robot
-got there (hysteresis), so a static map from the current target cannot be
-exact. ``RNNRegressor`` reads the last ``window`` commanded targets along the
-collection trajectory and predicts the tendon lengths at the current one.
+got there (hysteresis), so a static map from the current angles cannot be
+exact. ``RNNRegressor`` reads the last ``window`` steps of the model inputs
+along the collection path: in the benchmark these are the *measured* tip angles
+(alpha, beta) of this row and of the rows before it on its trajectory
+(:func:`lagged_targets` on the dataset's ``trajectory`` and ``step``), and it
+predicts the tendon lengths at the current step. In deployment (inverse
+kinematics in a control loop) the same history would be the commanded angles
+of the previous steps instead.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from continuumlab.models._torch import (
     Standardizer,
     check_fit_data,
     check_predict_data,
+    history_from_json,
     mae_mm,
     torch_session,
     validation_split,
@@ -29,27 +35,37 @@ _CELLS = {"gru": torch.nn.GRU, "lstm": torch.nn.LSTM}
 
 
 def lagged_targets(X, trajectory, step, window: int) -> np.ndarray:
-    """Inputs for :class:`RNNRegressor`: each row's last ``window`` targets, oldest first.
+    """Inputs for :class:`RNNRegressor`: each row's last ``window`` steps, oldest first.
 
     Parameters
     ----------
     X : array-like of shape (n, 2)
-        Commanded target yaw and pitch in degrees, one row per measurement.
+        Yaw and pitch in degrees, one row per measurement: the benchmark passes
+        the measured tip angles (in deployment they would be the commanded ones).
     trajectory : array-like of shape (n,)
         Collection trajectory of each row (any hashable labels).
     step : array-like of shape (n,)
-        Order of the row along its trajectory (any sortable numbers; ties keep
-        their order in ``X``).
+        Integer position of the row along its trajectory (0, 1, 2, ...). Two
+        rows of one trajectory may not share a step.
     window : int
-        Number of targets in each sequence (1 = the current target only).
+        Number of steps in each sequence (1 = the current row only).
 
     Returns
     -------
     ndarray of shape (n, 2 * window)
         Row ``i`` is ``[a(t-w+1), b(t-w+1), ..., a(t), b(t)]`` for the row's own
-        position ``t`` along its trajectory, in the original row order. Before a
+        step ``t`` along its trajectory, in the original row order. Before a
         trajectory's first row the sequence is padded by repeating that first
-        target (the robot rested there before the path began).
+        row (the robot rested there before the path began). A missing step
+        (a gap, e.g. after rows were dropped) is filled the same way, with the
+        last row before it: the sequence holds ``window`` consecutive *steps*,
+        never a row from further back than ``window - 1`` steps.
+
+    Raises
+    ------
+    ModelError
+        If two rows of one trajectory have the same step, or a step is not an
+        integer.
 
     Examples
     --------
@@ -59,6 +75,14 @@ def lagged_targets(X, trajectory, step, window: int) -> np.ndarray:
            [ 0.,  0., 10.,  0.],
            [10.,  0., 20.,  5.],
            [ 0., 90.,  0., 90.]])
+
+    Steps 1 and 3 are missing (rows dropped): step 2 sees step 0 across the gap,
+    step 4 sees step 2.
+
+    >>> lagged_targets([[0, 0], [20, 0], [40, 0]], [0, 0, 0], [0, 2, 4], window=2)
+    array([[ 0.,  0.,  0.,  0.],
+           [ 0.,  0., 20.,  0.],
+           [20.,  0., 40.,  0.]])
     """
     X = np.asarray(X, dtype=float)
     if X.ndim != 2 or X.shape[1] != 2:
@@ -73,20 +97,33 @@ def lagged_targets(X, trajectory, step, window: int) -> np.ndarray:
             f"trajectory and step need one entry per row of X ({len(X)}), "
             f"got {trajectory.shape} and {step.shape}"
         )
+    if len(X) and not np.all(np.isfinite(np.asarray(step, dtype=float))):
+        raise ModelError("step must hold finite integer positions along the trajectory")
+    if len(X) and not np.array_equal(np.asarray(step, dtype=float), np.round(step)):
+        raise ModelError("step must hold integer positions along the trajectory (0, 1, 2, ...)")
+    step = np.asarray(step, dtype=np.int64)
     out = np.empty((len(X), 2 * window))
     _, traj_index = np.unique(trajectory, return_inverse=True)
     for label in np.unique(traj_index):
         rows = np.flatnonzero(traj_index == label)
         rows = rows[np.argsort(step[rows], kind="stable")]
-        path = X[rows]
-        padded = np.concatenate([np.repeat(path[:1], window - 1, axis=0), path])
-        for lag in range(window):  # column block `lag` holds the target `window-1-lag` steps back
-            out[rows, 2 * lag : 2 * lag + 2] = padded[lag : lag + len(rows)]
+        steps = step[rows]
+        repeated = np.flatnonzero(np.diff(steps) == 0)
+        if repeated.size:
+            raise ModelError(
+                f"trajectory {trajectory[rows[0]]} has two rows at step {steps[repeated[0]]}: "
+                "each step along a path must be measured once"
+            )
+        for lag in range(window):  # column block `lag` holds the row `window-1-lag` steps back
+            # The latest row at or before step t - back; before the first row, the first row.
+            back = window - 1 - lag
+            pos = np.searchsorted(steps, steps - back, side="right") - 1
+            out[rows, 2 * lag : 2 * lag + 2] = X[rows[np.maximum(pos, 0)]]
     return out
 
 
 class _SequenceNet(torch.nn.Module):
-    """Recurrent cell over the target sequence plus a linear skip from the current target."""
+    """Recurrent cell over the angle sequence plus a linear skip from the current angles."""
 
     def __init__(self, cell: str, n_inputs: int, hidden: int, layers: int, n_outputs: int):
         super().__init__()
@@ -102,15 +139,17 @@ class _SequenceNet(torch.nn.Module):
 
 
 class RNNRegressor(RegressorMixin, BaseEstimator):
-    """Recurrent network (GRU or LSTM) from the recent target history to tendon lengths.
+    """Recurrent network (GRU or LSTM) from the recent angle history to tendon lengths.
 
-    The sequence is the last ``window`` commanded targets (yaw, pitch in
-    degrees) along the collection trajectory, oldest first, ending with the
-    target at which the tendon lengths were measured; the network reads it step
-    by step and predicts L1..L3 (mm) at the last step. Build the inputs with
-    :func:`lagged_targets` from a dataset's ``trajectory`` and ``step``
-    columns. Data without trajectory order has no history to read: use
-    ``window=1``, and the inputs are just the current targets (n, 2).
+    The sequence is the (yaw, pitch) in degrees of the last ``window`` steps
+    along the collection path, oldest first, ending with the step at which the
+    tendon lengths were measured; the network reads it step by step and
+    predicts L1..L3 (mm) at the last step. In the benchmark these are the
+    *measured* angles of this row and the previous rows of its trajectory, built
+    with :func:`lagged_targets` from a dataset's ``trajectory`` and ``step``
+    columns; in deployment the history would be the commanded angles of the
+    previous steps. Data without trajectory order has no history to read: use
+    ``window=1``, and the inputs are just the current angles (n, 2).
 
     Parameters
     ----------
@@ -213,9 +252,9 @@ class RNNRegressor(RegressorMixin, BaseEstimator):
         Parameters
         ----------
         X : array-like of shape (n, 2 * window)
-            Lagged targets in degrees, oldest first (see :func:`lagged_targets`).
+            Lagged (yaw, pitch) in degrees, oldest first (see :func:`lagged_targets`).
         y : array-like of shape (n, 3)
-            Tendon length changes L1..L3 at the last target, in mm.
+            Tendon length changes L1..L3 at the last step, in mm.
         groups : array-like of shape (n,), optional
             Group labels (e.g. ``target_id`` or ``trajectory``) for the validation split.
 
@@ -278,7 +317,7 @@ class RNNRegressor(RegressorMixin, BaseEstimator):
         return self
 
     def predict(self, X) -> np.ndarray:
-        """Tendon lengths (n, 3) in mm for lagged targets ``X`` (n, 2 * window) in degrees."""
+        """Tendon lengths (n, 3) in mm for lagged angles ``X`` (n, 2 * window) in degrees."""
         check_is_fitted(self, "network_")
         X = check_predict_data(X, self.n_features_in_, type(self).__name__)
         with torch_session(self.random_state, self.n_threads), torch.no_grad():
@@ -312,7 +351,7 @@ class RNNRegressor(RegressorMixin, BaseEstimator):
         self.single_output_ = bool(state["single_output"])
         self.x_scaler_ = Standardizer.from_json(state["x_scaler"])
         self.y_scaler_ = Standardizer.from_json(state["y_scaler"])
-        self.history_ = {key: list(val) for key, val in state["history"].items()}
+        self.history_ = history_from_json(state["history"])
         self.best_epoch_ = int(state["best_epoch"])
         self._check_params()
         net = self._build()

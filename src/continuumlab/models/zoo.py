@@ -8,9 +8,11 @@ with any scaling it needs inside it. The short names (``RF``, ``GB``, ``Lasso``,
 files and in tables. More models join through :func:`register_model`.
 
 Defaults are tuned for the default dataset: about 1,800 rows (361 targets x 5
-repeats), angles within +-90 deg, smooth outputs of tens of mm with encoder
-noise of 0.05-0.2 mm, and a whole benchmark (8 models x 6 fits) in under a
-minute on two cores.
+repeats), angles within +-90 deg, smooth outputs of tens of mm, and the default
+noise (:class:`continuumlab.data.noise.Noise`: 0.02 mm on each tendon length plus
+0.1 deg on each measured angle, which through the map's slope of about 0.6 mm/deg
+adds up to an effective scatter of about 0.07 mm per length), and a whole benchmark
+(8 models x 6 fits) in under a minute on two cores.
 
 Fitted models are stored without pickle (:func:`save_model`, :func:`load_model`):
 
@@ -120,7 +122,8 @@ def _ridge(seed: int) -> BaseEstimator:
 
 def _svr(seed: int) -> BaseEstimator:
     # RBF SVR on standardised inputs and outputs. epsilon = 0.005 output std is
-    # about the encoder noise (0.1-0.2 mm of ~35 mm): a tube any tighter makes
+    # of the order of the effective noise (0.02 mm on the lengths plus 0.1 deg on the
+    # angles, about 0.07 mm through the map's slope, of tens of mm): a tube any tighter makes
     # every row a support vector and the fit slow, any wider costs accuracy.
     return TransformedTargetRegressor(
         regressor=Pipeline(
@@ -156,7 +159,7 @@ _REGISTRY: dict[str, _Entry] = {
     "SVR": _Entry(_svr, "Support vector regression, RBF kernel, one per tendon"),
     "GPR": _Entry(_gaussian_process, "Gaussian process per tendon, Matérn 5/2 + white noise"),
     "BNN": _Entry(_bayesian_nn, "Bayesian neural network (Pyro SVI), mean and std"),
-    "RNN": _Entry(_recurrent, "GRU over the last 4 commanded targets of a trajectory"),
+    "RNN": _Entry(_recurrent, "GRU over the measured angles of the last 4 steps of a trajectory"),
 }
 
 
@@ -398,9 +401,16 @@ def _load_torch(meta: Path) -> BaseEstimator:
             f"{meta}: unknown model class {document.get('class')!r}; "
             f"known: {', '.join(_TORCH_CLASSES)}"
         )
-    pt = meta.with_name(str(document.get("tensors_file", "")))
-    if pt.parent != meta.parent or not pt.is_file():
-        raise ModelError(f"{meta}: its tensor file {pt.name!r} is missing")
+    name = document.get("tensors_file")
+    # A bare file name beside the description: no folders, no '..', no absolute path,
+    # so a changed description cannot point the loader at another file.
+    if not isinstance(name, str) or not name or name in (".", "..") or Path(name).name != name:
+        raise ModelError(
+            f"{meta}: tensors_file must be the bare name of a file beside it, got {name!r}"
+        )
+    pt = meta.with_name(name)
+    if not pt.is_file():
+        raise ModelError(f"{meta}: its tensor file {name!r} is missing")
     if _sha256(pt) != document.get("tensors_sha256"):
         raise ModelError(
             f"{pt}: SHA-256 does not match {meta.name}; the file was changed or swapped"
@@ -413,15 +423,18 @@ def _load_torch(meta: Path) -> BaseEstimator:
         isinstance(v, torch.Tensor) for v in tensors.values()
     ):
         raise ModelError(f"{pt}: expected a mapping of names to tensors")
-    params = {
-        k: tuple(v) if isinstance(v, list) else v for k, v in document.get("params", {}).items()
-    }
+    for key in ("params", "state"):
+        if not isinstance(document.get(key), dict):
+            raise ModelError(
+                f"{meta}: {key!r} must be a JSON object, got {type(document.get(key)).__name__}"
+            )
+    params = {k: tuple(v) if isinstance(v, list) else v for k, v in document["params"].items()}
     try:
         model = cls(**params)
         model._restore(tensors, document["state"])
-    except ModelError:
-        raise
-    except (TypeError, KeyError, ValueError) as exc:
+    except ModelError as exc:
+        raise ModelError(f"{meta}: {exc}") from None
+    except (TypeError, KeyError, ValueError, AttributeError, IndexError) as exc:
         raise ModelError(
             f"{meta}: inconsistent model description ({type(exc).__name__}: {exc})"
         ) from None
