@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     table.add_column("run")
     table.add_column("seconds", justify="right")
     table.add_column("samples/s", justify="right")
-    table.add_row("serial (simulator's 2 threads)", f"{t1:.1f}", f"{n_samples / t1:.0f}")
+    table.add_row("serial (one process)", f"{t1:.1f}", f"{n_samples / t1:.0f}")
     table.add_row("2 worker processes", f"{t2:.1f}", f"{n_samples / t2:.0f}")
     table.add_row("reference: plain settle_many", "", f"{settle_rate:.0f} settles/s")
     Console().print(table)

@@ -4,7 +4,7 @@ For N = 1..4 segments of the default robot, commands from the paper's baseline a
 random targets in ±90° are solved
 
 * with ``settle_many`` (quasi-Newton static solve warm-started from the
-  constant-curvature prediction, 2 threads), and
+  constant-curvature prediction, one thread: the solve is GIL-bound), and
 * naively: the realistic model (design damping, its small step), one command at a
   time from the straight state, stepped until every joint is slower than the same
   velocity tolerance (a subset of the commands; the rate is per solve).
@@ -68,14 +68,14 @@ def main() -> None:
     for col in (*columns, "naive diff °", "iterations"):
         table.add_column(col, justify="right")
     for N in args.segments:
-        sim = Simulator(RobotDesign.preset(segments=N), threads=2)
+        sim = Simulator(RobotDesign.preset(segments=N), threads=1)
         L = ctrl(rng.uniform(-90, 90, (args.n, 2)))
         sim.settle_many(L[:4])  # warm up threads and caches
         t0 = time.perf_counter()
         poses = sim.settle_many(L)
         rate = len(L) / (time.perf_counter() - t0)
         n_ref = min(len(L), 20)
-        ref = Simulator(sim.design, threads=2, tol_rad=1e-13).settle_many(L[:n_ref])
+        ref = Simulator(sim.design, threads=1, tol_rad=1e-13).settle_many(L[:n_ref])
         err = float(np.abs(poses.angles[:n_ref] - ref.angles).max())
         n_naive = max(3, min(10, len(L) // 20))
         naive, naive_angles = naive_solves(sim, L[:n_naive], sim.tol_rad_per_s)

@@ -20,7 +20,8 @@ questions:
     iteration, started from the frictionless equilibrium. Only if the static solve
     stalls is the robot settled dynamically, with heavy Rayleigh damping and a
     large step until the joint velocities vanish. ``settle_many`` runs the same
-    solver on two threads; it returns the same bytes as ``settle``.
+    solver over a batch, on ``threads`` threads; it returns the same bytes as
+    ``settle``.
 ``run(commands, hold_s)``
     Real dynamics with the design's realistic damping: each command is held in
     turn and the motion recorded (:class:`Trajectory`).
@@ -259,7 +260,11 @@ class Simulator:
     design : RobotDesign, optional
         The robot; default ``RobotDesign.preset("tensegrity-spine")``.
     threads : int
-        Threads used by :meth:`settle_many` (results do not depend on it).
+        Threads used by :meth:`settle_many` (results do not depend on it). The
+        default is 1: up to N = 4 the quasi-Newton solve spends over 80 % of its
+        time in Python, so threads contend for the GIL (measured: 2 threads ran
+        at 0.4–0.6× the speed of 1). For parallel work across cores use
+        processes, as ``collect(..., workers=2)`` does.
     tol_rad : float
         Convergence tolerance of the static (quasi-Newton) solve: it stops when no
         joint moves more than this per iteration, rad. The iteration's step is its
@@ -283,7 +288,7 @@ class Simulator:
         self,
         design: RobotDesign | None = None,
         *,
-        threads: int = 2,
+        threads: int = 1,
         tol_rad: float = 1e-8,
         tol_rad_per_s: float = 1e-3,
         max_steps: int = 6000,
