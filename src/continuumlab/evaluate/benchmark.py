@@ -897,23 +897,9 @@ class _progress_bar:
     def __enter__(self):
         if not self.enabled:
             return lambda _label: None
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
+        from continuumlab.progress import progress_bar
 
-        self._bar = Progress(
-            TextColumn("[bold]benchmark[/] {task.description:<16}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            transient=True,
-        )
+        self._bar = progress_bar("[bold]benchmark[/] ", transient=True)
         self._bar.__enter__()
         task = self._bar.add_task("fitting", total=self.total)
         return lambda label: self._bar.update(task, advance=1, description=label)
