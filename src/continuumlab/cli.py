@@ -473,6 +473,7 @@ def run_command(
 ) -> None:
     """The whole workflow on one robot: validate the baseline, collect, compare models.
 
+    \b
     1. OUT/sweep/: the paper's validation sweep of the baseline for N = 1..4.
     2. OUT/data.parquet and OUT/data/: the grid dataset (step 10°, REPEATS each).
     3. OUT/benchmark/: the eight models on held-out targets, with figures.
