@@ -620,3 +620,40 @@ def test_benchmark_empty_model_name_message_talks_about_models(benchmark_dataset
     line = assert_user_error(out, "--models")
     assert "column" not in line and "alpha,beta" not in line
     assert not out_dir.exists()
+
+
+# ---------------------------------------------------------------------------
+# design files: `design` writes one, `--robot` reads it
+# ---------------------------------------------------------------------------
+
+
+def test_design_file_drives_the_robot_of_every_command(tmp_path):
+    import mujoco
+
+    path = tmp_path / "robot.json"
+    out = cli("design", "--segments", "2", "-o", path)
+    assert out.exit_code == 0, out.stderr
+    params = json.loads(path.read_text())
+    assert params["segments"] == 2 and params["tendon_radius_mm"] == 38.2
+    params["vertebrae_per_segment"] = 3
+    path.write_text(json.dumps(params))
+    xml = tmp_path / "r.xml"
+    assert cli("export-mjcf", "--robot", path, "-o", xml).exit_code == 0
+    model = mujoco.MjModel.from_xml_path(str(xml))
+    # 2 segments x 3 vertebrae, two hinges each: the file, not the preset, decided
+    assert model.njnt == 2 * 3 * 2
+    # --segments still overrides the file's N
+    assert cli("export-mjcf", "--robot", path, "--segments", "1", "-o", xml).exit_code == 0
+    assert mujoco.MjModel.from_xml_path(str(xml)).njnt == 1 * 3 * 2
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [('{"segments": 2,}', "not valid JSON at line 1"), ('{"colour": 1}', "unknown design")],
+)
+def test_bad_design_file_is_one_line_and_writes_nothing(tmp_path, text, needle):
+    path = tmp_path / "robot.json"
+    path.write_text(text)
+    out_dir = tmp_path / "sweep"
+    assert_user_error(cli("sweep", "--robot", path, "--out", out_dir), "robot.json", needle)
+    assert not out_dir.exists()

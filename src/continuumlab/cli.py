@@ -52,23 +52,53 @@ def main() -> None:
 
 # === robot / sweep (issue 2) ===
 
+ROBOT_HELP = (
+    "JSON file of design parameters (write one with 'continuumlab design'); replaces --preset."
+)
+SEGMENTS_HELP = "Number of segments N (1 to 8); default: the design's own (4 for the presets)."
+
+
+def robot_design(preset: str, robot: str, segments: int | None = None):
+    """The robot of a command: a preset or the user's design file, N replaced if given."""
+    from continuumlab.robot.design import RobotDesign
+
+    design = RobotDesign.load(robot) if robot else RobotDesign.preset(preset)
+    return design if segments is None else design.replace(segments=segments)
+
+
+@app.command("design")
+def design_command(
+    output: Path = typer.Option(..., "-o", "--output", help="JSON file to write."),
+    preset: str = typer.Option("tensegrity-spine", help="Preset to start from."),
+    segments: int | None = typer.Option(None, "--segments", "-n", help=SEGMENTS_HELP),
+) -> None:
+    """Write a robot's design parameters as JSON, to edit and pass back with --robot.
+
+    Every parameter carries its unit in its name (mm, g, N, N/m, deg); a file may
+    also hold only the parameters that differ from the default robot.
+    """
+    design = robot_design(preset, "", segments)
+    check_output_file(output, create=False)
+    design.save(output)
+    typer.echo(f"wrote {output}: {design.segments} segments; edit it, then use --robot {output}")
+
 
 @app.command("export-mjcf")
 def export_mjcf(
     output: str = typer.Option(
         ..., "-o", "--output", help="Path of the MJCF (.xml) file to write."
     ),
-    segments: int = typer.Option(4, "--segments", help="Number of segments N (1 to 8)."),
+    segments: int | None = typer.Option(None, "--segments", help=SEGMENTS_HELP),
     preset: str = typer.Option(
         "tensegrity-spine", "--preset", help="Design preset: tensegrity-spine or ideal."
     ),
+    robot: str = typer.Option("", "--robot", help=ROBOT_HELP),
 ) -> None:
     """Write the robot's MuJoCo model, to open with `python -m mujoco.viewer --mjcf=FILE`."""
     from continuumlab.io import atomic_path
-    from continuumlab.robot.design import RobotDesign
     from continuumlab.robot.mjcf import build_mjcf
 
-    design = RobotDesign.preset(preset, segments=segments)
+    design = robot_design(preset, robot, segments)
     check_output_file(output, create=False)
     with atomic_path(output) as tmp:
         tmp.write_text(build_mjcf(design))
@@ -122,6 +152,7 @@ def sweep(
         ["1", "2", "3", "4"], "--segments", "-n", help="Numbers of segments N: --segments 1 2 3 4."
     ),
     preset: str = typer.Option("tensegrity-spine", help="Robot preset."),
+    robot: str = typer.Option("", "--robot", help=ROBOT_HELP),
     out: Path = typer.Option(Path("results/sweep"), "--out", "-o", help="Output folder."),
     step: float = typer.Option(10.0, help="Target step [deg]."),
     limit: float = typer.Option(90.0, help="Targets from -LIMIT to +LIMIT [deg]."),
@@ -133,10 +164,9 @@ def sweep(
     """
     from continuumlab.experiments.sweep import sweep as run_sweep
     from continuumlab.report.figures.sweep import write_sweep_figures
-    from continuumlab.robot.design import RobotDesign
 
     check_output_folder(out, create=False)
-    design = RobotDesign.preset(preset)
+    design = robot_design(preset, robot)
     result = run_sweep(
         design,
         segments=segment_counts(segments, ctx.args),
@@ -190,8 +220,9 @@ def _print_dataset_summary(title: str, summary: dict, ds) -> None:
 
 @app.command("collect")
 def collect_command(
-    segments: int = typer.Option(4, "--segments", "-n", help="Number of segments N (1 to 8)."),
+    segments: int | None = typer.Option(None, "--segments", "-n", help=SEGMENTS_HELP),
     preset: str = typer.Option("tensegrity-spine", help="Robot preset: tensegrity-spine or ideal."),
+    robot: str = typer.Option("", "--robot", help=ROBOT_HELP),
     design: str = typer.Option(
         "grid", help="Design of experiment: grid, sobol, lhs (Latin hypercube) or trajectory."
     ),
@@ -225,7 +256,6 @@ def collect_command(
         TrajectoryDesign,
     )
     from continuumlab.data.noise import Noise
-    from continuumlab.robot.design import RobotDesign
     from continuumlab.robot.simulator import Simulator
 
     box = (-limit, limit)
@@ -244,7 +274,7 @@ def collect_command(
     if figures:
         check_output_folder(figures, create=False)
     doe = makers[design]()
-    sim = Simulator(RobotDesign.preset(preset, segments=segments))
+    sim = Simulator(robot_design(preset, robot, segments))
     checkpoint = out.with_name(out.name + ".partial")
     ds = collect(
         sim,
@@ -466,7 +496,8 @@ def benchmark_command(
 def run_command(
     out: Path = typer.Option(Path("results"), "--out", "-o", help="Output folder."),
     preset: str = typer.Option("tensegrity-spine", help="Robot preset."),
-    segments: int = typer.Option(4, "--segments", "-n", help="N of the robot to learn (1 to 8)."),
+    robot: str = typer.Option("", "--robot", help=ROBOT_HELP),
+    segments: int | None = typer.Option(None, "--segments", "-n", help=SEGMENTS_HELP),
     repeats: int = typer.Option(5, help="Measurements per target in the dataset."),
     seed: int = typer.Option(0, help="Seed of the data, the split and the models."),
     workers: int = typer.Option(2, help="Processes for the model fits."),
@@ -488,12 +519,11 @@ def run_command(
     from continuumlab.report.figures.data import data_figures
     from continuumlab.report.figures.models import write_benchmark_figures
     from continuumlab.report.figures.sweep import write_sweep_figures
-    from continuumlab.robot.design import RobotDesign
     from continuumlab.robot.simulator import Simulator
 
     console = Console()
     check_output_folder(out, create=False)
-    design = RobotDesign.preset(preset, segments=segments)
+    design = robot_design(preset, robot, segments)
 
     console.rule("1/3  Validation sweep of the baseline transfer function, N = 1..4")
     result = run_sweep(design, segments=(1, 2, 3, 4))
@@ -501,7 +531,7 @@ def run_command(
     write_sweep_figures(result, out / "sweep")
     _print_sweep_summary(result)
 
-    console.rule(f"2/3  Data collection: N = {segments}, grid step 10°, {repeats} repeats")
+    console.rule(f"2/3  Data collection: N = {design.segments}, grid step 10°, {repeats} repeats")
     data_path = out / "data.parquet"
     checkpoint = data_path.with_name(data_path.name + ".partial")
     ds = collect(

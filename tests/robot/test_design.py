@@ -60,3 +60,32 @@ def test_replace_revalidates_and_unknown_preset():
         RobotDesign.preset("nope")
     with pytest.raises(Exception):  # frozen  # noqa: B017
         RobotDesign.preset().segments = 2  # type: ignore[misc]
+
+
+def test_design_file_round_trip_and_partial_files(tmp_path):
+    d = RobotDesign.preset("ideal", segments=3)
+    assert RobotDesign.load(d.save(tmp_path / "robot.json")) == d
+    partial = tmp_path / "mine.json"
+    partial.write_text('{"segments": 2, "vertebra_mass_g": 25}')
+    mine = RobotDesign.load(partial)
+    assert (mine.segments, mine.vertebra_mass_g) == (2, 25)
+    assert mine.replace(segments=4, vertebra_mass_g=40.0) == RobotDesign.preset()
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ('{"segments": 2,}', "not valid JSON at line 1, column 16"),
+        ('{"colour": "red"}', "unknown design parameter 'colour'"),
+        ('{"segments": 0}', "segments must be"),
+        ("[1, 2]", "must be a dict"),
+    ],
+)
+def test_bad_design_files_name_the_file_and_the_problem(tmp_path, text, needle):
+    path = tmp_path / "robot.json"
+    path.write_text(text)
+    with pytest.raises(DesignError, match=needle) as info:
+        RobotDesign.load(path)
+    assert str(info.value).startswith(str(path))
+    with pytest.raises(DesignError, match="no such design file"):
+        RobotDesign.load(tmp_path / "missing.json")

@@ -32,8 +32,11 @@ True
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import os
 from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import Any, ClassVar
 
 from continuumlab.errors import DesignError
@@ -265,3 +268,42 @@ class RobotDesign:
             if isinstance(params.get(key), float) and params[key].is_integer():
                 params[key] = int(params[key])
         return cls(**params)
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write every parameter as JSON (atomically), to edit and :meth:`load` again."""
+        from continuumlab.io import atomic_path
+
+        with atomic_path(path) as tmp:
+            tmp.write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
+        return Path(path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> RobotDesign:
+        """Read a design from a JSON file of parameters.
+
+        Parameters left out keep the default robot's values, so a file may hold
+        only what differs: ``{"segments": 3, "vertebra_mass_g": 25}``.
+
+        Raises
+        ------
+        DesignError
+            Missing file, invalid JSON (with line and column), unknown parameter or
+            a value out of range; the message starts with the file name.
+        """
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise DesignError(f"{p}: no such design file") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise DesignError(f"{p}: cannot read the design file ({exc})") from None
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise DesignError(
+                f"{p}: not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
+            ) from None
+        try:
+            return cls.from_dict(data)
+        except DesignError as exc:
+            raise DesignError(f"{p}: {exc}") from None
