@@ -198,3 +198,92 @@ def test_run_records_motion_toward_settle(spine1, angles_close):
     eq = spine1.settle_many(L)
     angles_close(traj.end_poses.angles, eq.angles, 0.05, "run end vs settle")
     assert all(w.number == 0 for w in mujoco.MjData(spine1.model).warning)
+
+
+# ---------------------------------------------------------------- long arms (N = 7..8)
+@pytest.mark.parametrize("mounting", ["horizontal", "upright"])
+def test_gravity_stiffness_is_the_hessian_of_mujocos_gravity(mounting):
+    # independent answer: central differences of MuJoCo's own generalized gravity
+    # force (qfrc_bias at rest) give the Hessian of the gravity potential
+    sim = Simulator(RobotDesign.preset("tensegrity-spine", segments=2, mounting=mounting))
+    m, d = sim.model, mujoco.MjData(sim.model)
+    q = np.random.default_rng(1).uniform(-0.08, 0.08, m.nv)
+
+    def gravity_force(qq):
+        d.qpos[:] = qq
+        sim._kinematics(m, d)
+        out = np.zeros(m.nv)
+        mujoco.mj_rne(m, d, 0, out)
+        return out
+
+    eps = 1e-6
+    steps = np.eye(m.nv) * eps
+    fd = np.column_stack([(gravity_force(q + e) - gravity_force(q - e)) / (2 * eps) for e in steps])
+    d.qpos[:] = q
+    sim._kinematics(m, d)
+    H = sim._gravity_stiffness(d)
+    np.testing.assert_allclose(H, fd, atol=1e-7 * np.abs(fd).max())
+    np.testing.assert_allclose(H, H.T, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def spine8() -> Simulator:
+    """Default robot at its documented maximum length, 8 segments (1.2 m, 80 hinges)."""
+    return Simulator(RobotDesign.preset("tensegrity-spine", segments=8))
+
+
+def test_eight_segments_settle_statically_and_match_a_tight_reference(spine8, angles_close):
+    from continuumlab.controllers import DecoupledTransferFunction
+
+    L = DecoupledTransferFunction()(np.random.default_rng(0).uniform(-80, 80, (4, 2)))
+    poses = spine8.settle_many(L)
+    # the static solve takes a handful of iterations; the damped-stepping fallback
+    # needs over a thousand steps here (it did for every command before the gravity
+    # stiffness was part of the solve)
+    assert poses.converged.all() and not poses.buckled.any()
+    assert poses.steps.max() <= 30, poses.steps
+    tight = Simulator(spine8.design, tol_rad=1e-13).settle_many(L)
+    assert tight.steps.max() <= 30, tight.steps
+    angles_close(poses.angles, tight.angles, 0.05, "N = 8 vs tight static solve")
+    # at the answer the free joints carry no force (a true equilibrium)
+    m, d = spine8.model, mujoco.MjData(spine8.model)
+    lim = spine8._joint_limit_rad
+    for L_row, q in zip(L, tight.qpos, strict=True):
+        d.qpos[:] = q
+        d.ctrl[:] = L_row * 1e-3
+        mujoco.mj_forward(m, d)
+        f = d.qfrc_passive + d.qfrc_actuator - d.qfrc_bias
+        free = np.abs(q) < lim - 1e-9
+        assert np.abs(f[free]).max() < 1e-6
+
+
+def test_eight_segments_static_solve_agrees_with_time_stepping_without_limits(angles_close):
+    # without bend limits the damped time stepping (an independent method) is exact
+    # up to its velocity tolerance: it must land where the static solve does
+    sim = Simulator(
+        RobotDesign.preset("tensegrity-spine", segments=8, bend_limit_deg=None), tol_rad_per_s=1e-4
+    )
+    L = np.array([-20.0, 10.0, 10.0])
+    static = sim.settle(L)
+    assert static.converged and static.steps <= 30
+    dynamic = sim._settle_dynamic(L, sim._initial_qpos(L), 0)
+    assert dynamic.converged and dynamic.steps > 100
+    angles_close(static.angles, dynamic.angles, 0.05, "static vs time stepping")
+
+
+def test_upright_arm_beyond_its_buckling_length_is_flagged():
+    # Greenhill: a heavy upright column folds under its own weight beyond
+    # l_c = (7.837 EI / q)^(1/3), q its weight per length (0.56 m for this robot)
+    design8 = RobotDesign.preset("tensegrity-spine", segments=8, mounting="upright")
+    q_weight = design8.vertebra_mass_g * 1e-3 * 9.81 / (design8.vertebra_spacing_mm * 1e-3)
+    l_c_mm = 1e3 * (7.837 * design8.bending_stiffness_Nm2 / q_weight) ** (1 / 3)
+    assert design8.length_mm > 1.5 * l_c_mm
+    straight8 = Simulator(design8).settle([0.0, 0.0, 0.0])
+    assert straight8.buckled  # straight is an equilibrium, but a saddle
+    # a bend in one plane: time stepping (the static solve leaves the saddle and
+    # stalls) stays on the symmetric saddle, which must be flagged, not reported
+    bent8 = Simulator(design8).settle([-10.0, 5.0, 5.0])
+    assert abs(bent8.beta) < 1e-6 and bent8.buckled
+    short = RobotDesign.preset("tensegrity-spine", segments=2, mounting="upright")
+    assert short.length_mm < 0.7 * l_c_mm
+    assert not Simulator(short).settle([0.0, 0.0, 0.0]).buckled

@@ -8,18 +8,24 @@ questions:
     in under tendon length changes L. Without tendon friction the equilibrium is
     unique and independent of damping and inertia, so it is found by a quasi-Newton
     solve of the joint force balance: MuJoCo supplies the forces (springs, cable
-    actuators, gravity), the stiffness is approximated analytically (joint springs
-    plus k·JᵀJ of every taut cable), bend limits are exact box bounds, and the solve
-    starts from the constant-curvature prediction (4-13 iterations for N = 1..4).
-    An equilibrium whose stiffness has a negative direction (e.g. cables saturated
-    at ``max_tension_N`` compressing a soft chain) is unstable and flagged buckled.
+    actuators, gravity), the stiffness is assembled analytically (joint springs,
+    k·JᵀJ of every taut cable, and the exact Hessian of the gravity potential, which
+    on a long horizontal arm is as large as the joint springs), bend limits are
+    exact box bounds, and the solve starts from the constant-curvature prediction
+    (2-11 iterations for N = 1..8). An equilibrium whose stiffness has a
+    negative direction (e.g. cables saturated at ``max_tension_N`` compressing a
+    soft chain, or an upright arm longer than its self-weight buckling length) is
+    unstable and flagged buckled.
     With tendon friction the rest pose depends on the path: it is the quasi-static
     increment from the start state (Coulomb friction F on each tendon, opposing its
     slide from the start; a tendon that does not slide sticks), i.e. the edge of the
     friction band nearest the start. It is solved by the same quasi-Newton
     iteration, started from the frictionless equilibrium. Only if the static solve
     stalls is the robot settled dynamically, with heavy Rayleigh damping and a
-    large step until the joint velocities vanish. ``settle_many`` runs the same
+    large step until the joint velocities vanish (its rest pose is checked for
+    stability the same way; its bend limits are soft, so joints resting on them
+    pass them by up to several degrees: an approximate answer there, several
+    degrees off the exact one at N ≥ 5). ``settle_many`` runs the same
     solver over a batch, on ``threads`` threads; it returns the same bytes as
     ``settle``.
 ``run(commands, hold_s)``
@@ -311,6 +317,11 @@ class Simulator:
             ]
         )
         self._stroke_mm = self.design.max_stroke_mm
+        # for the gravity stiffness of the static solve: each hinge's body, the mass
+        # it carries, and the upper triangle (joint i proximal of joint j)
+        self._dof_body = self.model.jnt_bodyid.copy()
+        self._dof_subtree_mass = self.model.body_subtreemass[self._dof_body].copy()
+        self._upper = np.triu(np.ones((self.model.nv, self.model.nv), dtype=bool))
         self._local = threading.local()
         lim = self.design.joint_limit_deg
         self._joint_limit_rad = math.radians(lim) if lim is not None else math.inf
@@ -426,7 +437,10 @@ class Simulator:
         The force f(q) = springs + cable actuators + gravity comes from MuJoCo (at
         zero velocity, without constraint forces). The stiffness is approximated
         analytically: joint springs + k·JᵀJ of every taut cable (J: the tendon's
-        length Jacobian) − the tension's chord-shortening term. Bend limits are
+        length Jacobian) − the tension's chord-shortening term + the gravity
+        Hessian (:meth:`_gravity_stiffness`; leaving it out made the iteration
+        stop contracting at N ≥ 7, where the weight's stiffness reaches the joint
+        springs', and every solve fell back to time stepping). Bend limits are
         box bounds handled by an active set. Returns None if it does not converge.
 
         With ``ell0`` (the tendon lengths at the start state, m) tendon friction
@@ -457,6 +471,7 @@ class Simulator:
         was_taut = np.zeros(3, dtype=bool)
         was_stick = np.zeros(3, dtype=bool)
         gravity = np.zeros(nv)
+        has_gravity = bool(np.any(m.opt.gravity != 0))
         energy = math.nan  # potential at q once known (from the line search)
         for it in range(1, _NEWTON_MAX_ITER + 1):
             # only the pipeline stages a static force balance needs (no mass matrix,
@@ -493,6 +508,8 @@ class Simulator:
                 K += (J[sticky].T * k_slip) @ J[sticky]
                 tension = tension + lam
             K[np.diag_indices(nv)] += k_joint - geo * tension.sum()
+            if has_gravity:
+                K += self._gravity_stiffness(d)
             # active set: a joint on its limit stays there while the force left on it
             # after the free joints have moved (its multiplier) still pushes outward;
             # judging by f alone ignores the coupling and makes the set cycle
@@ -535,6 +552,31 @@ class Simulator:
                 free = ~((q >= lim - 1e-12) | (q <= -lim + 1e-12))
                 return self._pose(m, d, L_mm, True, it, unstable=self._unstable(K, free))
         return None
+
+    def _gravity_stiffness(self, d: mujoco.MjData) -> FloatArray:
+        """Hessian of the gravity potential at d's kinematics (after ``mj_comPos``), N·m/rad.
+
+        For the hinge chain the potential is V = −Σ m_b g·x_b. Joint i, proximal of
+        (or equal to) joint j, turns j's moment arm rigidly, so
+
+            ∂²V/∂q_i∂q_j = −(g × a_i)·(a_j × r_j)
+                         = (a_i·a_j)(g·r_j) − (a_i·r_j)(g·a_j),
+
+        with a the joint axes and r_j the mass moment (kg·m) of everything distal
+        to joint j about its anchor. The weight of a long horizontal arm changes
+        its stiffness by up to about M·g·ℓ per radian, as much as the joint
+        springs at N = 7..8: without this term the quasi-Newton step overshoots
+        and the iteration stops contracting.
+
+        Returns
+        -------
+        ndarray of shape (nv, nv)
+        """
+        g = self.model.opt.gravity
+        a = d.xaxis  # (nv, 3): one hinge per dof, in tree order
+        r = self._dof_subtree_mass[:, None] * (d.subtree_com[self._dof_body] - d.xanchor)
+        h = (a @ a.T) * (r @ g) - (a @ r.T) * (a @ g)  # h[i, j] exact for i <= j
+        return np.where(self._upper, h, h.T)
 
     @staticmethod
     def _kinematics(m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -626,7 +668,40 @@ class Simulator:
             if np.abs(d.qvel).max() < tol_v:
                 converged = True
                 break
-        return self._pose(m, d, L_mm, converged, steps)
+        return self._pose(
+            m, d, L_mm, converged, steps, unstable=self._unstable_at(L_mm, d.qpos.copy())
+        )
+
+    def _unstable_at(self, L_mm: FloatArray, q: FloatArray) -> bool:
+        """Whether the rest pose q (e.g. from the damped settle) is an unstable equilibrium.
+
+        Time stepping from a symmetric start stays on a symmetric saddle (an upright
+        arm above its self-weight buckling length, commanded in one plane, never
+        falls sideways): the same stiffness test as the static solve's tells it.
+        Joints on or past a bend limit count as held. With tendon friction a
+        sticking tendon adds stiffness this test does not know, so it is skipped
+        (returns False) rather than raise false alarms.
+        """
+        if self.design.tendon_friction_N > 0:
+            return False
+        m = self.model
+        d = self._data("run")
+        nv = m.nv
+        d.qpos[:] = q
+        d.ctrl[:] = L_mm * 1e-3
+        self._kinematics(m, d)
+        mujoco.mj_transmission(m, d)
+        mujoco.mj_fwdActuation(m, d)
+        J = d.ten_J.reshape(3, nv)
+        tension = -d.actuator_force
+        taut = (tension > 1e-9) & (tension < self.design.max_tension_N - 1e-9)
+        K = (J[taut].T * self.design.cable_stiffness_N_per_m) @ J[taut]
+        geo = self.design.vertebra_spacing_mm * 1e-3 / 4.0
+        K[np.diag_indices(nv)] += m.jnt_stiffness - geo * tension.sum()
+        if np.any(m.opt.gravity != 0):
+            K += self._gravity_stiffness(d)
+        free = np.abs(q) < self._joint_limit_rad - 1e-12
+        return self._unstable(K, free)
 
     def _check_health(self, d: mujoco.MjData, index: int, steps: int) -> None:
         warned = [
