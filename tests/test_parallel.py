@@ -49,4 +49,4 @@ def test_dask_missing_says_what_to_install():
         with pytest.raises(ContinuumLabError, match="distributed"):
             list(imap(abs, [1], client=object()))
     else:  # pragma: no cover - only where Dask is installed
-        pytest.skip("distributed is installed")
+        pytest.skip(reason="distributed is installed; the missing-Dask error cannot occur")
