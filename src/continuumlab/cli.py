@@ -47,10 +47,10 @@ def main() -> None:
 
 
 # ---------------------------------------------------------------------------
-# Commands. Each stage owns one section; edit only your own.
+# Commands, in pipeline order: robot and sweep, data, models, the whole job.
 # ---------------------------------------------------------------------------
 
-# === robot / sweep (issue 2) ===
+# === robot and validation sweep ===
 
 ROBOT_HELP = (
     "JSON file of design parameters (write one with 'continuumlab design'); replaces --preset."
@@ -180,7 +180,7 @@ def sweep(
     typer.echo(f"wrote {out / 'sweep.csv'} and {len(paths)} figures in {out}")
 
 
-# === data (issue 3) ===
+# === data collection and inspection ===
 
 
 def _print_dataset_summary(title: str, summary: dict, ds) -> None:
@@ -340,7 +340,7 @@ def inspect_command(
         typer.echo(f"wrote {len(paths)} figures in {figures}")
 
 
-# === models / benchmark (issue 4) ===
+# === models and benchmark ===
 
 
 def _column_list(option: str, text: str, example: str = "alpha,beta") -> list[str]:
