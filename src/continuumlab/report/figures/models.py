@@ -154,7 +154,13 @@ def accuracy_time_figure(board: Leaderboard, path: str | os.PathLike[str]) -> Pa
             )
         ax.set_xscale("log")
         ax.set_yscale("log")
-        # a span of less than a decade gets minor tick labels that overlap
+        # plain numbers; 1-2-5 steps over a short span, decades over a long one
+        plain = mpl.ticker.FuncFormatter(lambda v, _: f"{v:g}")
+        finite = np.asarray(x, float)[np.isfinite(x) & (np.asarray(x, float) > 0)]
+        short = finite.size and finite.max() / finite.min() < 100
+        subs = (1.0, 2.0, 5.0) if short else (1.0,)
+        ax.xaxis.set_major_locator(mpl.ticker.LogLocator(subs=subs))
+        ax.xaxis.set_major_formatter(plain)
         ax.xaxis.set_minor_formatter(mpl.ticker.NullFormatter())
         ax.margins(x=0.12, y=0.12)  # room for the names at the edges
         ax.set_xlabel(label)
