@@ -14,6 +14,7 @@ import contextlib
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -239,3 +240,31 @@ class EarlyStopping:
 def mae_mm(pred_std: torch.Tensor, target_std: torch.Tensor, y_scale: torch.Tensor) -> float:
     """Mean absolute error in output units (mm) from standardised predictions and targets."""
     return float(((pred_std - target_std).abs() * y_scale).mean())
+
+
+def fitted_state_json(model: Any) -> dict[str, Any]:
+    """The fitted state every torch regressor here shares, as JSON-safe values.
+
+    Shapes, output flag, both scalers, training history and best epoch; each
+    model adds its own entries (the RNN its window) beside these.
+    """
+    return {
+        "n_features_in": model.n_features_in_,
+        "n_outputs": model.n_outputs_,
+        "single_output": bool(model.single_output_),
+        "x_scaler": model.x_scaler_.to_json(),
+        "y_scaler": model.y_scaler_.to_json(),
+        "history": model.history_,
+        "best_epoch": model.best_epoch_,
+    }
+
+
+def restore_fitted_state(model: Any, state: dict[str, Any]) -> None:
+    """Inverse of :func:`fitted_state_json`: set those attributes on ``model``."""
+    model.n_features_in_ = int(state["n_features_in"])
+    model.n_outputs_ = int(state["n_outputs"])
+    model.single_output_ = bool(state["single_output"])
+    model.x_scaler_ = Standardizer.from_json(state["x_scaler"])
+    model.y_scaler_ = Standardizer.from_json(state["y_scaler"])
+    model.history_ = history_from_json(state["history"])
+    model.best_epoch_ = int(state["best_epoch"])

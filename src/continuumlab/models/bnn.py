@@ -29,8 +29,9 @@ from continuumlab.models._torch import (
     Standardizer,
     check_fit_data,
     check_predict_data,
-    history_from_json,
+    fitted_state_json,
     mae_mm,
+    restore_fitted_state,
     torch_session,
     validation_split,
     warmup_cosine,
@@ -359,24 +360,10 @@ class BayesianNNRegressor(RegressorMixin, BaseEstimator):
         }
 
     def _state_json(self) -> dict:
-        return {
-            "n_features_in": self.n_features_in_,
-            "n_outputs": self.n_outputs_,
-            "single_output": bool(self.single_output_),
-            "x_scaler": self.x_scaler_.to_json(),
-            "y_scaler": self.y_scaler_.to_json(),
-            "history": self.history_,
-            "best_epoch": self.best_epoch_,
-        }
+        return fitted_state_json(self)
 
     def _restore(self, tensors: dict[str, torch.Tensor], state: dict) -> None:
-        self.n_features_in_ = int(state["n_features_in"])
-        self.n_outputs_ = int(state["n_outputs"])
-        self.single_output_ = bool(state["single_output"])
-        self.x_scaler_ = Standardizer.from_json(state["x_scaler"])
-        self.y_scaler_ = Standardizer.from_json(state["y_scaler"])
-        self.history_ = history_from_json(state["history"])
-        self.best_epoch_ = int(state["best_epoch"])
+        restore_fitted_state(self, state)
         size = self._layout().size
         expected = {
             "theta_loc": (size,),
