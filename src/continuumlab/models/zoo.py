@@ -55,6 +55,7 @@ from continuumlab.errors import ModelError
 from continuumlab.io import atomic_path
 from continuumlab.models.bnn import BayesianNNRegressor
 from continuumlab.models.gpr import IndependentGPRegressor
+from continuumlab.models.integrity import check_loaded_model
 from continuumlab.models.rnn import RNNRegressor
 from continuumlab.models.torch_base import TorchRegressor
 
@@ -384,6 +385,9 @@ def _load_skops(path: Path) -> BaseEstimator:
         ) from None
     if not (isinstance(model, BaseEstimator) and hasattr(model, "predict")):
         raise ModelError(f"{path}: holds a {type(model).__name__}, not a fitted model")
+    # Trusted types can still hold arrays that crash or hang compiled predict code
+    # (a tree child index past the last node): check them all before returning.
+    check_loaded_model(model, str(path))
     return model
 
 
