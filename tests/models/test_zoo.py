@@ -32,6 +32,12 @@ FAST = {
 }
 
 
+def write_forged(meta, document) -> None:
+    """Write an edited description with a matching description_sha256 (as a forger would)."""
+    document["description_sha256"] = zoo_module.description_sha256(document)
+    meta.write_text(json.dumps(document))
+
+
 def fast_model(name: str, seed: int = 0):
     return make_model(name, seed, **FAST.get(name, {}))
 
@@ -255,7 +261,7 @@ def test_tampered_or_swapped_torch_files_are_refused(small_data, tmp_path):
     torch.save({"payload": FunctionTransformer()}, pt)
     document = json.loads(meta.read_text())
     document["tensors_sha256"] = zoo_module._sha256(pt)
-    meta.write_text(json.dumps(document))
+    write_forged(meta, document)
     with pytest.raises(ModelError, match="not a tensor file"):
         load_model(meta)
 
@@ -263,13 +269,13 @@ def test_tampered_or_swapped_torch_files_are_refused(small_data, tmp_path):
     pt.write_bytes(original)
     document["tensors_sha256"] = zoo_module._sha256(pt)
     document["class"] = "subprocess.Popen"
-    meta.write_text(json.dumps(document))
+    write_forged(meta, document)
     with pytest.raises(ModelError, match="unknown model class"):
         load_model(meta)
 
     # Restored correctly, it loads again (the checks above were not always failing).
     document["class"] = "RNNRegressor"
-    meta.write_text(json.dumps(document))
+    write_forged(meta, document)
     assert load_model(meta).predict(X[:2]).shape == (2, 3)
 
 
@@ -292,9 +298,9 @@ def test_one_dimensional_target_gives_one_dimensional_predictions(name, small_da
         (lambda d: d.update(state=5), "'state' must be a JSON object"),
         (lambda d: d["state"].update(history=[1]), "'history' must be a JSON object"),
         (lambda d: d["state"].update(history={"epoch": "abc"}), "'history' must be a JSON"),
-        (lambda d: d["state"].update(x_scaler=[0.0]), "inconsistent model description"),
-        (lambda d: d["state"].pop("n_outputs"), "inconsistent model description"),
-        (lambda d: d["params"].update(no_such_param=1), "inconsistent model description"),
+        (lambda d: d["state"].update(x_scaler=[0.0]), "state.x_scaler must be an object"),
+        (lambda d: d["state"].pop("n_outputs"), "state has no 'n_outputs'"),
+        (lambda d: d["params"].update(no_such_param=1), "params.no_such_param is not a param"),
     ],
 )
 def test_tampered_torch_description_raises_model_error(name, tamper, message, small_data, tmp_path):
@@ -303,7 +309,7 @@ def test_tampered_torch_description_raises_model_error(name, tamper, message, sm
     document = json.loads(meta.read_text())
     assert load_model(meta).predict(X[:2]).shape == (2, 3)  # untouched, it loads
     tamper(document)
-    meta.write_text(json.dumps(document))
+    write_forged(meta, document)
     with pytest.raises(ModelError, match=message) as info:
         load_model(meta)
     assert str(meta) in str(info.value)  # the message names the file

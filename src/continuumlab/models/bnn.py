@@ -12,9 +12,10 @@ deviation, the learned noise the aleatoric part.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 from collections.abc import Iterator
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pyro
@@ -25,6 +26,7 @@ from pyro.infer.autoguide import AutoNormal
 from pyro.infer.autoguide.initialization import init_to_value
 
 from continuumlab.errors import ModelError
+from continuumlab.models.saved import check_tensors
 from continuumlab.models.torch_base import (
     EarlyStopping,
     Standardizer,
@@ -34,6 +36,9 @@ from continuumlab.models.torch_base import (
     train_epochs,
     warmup_cosine,
 )
+
+#: Most weights x posterior draws a loaded model may ask ``predict`` for (float32: 1 GiB).
+_MAX_DRAWS = 2**28
 
 # Pyro's global parameter store would let two BNNs in one process overwrite
 # each other's variational parameters; module-local parameters keep each
@@ -179,6 +184,13 @@ class BayesianNNRegressor(TorchRegressor):
         self.n_threads = n_threads
 
     _fitted_attribute = "theta_loc_"
+    _saved_limits: ClassVar[dict[str, tuple[float, float]]] = {
+        **TorchRegressor._saved_limits,
+        "hidden_sizes": (1, 100_000),
+        "n_samples": (2, 100_000),
+        "prior_scale": (1e-12, 1e12),
+        "init_scale": (0.0, 1e12),
+    }
 
     # -- fitting ---------------------------------------------------------------
 
@@ -351,16 +363,25 @@ class BayesianNNRegressor(TorchRegressor):
         }
 
     def _rebuild(self, tensors: dict[str, torch.Tensor], state: dict[str, Any]) -> None:
-        size = self._layout().size
+        # The parameter count from the checked sizes, in Python integers: the layout
+        # (which allocates its prior) is built only once the tensors confirm it.
+        sizes = (self.n_features_in_, *(int(h) for h in self.hidden_sizes), self.n_outputs_)
+        size = sum(a * b + b for a, b in itertools.pairwise(sizes))
+        size += self.n_features_in_ * self.n_outputs_
+        if size * int(self.n_samples) > _MAX_DRAWS:
+            raise ModelError(
+                f"params.n_samples {self.n_samples} posterior draws of {size} weights would "
+                f"take more than {_MAX_DRAWS * 4 // 2**30} GiB at predict time"
+            )
         expected = {
             "theta_loc": (size,),
             "theta_scale": (size,),
             "log_noise_loc": (self.n_outputs_,),
             "log_noise_scale": (self.n_outputs_,),
         }
-        for name, shape in expected.items():
-            if name not in tensors or tuple(tensors[name].shape) != shape:
-                raise ModelError(f"BNN tensor {name!r} is missing or not of shape {shape}")
+        check_tensors(tensors, expected, "BNN")
+        if self._layout().size != size:
+            raise ModelError(f"BNN layout does not match its {size} saved weights")
         self.theta_loc_ = tensors["theta_loc"].float()
         self.theta_scale_ = tensors["theta_scale"].float()
         self.log_noise_loc_ = tensors["log_noise_loc"].float()

@@ -55,7 +55,7 @@ from sklearn.utils.validation import check_is_fitted
 from continuumlab.errors import ModelError
 from continuumlab.models.gpr import IndependentGPRegressor, SparsePosterior
 
-__all__ = ["check_loaded_model"]
+__all__ = ["check_loaded_model", "probe_prediction"]
 
 #: Most objects the walk visits: far above the zoo's largest model (GB: 1,200
 #: trees), low enough that a file of millions of nested lists is refused quickly.
@@ -86,7 +86,7 @@ def check_loaded_model(model: Any, where: str) -> None:
             wrappers.append((label, obj))
     for label, obj in wrappers:
         _check_target_transformer(obj, f"{where}: {label}")
-    _probe(model, where)
+    probe_prediction(model, where)
 
 
 # -- the walk over the loaded object ------------------------------------------------
@@ -599,11 +599,20 @@ def _check_target_transformer(est: Any, where: str) -> None:
 
 def _probe_width(est: Any, where: str) -> int | None:
     """Number of outputs of one prediction on a row of zeros (None: no declared inputs)."""
-    out = _probe(est, where)
+    out = probe_prediction(est, where)
     return None if out is None else (1 if out.ndim == 1 else out.shape[1])
 
 
-def _probe(est: Any, where: str) -> np.ndarray | None:
+def probe_prediction(est: Any, where: str) -> np.ndarray | None:
+    """One prediction on a row of zeros: it runs, has one row, and is finite.
+
+    Returns the prediction, or None for an estimator without ``n_features_in_``.
+
+    Raises
+    ------
+    ModelError
+        The prediction fails, has another shape, or is not finite.
+    """
     n = getattr(est, "n_features_in_", None)
     if not isinstance(n, int | np.integer) or isinstance(n, bool) or n < 1:
         return None

@@ -13,12 +13,13 @@ of the previous steps instead.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 
 from continuumlab.errors import ModelError
+from continuumlab.models.saved import MAX_SIZE, check_tensors, saved_count
 from continuumlab.models.torch_base import (
     EarlyStopping,
     Standardizer,
@@ -222,6 +223,12 @@ class RNNRegressor(TorchRegressor):
         self.n_threads = n_threads
 
     _fitted_attribute = "network_"
+    _saved_limits: ClassVar[dict[str, tuple[float, float]]] = {
+        **TorchRegressor._saved_limits,
+        "window": (1, MAX_SIZE),
+        "hidden_size": (1, 100_000),
+        "num_layers": (1, 1000),
+    }
 
     def _check_params(self) -> None:
         if int(self.window) < 1:
@@ -324,10 +331,40 @@ class RNNRegressor(TorchRegressor):
     def _extra_state(self) -> dict[str, Any]:
         return {"window": self.window_}
 
-    def _rebuild(self, tensors: dict[str, torch.Tensor], state: dict[str, Any]) -> None:
-        self.window_ = int(state["window"])
+    def _restore_shapes(self, state: dict[str, Any]) -> int:
+        self.window_ = saved_count(state.get("window"), "state.window")
+        if self.n_features_in_ % self.window_:
+            raise ModelError(
+                f"state.n_features_in {self.n_features_in_} is not a multiple of "
+                f"state.window {self.window_}"
+            )
         self.n_step_inputs_ = self.n_features_in_ // self.window_
+        return self.n_step_inputs_
+
+    def _tensor_shapes(self) -> dict[str, tuple[int, ...]]:
+        """Shape of every tensor of the network the sizes declare (PyTorch's names)."""
+        gates = {"gru": 3, "lstm": 4}[self.cell]
+        hidden, d, k = int(self.hidden_size), self.n_step_inputs_, self.n_outputs_
+        shapes: dict[str, tuple[int, ...]] = {}
+        for layer in range(int(self.num_layers)):
+            fan_in = d if layer == 0 else hidden
+            shapes[f"rnn.weight_ih_l{layer}"] = (gates * hidden, fan_in)
+            shapes[f"rnn.weight_hh_l{layer}"] = (gates * hidden, hidden)
+            shapes[f"rnn.bias_ih_l{layer}"] = (gates * hidden,)
+            shapes[f"rnn.bias_hh_l{layer}"] = (gates * hidden,)
+        shapes |= {
+            "head.weight": (k, hidden),
+            "head.bias": (k,),
+            "skip.weight": (k, d),
+            "skip.bias": (k,),
+        }
+        return shapes
+
+    def _rebuild(self, tensors: dict[str, torch.Tensor], state: dict[str, Any]) -> None:
         self._check_params()
+        # Shapes first, from the checked sizes: the network below then allocates
+        # exactly what the tensor file already holds.
+        check_tensors(tensors, self._tensor_shapes(), "RNN")
         net = self._build()
         try:
             net.load_state_dict(tensors)

@@ -21,7 +21,7 @@ import contextlib
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -30,6 +30,7 @@ from sklearn.model_selection import GroupShuffleSplit, ShuffleSplit
 from sklearn.utils.validation import check_array, check_is_fitted, check_X_y
 
 from continuumlab.errors import ModelError
+from continuumlab.models.saved import check_saved_params, saved_count
 from continuumlab.parallel import torch_threads
 
 
@@ -64,8 +65,34 @@ class Standardizer:
         return {"mean": self.mean.tolist(), "scale": self.scale.tolist()}
 
     @classmethod
-    def from_json(cls, data: dict[str, list[float]]) -> Standardizer:
-        return cls(np.asarray(data["mean"], dtype=float), np.asarray(data["scale"], dtype=float))
+    def from_json(cls, data: Any, size: int | None = None, field: str = "scaler") -> Standardizer:
+        """Inverse of :meth:`to_json`, checked: ``size`` finite means, positive scales.
+
+        Raises
+        ------
+        ModelError
+            Not an object of two lists of ``size`` numbers (the message names ``field``).
+        """
+        if not isinstance(data, dict):
+            raise ModelError(f"{field} must be an object with 'mean' and 'scale' lists")
+        parts = []
+        for key in ("mean", "scale"):
+            values = data.get(key)
+            if not isinstance(values, list) or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in values
+            ):
+                raise ModelError(f"{field}.{key} must be a list of numbers")
+            if size is not None and len(values) != size:
+                raise ModelError(
+                    f"{field}.{key} has {len(values)} entries, the declared sizes give {size}"
+                )
+            array = np.asarray(values, dtype=float)
+            if not np.isfinite(array).all():
+                raise ModelError(f"{field}.{key} holds a non-finite number")
+            parts.append(array)
+        if (parts[1] <= 0).any():
+            raise ModelError(f"{field}.scale must be positive (it divides)")
+        return cls(parts[0], parts[1])
 
 
 @contextlib.contextmanager
@@ -111,7 +138,7 @@ def history_from_json(value: object) -> dict[str, list[float]]:
     Raises
     ------
     ModelError
-        If ``value`` is not a JSON object of lists of numbers.
+        If ``value`` is not a JSON object of lists of numbers of one length.
     """
     if not isinstance(value, dict) or not all(
         isinstance(v, list) and all(isinstance(x, int | float) for x in v) for v in value.values()
@@ -120,6 +147,8 @@ def history_from_json(value: object) -> dict[str, list[float]]:
             "the saved 'history' must be a JSON object of lists of numbers (epoch, train_mae, "
             f"val_mae), got {type(value).__name__}"
         )
+    if len({len(v) for v in value.values()}) > 1:
+        raise ModelError("the saved 'history' lists must all have one entry per epoch")
     return {str(k): list(v) for k, v in value.items()}
 
 
@@ -266,14 +295,44 @@ def fitted_state_json(model: Any) -> dict[str, Any]:
 
 
 def restore_fitted_state(model: Any, state: dict[str, Any]) -> None:
-    """Inverse of :func:`fitted_state_json`: set those attributes on ``model``."""
-    model.n_features_in_ = int(state["n_features_in"])
-    model.n_outputs_ = int(state["n_outputs"])
-    model.single_output_ = bool(state["single_output"])
-    model.x_scaler_ = Standardizer.from_json(state["x_scaler"])
-    model.y_scaler_ = Standardizer.from_json(state["y_scaler"])
+    """Inverse of :func:`fitted_state_json`: set those attributes on ``model``.
+
+    Every declared size is checked before it is used (:func:`saved_count`), the
+    scalers against them (the input scaler's width comes from
+    ``model._restore_shapes``, which sets what the subclass derives from them).
+
+    Raises
+    ------
+    ModelError
+        A missing or out-of-range size, a scaler of the wrong width, a history
+        that is not lists of numbers; the message names the field.
+    """
+    missing = [k for k in _STATE_KEYS if k not in state]
+    if missing:
+        raise ModelError(f"state has no {missing[0]!r}")
+    model.n_features_in_ = saved_count(state["n_features_in"], "state.n_features_in")
+    model.n_outputs_ = saved_count(state["n_outputs"], "state.n_outputs")
+    if not isinstance(state["single_output"], bool):
+        raise ModelError("state.single_output must be true or false")
+    if state["single_output"] and model.n_outputs_ != 1:
+        raise ModelError(f"state.single_output is true but state.n_outputs is {model.n_outputs_}")
+    model.single_output_ = state["single_output"]
+    width = model._restore_shapes(state)
+    model.x_scaler_ = Standardizer.from_json(state["x_scaler"], width, "state.x_scaler")
+    model.y_scaler_ = Standardizer.from_json(state["y_scaler"], model.n_outputs_, "state.y_scaler")
     model.history_ = history_from_json(state["history"])
-    model.best_epoch_ = int(state["best_epoch"])
+    model.best_epoch_ = saved_count(state["best_epoch"], "state.best_epoch", -1, 10**9)
+
+
+_STATE_KEYS = (
+    "n_features_in",
+    "n_outputs",
+    "single_output",
+    "x_scaler",
+    "y_scaler",
+    "history",
+    "best_epoch",
+)
 
 
 def train_epochs(
@@ -309,6 +368,15 @@ class TorchRegressor(RegressorMixin, BaseEstimator, abc.ABC):
     n_threads: int
     #: Fitted attribute whose presence means "fitted".
     _fitted_attribute = "history_"
+    #: Bounds of saved hyperparameters (see :func:`check_saved_params`); sizes the
+    #: subclasses add. Seeds as numpy takes them; threads as a machine has them.
+    _saved_limits: ClassVar[dict[str, tuple[float, float]]] = {
+        "random_state": (0, 2**32 - 1),
+        "n_threads": (1, 1024),
+        "validation_fraction": (1e-9, 0.5),
+        "max_epochs": (0, 10**9),
+        "patience": (0, 10**9),
+    }
 
     def __sklearn_tags__(self) -> Any:
         tags = super().__sklearn_tags__()
@@ -364,14 +432,32 @@ class TorchRegressor(RegressorMixin, BaseEstimator, abc.ABC):
         check_is_fitted(self, self._fitted_attribute)
         return {**self._extra_state(), **fitted_state_json(self)}
 
-    def restore_state(self, tensors: dict[str, torch.Tensor], state: dict[str, Any]) -> None:
-        """Make this (unfitted) estimator the fitted one that :meth:`state_tensors` and
-        :meth:`state_json` describe.
+    @classmethod
+    def from_saved_params(cls, params: dict[str, Any]) -> TorchRegressor:
+        """A new estimator from saved hyperparameters, each checked (type, bounds).
 
         Raises
         ------
         ModelError
-            Tensors that do not match the hyperparameters.
+            An unknown name, a value of the wrong type or out of :attr:`_saved_limits`.
+        """
+        model = cls(**check_saved_params(cls, params, cls._saved_limits))
+        model._check_params()
+        return model
+
+    def restore_state(self, tensors: dict[str, torch.Tensor], state: dict[str, Any]) -> None:
+        """Make this (unfitted) estimator the fitted one that :meth:`state_tensors` and
+        :meth:`state_json` describe.
+
+        Declared sizes are checked first, then the tensors against the shapes they
+        imply; only then is a network built, so nothing is allocated from a size
+        the tensors do not confirm.
+
+        Raises
+        ------
+        ModelError
+            Sizes out of range, or tensors that do not match the sizes and the
+            hyperparameters.
         """
         restore_fitted_state(self, state)
         self._rebuild(tensors, state)
@@ -405,6 +491,11 @@ class TorchRegressor(RegressorMixin, BaseEstimator, abc.ABC):
 
     def _extra_state(self) -> dict[str, Any]:
         return {}
+
+    def _restore_shapes(self, state: dict[str, Any]) -> int:
+        """Set the shapes a subclass derives from the saved state (checked); return
+        the width of the input scaler."""
+        return int(self.n_features_in_)
 
     @abc.abstractmethod
     def _rebuild(self, tensors: dict[str, torch.Tensor], state: dict[str, Any]) -> None:

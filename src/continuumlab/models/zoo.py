@@ -55,7 +55,8 @@ from continuumlab.errors import ModelError
 from continuumlab.io import atomic_path
 from continuumlab.models.bnn import BayesianNNRegressor
 from continuumlab.models.gpr import IndependentGPRegressor
-from continuumlab.models.integrity import check_loaded_model
+from continuumlab.models.integrity import check_loaded_model, probe_prediction
+from continuumlab.models.saved import read_json_document
 from continuumlab.models.rnn import RNNRegressor
 from continuumlab.models.torch_base import TorchRegressor
 
@@ -354,6 +355,7 @@ def save_model(model: BaseEstimator, path: str | os.PathLike[str]) -> Path:
             "tensors_file": pt.name,
             "tensors_sha256": digest,
         }
+        document["description_sha256"] = description_sha256(document)
         with atomic_path(meta) as tmp:
             tmp.write_text(json.dumps(document, indent=1))
         return meta
@@ -392,21 +394,26 @@ def _load_skops(path: Path) -> BaseEstimator:
 
 
 def _load_torch(meta: Path) -> BaseEstimator:
-    try:
-        document = json.loads(meta.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelError(f"{meta}: not a continuumlab model description ({exc})") from None
+    document = read_json_document(meta)
     if not isinstance(document, dict) or document.get("format") != FORMAT:
         raise ModelError(f"{meta}: not a continuumlab model description (no format {FORMAT!r})")
     if document.get("format_version") != FORMAT_VERSION:
         raise ModelError(
-            f"{meta}: format_version {document.get('format_version')!r} is not supported "
+            f"{meta}: format_version {_short(document.get('format_version'))} is not supported "
             f"(this continuumlab reads {FORMAT_VERSION})"
+        )
+    # Files written before the description carried its own hash have none; a file
+    # that has one must match it, so an edited number is refused, not used.
+    recorded = document.get("description_sha256")
+    if recorded is not None and recorded != description_sha256(document):
+        raise ModelError(
+            f"{meta}: its content does not match its description_sha256; the file was edited "
+            "or damaged (save the model again)"
         )
     cls = _TORCH_CLASSES.get(str(document.get("class")))
     if cls is None:
         raise ModelError(
-            f"{meta}: unknown model class {document.get('class')!r}; "
+            f"{meta}: unknown model class {_short(document.get('class'))}; "
             f"known: {', '.join(_TORCH_CLASSES)}"
         )
     name = document.get("tensors_file")
@@ -414,7 +421,7 @@ def _load_torch(meta: Path) -> BaseEstimator:
     # so a changed description cannot point the loader at another file.
     if not isinstance(name, str) or not name or name in (".", "..") or Path(name).name != name:
         raise ModelError(
-            f"{meta}: tensors_file must be the bare name of a file beside it, got {name!r}"
+            f"{meta}: tensors_file must be the bare name of a file beside it, got {_short(name)}"
         )
     pt = meta.with_name(name)
     if not pt.is_file():
@@ -436,9 +443,8 @@ def _load_torch(meta: Path) -> BaseEstimator:
             raise ModelError(
                 f"{meta}: {key!r} must be a JSON object, got {type(document.get(key)).__name__}"
             )
-    params = {k: tuple(v) if isinstance(v, list) else v for k, v in document["params"].items()}
     try:
-        model = cls(**params)
+        model = cls.from_saved_params(document["params"])
         model.restore_state(tensors, document["state"])
     except ModelError as exc:
         raise ModelError(f"{meta}: {exc}") from None
@@ -446,7 +452,27 @@ def _load_torch(meta: Path) -> BaseEstimator:
         raise ModelError(
             f"{meta}: inconsistent model description ({type(exc).__name__}: {exc})"
         ) from None
+    probe_prediction(model, str(meta))
     return model
+
+
+def _short(value: object, limit: int = 60) -> str:
+    """``repr`` of a value from a file, cut short: a 5,000-digit number is not echoed."""
+    text = repr(value) if not isinstance(value, int) or value.bit_length() < 200 else "<huge int>"
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def description_sha256(document: dict) -> str:
+    """SHA-256 of a model description without its own ``description_sha256`` entry.
+
+    Over the canonical JSON (sorted keys, no spaces), so re-indenting the file
+    keeps it valid and any changed value does not. An integrity check against
+    damage and hand edits, not a signature: whoever can write the file can
+    write a matching hash.
+    """
+    body = {k: v for k, v in document.items() if k != "description_sha256"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
 
 
 def load_model(path: str | os.PathLike[str]) -> BaseEstimator:
