@@ -20,8 +20,11 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from sklearn.base import BaseEstimator
+from sklearn.exceptions import NotFittedError
+from sklearn.utils.validation import check_is_fitted
 
-from continuumlab.errors import CommandError
+from continuumlab.errors import CommandError, ModelError
 
 __all__ = ["ModelController"]
 
@@ -49,6 +52,10 @@ class ModelController:
     def __init__(self, model: Any, *, name: str = "model", n_inputs: int = 2) -> None:
         if not callable(getattr(model, "predict", None)):
             raise CommandError(f"{name}: a ModelController needs an estimator with predict()")
+        if isinstance(n_inputs, bool) or not isinstance(n_inputs, int | np.integer) or n_inputs < 1:
+            raise CommandError(
+                f"{name}: n_inputs must be a positive whole number, got {n_inputs!r}"
+            )
         self.model = model
         self.name = str(name)
         self.n_inputs = int(n_inputs)
@@ -57,6 +64,17 @@ class ModelController:
         if callable(get_params):
             window = get_params().get("window")
         self.window = int(window) if isinstance(window, int | np.integer) and window > 1 else 1
+        if isinstance(model, BaseEstimator):
+            try:
+                check_is_fitted(model)
+            except NotFittedError:
+                raise ModelError(f"{self.name}: the model is not fitted; fit it first") from None
+        expected = getattr(model, "n_features_in_", None)
+        if isinstance(expected, int | np.integer) and expected != self.n_inputs * self.window:
+            raise ModelError(
+                f"{self.name}: the model reads {expected} inputs, the controller gives "
+                f"{self.n_inputs * self.window} ({self.n_inputs} angles x window {self.window})"
+            )
 
     def __call__(self, targets: ArrayLike) -> NDArray[np.float64]:
         """Tendon lengths (mm), shape (n, n_outputs) or (n_outputs,), for targets (deg)."""
@@ -73,7 +91,19 @@ class ModelController:
         if not np.isfinite(arr).all():
             raise CommandError("targets must be finite numbers")
         features = np.tile(arr, (1, self.window)) if self.window > 1 else arr
-        out = np.asarray(self.model.predict(features), dtype=float).reshape(len(arr), -1)
+        try:
+            out = np.asarray(self.model.predict(features), dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ModelError(
+                f"{self.name}: predict gave no array of numbers ({type(exc).__name__}: {exc})"
+            ) from None
+        if out.ndim not in (1, 2) or out.shape[0] != len(arr) or out.size == 0:
+            raise ModelError(
+                f"{self.name}: predict gave shape {out.shape} for {len(arr)} target(s)"
+            )
+        out = out.reshape(len(arr), -1)
+        if not np.isfinite(out).all():
+            raise ModelError(f"{self.name}: the model predicts a non-finite tendon length")
         return out[0] if single else out
 
     def __repr__(self) -> str:

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from continuumlab.controllers.terms import (
+    MAX_POWER,
     TransferFunctionError,
     monomial_exponents,
     parse_terms,
@@ -99,6 +100,13 @@ class PolynomialTransferFunction:
         name: str = "polynomial",
         units: tuple[str, str] = ("deg", "mm"),
     ) -> None:
+        for label, names in (("input", inputs), ("output", outputs)):
+            if isinstance(names, str) or not isinstance(names, Sequence):
+                raise TransferFunctionError(
+                    f"{label} names must be a sequence of strings, got {type(names).__name__}"
+                )
+        if not isinstance(units, Sequence) or isinstance(units, str) or len(units) != 2:
+            raise TransferFunctionError(f"units must be (input unit, output unit), got {units!r}")
         self.units = (str(units[0]), str(units[1]))
         self.inputs = tuple(str(i) for i in inputs)
         self.outputs = tuple(str(o) for o in outputs)
@@ -108,7 +116,13 @@ class PolynomialTransferFunction:
             bad = [n for n in names if not _IDENTIFIER.match(n)]
             if bad:
                 raise TransferFunctionError(f"{label} name {bad[0]!r} is not an identifier")
-        exps = np.asarray(exponents, dtype=np.int64)
+        try:
+            exps = np.asarray(exponents, dtype=np.int64)
+            coef = np.array(coefficients, dtype=float)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise TransferFunctionError(
+                f"exponents and coefficients must be arrays of numbers ({exc})"
+            ) from None
         if exps.ndim != 2 or exps.shape[1] != len(self.inputs) or (exps < 0).any():
             raise TransferFunctionError(
                 f"exponents must be whole numbers >= 0 of shape (n_terms, {len(self.inputs)}), "
@@ -116,7 +130,8 @@ class PolynomialTransferFunction:
             )
         if len({tuple(r) for r in exps.tolist()}) != len(exps):
             raise TransferFunctionError("exponents repeat a monomial")
-        coef = np.array(coefficients, dtype=float)
+        if exps.size and int(exps.max()) > MAX_POWER:
+            raise TransferFunctionError(f"exponents above {MAX_POWER} are not supported")
         if coef.shape != (len(self.outputs), len(exps)):
             raise TransferFunctionError(
                 f"coefficients must have shape ({len(self.outputs)}, {len(exps)}) "
@@ -338,15 +353,25 @@ class PolynomialTransferFunction:
             raise TransferFunctionError(
                 f"{where}: 'coefficients' must map each output (L1, L2, ...) to a list"
             )
-        outputs = tuple(doc.get("outputs", list(coefficients)))
+        outputs = _names(doc.get("outputs", list(coefficients)), "outputs", where)
         missing = [o for o in outputs if o not in coefficients]
         if missing:
             raise TransferFunctionError(f"{where}: no coefficients for output {missing[0]!r}")
-        inputs = tuple(doc.get("inputs", ("alpha", "beta")))
+        inputs = _names(doc.get("inputs", ["alpha", "beta"]), "inputs", where)
         units = doc.get("units", {})
-        if not isinstance(units, Mapping):
-            raise TransferFunctionError(f"{where}: 'units' must map inputs and outputs to units")
+        if not isinstance(units, Mapping) or not all(
+            isinstance(units.get(k, ""), str) and len(units.get(k, "")) <= 40
+            for k in ("inputs", "outputs")
+        ):
+            raise TransferFunctionError(
+                f"{where}: 'units' must map inputs and outputs to short unit names"
+            )
         unit_pair = (str(units.get("inputs", "deg")), str(units.get("outputs", "mm")))
+        label = name if name is not None else doc.get("name", "polynomial")
+        if not isinstance(label, str) or len(label) > 200:
+            raise TransferFunctionError(
+                f"{where}: 'name' must be a string of at most 200 characters"
+            )
         exps = _parse_terms_in(own_terms, inputs, where)
         rows = []
         for o in outputs:
@@ -354,22 +379,23 @@ class PolynomialTransferFunction:
             if isinstance(row, str | bytes) or not isinstance(row, Sequence):
                 raise TransferFunctionError(f"{where}: coefficients of {o} must be a list")
             if len(row) != len(exps):
+                shown = ", ".join(own_terms) if len(own_terms) <= 12 else f"{len(own_terms)} terms"
                 raise TransferFunctionError(
-                    f"{where}: {o} has {len(row)} coefficients for {len(exps)} terms "
-                    f"({', '.join(own_terms)})"
+                    f"{where}: {o} has {len(row)} coefficients for {len(exps)} terms ({shown})"
                 )
             if not all(isinstance(c, int | float) and not isinstance(c, bool) for c in row):
                 raise TransferFunctionError(f"{where}: coefficients of {o} must be numbers")
-            if not all(math.isfinite(c) for c in row):
+            values = [_finite_float(c) for c in row]
+            if not all(math.isfinite(c) for c in values):
                 raise TransferFunctionError(f"{where}: coefficients of {o} must be finite")
-            rows.append([float(c) for c in row])
+            rows.append(values)
         try:
             return cls(
                 exps,
                 rows,
                 inputs=inputs,
                 outputs=outputs,
-                name=str(name if name is not None else doc.get("name", "polynomial")),
+                name=label,
                 units=unit_pair,
             )
         except TransferFunctionError as exc:
@@ -377,12 +403,15 @@ class PolynomialTransferFunction:
 
     @classmethod
     def from_json(cls, text: str) -> PolynomialTransferFunction:
-        """Read :meth:`to_json`'s text."""
-        try:
-            doc = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise TransferFunctionError(f"transfer function: not valid JSON ({exc})") from None
-        return cls.from_dict(doc)
+        """Read :meth:`to_json`'s text.
+
+        Raises
+        ------
+        TransferFunctionError
+            Not JSON (also: nested too deeply, an integer of thousands of digits),
+            or not a transfer function (see :meth:`from_dict`).
+        """
+        return cls.from_dict(parse_json(text, "transfer function"))
 
     # ------------------------------------------------------------------ code exports
     def identifier(self) -> str:
@@ -479,6 +508,62 @@ class PolynomialTransferFunction:
             text.append("")
         text.append(f"#endif /* {guard} */")
         return "\n".join(text) + "\n"
+
+
+#: Deepest nesting a transfer-function document may have (the real one: 4 levels).
+MAX_JSON_DEPTH = 32
+
+
+def parse_json(text: Any, where: str) -> Any:
+    """Parse the text of a transfer-function file; every failure is one line.
+
+    Python's parser raises ``RecursionError`` for arrays nested thousands deep
+    and ``ValueError`` for integers of more than 4,300 digits; both become a
+    :class:`TransferFunctionError` naming ``where``, and so does nesting deeper
+    than :data:`MAX_JSON_DEPTH` that the parser accepts.
+    """
+    if not isinstance(text, str | bytes | bytearray):
+        raise TransferFunctionError(f"{where}: expected JSON text, got {type(text).__name__}")
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise TransferFunctionError(f"{where}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise TransferFunctionError(f"{where}: not valid JSON (nested too deeply)") from None
+    except (ValueError, UnicodeDecodeError) as exc:  # > 4,300-digit integers, bad bytes
+        raise TransferFunctionError(f"{where}: not valid JSON ({exc})") from None
+    depth, stack = 0, [(doc, 1)]
+    while stack:  # without recursion: the depth itself is what is being checked
+        item, level = stack.pop()
+        if isinstance(item, dict | list):
+            depth = max(depth, level)
+            values = item.values() if isinstance(item, dict) else item
+            stack.extend((v, level + 1) for v in values)
+    if depth > MAX_JSON_DEPTH:
+        raise TransferFunctionError(
+            f"{where}: nested deeper than {MAX_JSON_DEPTH} levels; not a transfer-function file"
+        )
+    return doc
+
+
+def _names(value: Any, key: str, where: str) -> tuple[str, ...]:
+    """Input or output names from a file: a list of strings (identifiers, checked later)."""
+    if isinstance(value, str) or not isinstance(value, Sequence) or len(value) > 1000:
+        raise TransferFunctionError(f"{where}: {key!r} must be a list of names")
+    bad = [v for v in value if not isinstance(v, str) or len(v) > 100]
+    if bad:
+        raise TransferFunctionError(
+            f"{where}: {key!r} must be a list of names, got {str(bad[0])[:40]!r}"
+        )
+    return tuple(value)
+
+
+def _finite_float(c: float) -> float:
+    """``float(c)``, with integers too large for a double as infinity (then refused)."""
+    try:
+        return float(c)
+    except OverflowError:
+        return math.inf
 
 
 def _parse_terms_in(terms: Sequence[str], inputs: Sequence[str], where: str) -> NDArray[np.int64]:

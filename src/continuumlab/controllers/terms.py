@@ -14,6 +14,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from continuumlab.errors import ContinuumLabError
 
+#: Highest power of an input in a term a file may name. Degree 6 already fits the
+#: default robot to its noise floor; 32 leaves room and keeps 90**32 (1.4e62) finite.
+MAX_POWER = 32
+
+#: Most terms one transfer function may have (degree 32 in two inputs has 561).
+MAX_TERMS = 10_000
+
 
 class TransferFunctionError(ContinuumLabError, ValueError):
     """A transfer-function file or specification is malformed: unknown or repeated
@@ -42,10 +49,12 @@ def monomial_exponents(degree: int, n_inputs: int = 2) -> NDArray[np.int64]:
     >>> monomial_exponents(2).tolist()
     [[0, 0], [1, 0], [0, 1], [2, 0], [1, 1], [0, 2]]
     """
-    if not isinstance(degree, int | np.integer) or degree < 0:
+    if isinstance(degree, bool) or not isinstance(degree, int | np.integer) or degree < 0:
         raise TransferFunctionError(f"degree must be a whole number >= 0, got {degree!r}")
-    if n_inputs < 1:
-        raise TransferFunctionError(f"a polynomial needs at least one input, got {n_inputs}")
+    if degree > MAX_POWER:
+        raise TransferFunctionError(f"degree must be at most {MAX_POWER}, got {degree}")
+    if isinstance(n_inputs, bool) or not isinstance(n_inputs, int | np.integer) or n_inputs < 1:
+        raise TransferFunctionError(f"a polynomial needs at least one input, got {n_inputs!r}")
 
     def of_total(total: int, k: int) -> list[list[int]]:
         if k == 1:
@@ -82,10 +91,13 @@ def parse_terms(terms: Sequence[str], inputs: Sequence[str]) -> NDArray[np.int64
         A term that names an unknown input, has a bad power, or repeats.
     """
     index = {name: j for j, name in enumerate(inputs)}
+    if len(terms) > MAX_TERMS:
+        raise TransferFunctionError(f"{len(terms)} terms; at most {MAX_TERMS} are read")
     rows = []
     for term in terms:
-        if not isinstance(term, str) or not term.strip():
-            raise TransferFunctionError(f"term {term!r} is not a monomial name such as 'alpha^2'")
+        if not isinstance(term, str) or not term.strip() or len(term) > 1000:
+            shown = repr(term) if len(repr(term)) <= 60 else repr(term)[:60] + "..."
+            raise TransferFunctionError(f"term {shown} is not a monomial name such as 'alpha^2'")
         row = [0] * len(inputs)
         if term.strip() != "1":
             for factor in term.replace(" ", "").split("*"):
@@ -95,9 +107,18 @@ def parse_terms(terms: Sequence[str], inputs: Sequence[str]) -> NDArray[np.int64
                         f"term {term!r} names {name!r}, which is not an input "
                         f"(inputs: {', '.join(inputs)})"
                     )
-                if power and not power.isdigit():
-                    raise TransferFunctionError(f"term {term!r}: power {power!r} is not a number")
+                # ASCII digits only: str.isdigit() also takes '²' and other scripts' digits.
+                if power and not (power.isascii() and power.isdigit()):
+                    raise TransferFunctionError(
+                        f"term {term[:60]!r}: power {power[:20]!r} is not a whole number"
+                    )
+                if power and (len(power) > 3 or int(power) > MAX_POWER):
+                    raise TransferFunctionError(
+                        f"term {term[:60]!r}: power {power[:20]} is above {MAX_POWER}"
+                    )
                 row[index[name]] += int(power) if power else 1
+        if max(row, default=0) > MAX_POWER:
+            raise TransferFunctionError(f"term {term[:60]!r}: a power is above {MAX_POWER}")
         rows.append(row)
     exps = np.array(rows, dtype=np.int64).reshape(-1, len(inputs))
     if len({tuple(r) for r in exps.tolist()}) != len(exps):

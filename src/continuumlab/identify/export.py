@@ -15,14 +15,17 @@ then applies to it alone.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from continuumlab.controllers.polynomial import PolynomialTransferFunction, TransferFunctionError
+from continuumlab.controllers.polynomial import (
+    PolynomialTransferFunction,
+    TransferFunctionError,
+    parse_json,
+)
 from continuumlab.io import atomic_path
 
 __all__ = [
@@ -110,6 +113,8 @@ def read_transfer_functions(
         raise TransferFunctionError(f"{where}: 'functions' is empty")
     terms = doc.get("terms")
     out: dict[str, PolynomialTransferFunction] = {}
+    if len(doc["functions"]) > 10_000:
+        raise TransferFunctionError(f"{where}: more than 10000 functions")
     for key, entry in doc["functions"].items():
         if not isinstance(entry, Mapping):
             raise TransferFunctionError(f"{where}: function {key!r} is not an object")
@@ -137,11 +142,14 @@ def load_transfer_functions(
     if p.is_dir():
         p = p / "transfer_functions.json"
     try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark is no error
     except FileNotFoundError:
         raise TransferFunctionError(f"{p}: no such file") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise TransferFunctionError(f"{p}: not valid JSON ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise TransferFunctionError(f"{p}: not UTF-8 text ({exc.reason})") from None
+    except OSError as exc:
+        raise TransferFunctionError(f"{p}: cannot be read ({exc.strerror or exc})") from None
+    doc = parse_json(text, str(p))
     return read_transfer_functions(doc, where=str(p)), doc
 
 

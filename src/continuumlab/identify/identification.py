@@ -188,25 +188,67 @@ class Identification:
             Missing or malformed file.
         """
         functions, doc = load_transfer_functions(path)
-        reports = {}
-        fields_ = FunctionReport.__dataclass_fields__
-        for key, entry in doc["functions"].items():
-            kw = {k: entry.get(k) for k in fields_}
-            kw["kind"] = kw["kind"] or ("direct" if key == "direct" else "distilled")
-            kw["source"] = kw["source"] or key
-            kw["test_mse"] = math.nan if kw["test_mse"] is None else float(kw["test_mse"])
-            kw["test_mse_per_output"] = dict(kw["test_mse_per_output"] or {})
-            reports[key] = FunctionReport(**kw)
+        where = str(path)
+        reports = {key: _report_from(entry, key, where) for key, entry in doc["functions"].items()}
         known = {"terms", "inputs", "outputs", "functions", "noise_floor_mse", "best", "compact"}
-        best = str(doc["best"]) if doc.get("best") in functions else next(iter(functions))
+        best, compact = doc.get("best"), doc.get("compact")
+        best = best if isinstance(best, str) and best in functions else next(iter(functions))
+        compact = compact if isinstance(compact, str) and compact in functions else None
         return cls(
             functions=functions,
             reports=reports,
-            noise_floor_mse=doc.get("noise_floor_mse"),
+            noise_floor_mse=_number_or_none(doc.get("noise_floor_mse"), "noise_floor_mse", where),
             best=best,
-            compact=doc.get("compact") if doc.get("compact") in functions else None,
+            compact=compact,
             info={k: v for k, v in doc.items() if k not in known},
         )
+
+
+def _number_or_none(value: Any, field: str, where: str) -> float | None:
+    """A figure of the file: null or a number (a JSON integer too large for a double is not)."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TransferFunctionError(f"{where}: {field} must be a number or null, got {value!r:.40}")
+    try:
+        return float(value)
+    except OverflowError:
+        raise TransferFunctionError(f"{where}: {field} is too large for a number") from None
+
+
+def _report_from(entry: Mapping[str, Any], key: str, where: str) -> FunctionReport:
+    """The figures of one function in ``transfer_functions.json``, checked."""
+    label = f"function {key!r}"
+    kind, source = entry.get("kind"), entry.get("source")
+    for name, value in (("kind", kind), ("source", source)):
+        if value is not None and not isinstance(value, str):
+            raise TransferFunctionError(f"{where}: {label}: {name} must be a string")
+    per_output = entry.get("test_mse_per_output") or {}
+    if not isinstance(per_output, Mapping):
+        raise TransferFunctionError(
+            f"{where}: {label}: test_mse_per_output must map outputs to numbers"
+        )
+    test_mse = _number_or_none(entry.get("test_mse"), f"{label}: test_mse", where)
+    return FunctionReport(
+        kind=kind or ("direct" if key == "direct" else "distilled"),
+        source=source or key,
+        fidelity_r2=_number_or_none(entry.get("fidelity_r2"), f"{label}: fidelity_r2", where),
+        fidelity_mse=_number_or_none(entry.get("fidelity_mse"), f"{label}: fidelity_mse", where),
+        test_mse=math.nan if test_mse is None else test_mse,
+        test_mse_per_output={
+            str(o): math.nan if v is None else float(v)
+            for o, v in (
+                (o, _number_or_none(v, f"{label}: test_mse_per_output.{o}", where))
+                for o, v in per_output.items()
+            )
+        },
+        mse_ratio_to_noise_floor=_number_or_none(
+            entry.get("mse_ratio_to_noise_floor"), f"{label}: mse_ratio_to_noise_floor", where
+        ),
+        model_test_mse=_number_or_none(
+            entry.get("model_test_mse"), f"{label}: model_test_mse", where
+        ),
+    )
 
 
 def _test_scores(

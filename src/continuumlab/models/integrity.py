@@ -31,6 +31,7 @@ own checks, which raise Python exceptions rather than crash):
 
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
 from collections.abc import Iterator
@@ -185,14 +186,15 @@ def _array(obj: Any, name: str, where: str, shape: tuple[int, ...] | None = None
 
 
 def _finite_number(obj: Any, name: str, where: str, positive: bool = False) -> float:
-    value = getattr(obj, name, None)
+    value: Any = getattr(obj, name, None)
     if isinstance(value, np.ndarray) and value.shape in ((), (1,)):
         value = value.reshape(()).item()
     ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
-    if not ok or not math.isfinite(float(value)) or (positive and float(value) <= 0):
+    number = float(value) if ok else math.nan
+    if not math.isfinite(number) or (positive and number <= 0):
         kind = "a positive finite number" if positive else "a finite number"
-        raise ModelError(f"{where}.{name} must be {kind}, got {value!r}")
-    return float(value)
+        raise ModelError(f"{where}.{name} must be {kind}, got {value!r:.60}")
+    return number
 
 
 def _n_features(obj: Any, where: str) -> int:
@@ -292,7 +294,9 @@ def check_tree(tree: Any, where: str) -> None:
     split = left != -1
     feature = nodes["feature"][split]
     if feature.size and (feature.min() < 0 or feature.max() >= n_features):
-        node = int(np.flatnonzero(split)[np.flatnonzero((feature < 0) | (feature >= n_features))[0]])
+        node = int(
+            np.flatnonzero(split)[np.flatnonzero((feature < 0) | (feature >= n_features))[0]]
+        )
         raise ModelError(
             f"{where}: node {node} splits on feature {int(nodes['feature'][node])}, "
             f"outside [0, {n_features})"
@@ -410,8 +414,7 @@ def _check_hist_gradient_boosting(est: Any, where: str) -> None:
             split = ~nodes["is_leaf"].astype(bool)
             if split.any() and int(nodes["feature_idx"][split].max()) >= n_features:
                 raise ModelError(
-                    f"{where}._predictors[{i}][{k}]: a split feature is outside "
-                    f"[0, {n_features})"
+                    f"{where}._predictors[{i}][{k}]: a split feature is outside [0, {n_features})"
                 )
 
 
@@ -573,15 +576,14 @@ def _check_pipeline(est: Any, where: str) -> None:
     steps = getattr(est, "steps", None)
     if not isinstance(steps, list) or not steps:
         raise ModelError(f"{where}.steps must be a non-empty list")
-    for (name, step), (next_name, following) in zip(steps, steps[1:], strict=False):
+    for (name, step), (next_name, following) in itertools.pairwise(steps):
         # A scaler keeps the number of columns: the next step must expect as many.
         if isinstance(step, StandardScaler):
             want = getattr(step, "n_features_in_", None)
             got = getattr(following, "n_features_in_", want)
             if got != want:
                 raise ModelError(
-                    f"{where}: step {next_name!r} expects {got} inputs, "
-                    f"step {name!r} gives {want}"
+                    f"{where}: step {next_name!r} expects {got} inputs, step {name!r} gives {want}"
                 )
 
 

@@ -47,11 +47,13 @@ def read_json_document(path: Path) -> Any:
     and so is nesting deeper than :data:`MAX_JSON_DEPTH` that the parser accepts.
     """
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
+        document = json.loads(path.read_text(encoding="utf-8-sig"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ModelError(f"{path}: not a continuumlab model description ({exc})") from None
     except RecursionError:
-        raise ModelError(f"{path}: not a continuumlab model description (nested too deeply)") from None
+        raise ModelError(
+            f"{path}: not a continuumlab model description (nested too deeply)"
+        ) from None
     except ValueError as exc:  # integers beyond Python's 4,300-digit conversion limit
         raise ModelError(f"{path}: not a continuumlab model description ({exc})") from None
     except OSError as exc:
@@ -124,7 +126,7 @@ def check_saved_params(
     """
     defaults = {
         name: p.default
-        for name, p in inspect.signature(cls.__init__).parameters.items()
+        for name, p in inspect.signature(cls).parameters.items()
         if name != "self"
     }
     out: dict[str, Any] = {}

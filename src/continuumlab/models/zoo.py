@@ -56,8 +56,8 @@ from continuumlab.io import atomic_path
 from continuumlab.models.bnn import BayesianNNRegressor
 from continuumlab.models.gpr import IndependentGPRegressor
 from continuumlab.models.integrity import check_loaded_model, probe_prediction
-from continuumlab.models.saved import read_json_document
 from continuumlab.models.rnn import RNNRegressor
+from continuumlab.models.saved import read_json_document
 from continuumlab.models.torch_base import TorchRegressor
 
 MODEL_NAMES: tuple[str, ...] = ("RF", "GB", "Lasso", "Ridge", "SVR", "GPR", "BNN", "RNN")
