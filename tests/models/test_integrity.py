@@ -18,12 +18,12 @@ import textwrap
 import numpy as np
 import pytest
 import skops.io as sio
-from model_files import SkopsFile, edit_tree
 from sklearn.ensemble import GradientBoostingRegressor, HistGradientBoostingRegressor
 
 from continuumlab.errors import ModelError
 from continuumlab.models import load_model, make_model, save_model
 from continuumlab.models.integrity import check_loaded_model
+from model_files import SkopsFile, edit_tree
 
 
 @pytest.fixture(scope="module")
@@ -218,9 +218,7 @@ def _damage(model, path, value):
         ("GB", ("estimators_", 0, "estimators_"), lambda e: e[:, [0, 0]], "grid of shape"),
     ],
 )
-def test_arrays_inconsistent_with_the_declared_sizes_are_refused(
-    name, path, value, message, data
-):
+def test_arrays_inconsistent_with_the_declared_sizes_are_refused(name, path, value, message, data):
     params = {"n_estimators": 5} if name in ("RF", "GB") else {}
     model = _fitted(name, data, **params)
     check_loaded_model(model, "f.skops")  # the undamaged model passes
@@ -289,6 +287,6 @@ def test_trusted_type_with_a_huge_tree_size_in_the_schema_is_refused(forest_file
     f = SkopsFile(path)
     args = f.trees()[0]["__reduce__"]["args"]["content"]
     args[2].update(content="1000000", __id__=123456789)  # n_outputs, past n_classes' length
-    with pytest.raises(ModelError, match="not a readable .skops model file"):
+    with pytest.raises(ModelError, match=r"not a readable \.skops model file"):
         load_model(f.write(tmp_path / "RF_bad.skops"))
     assert json.loads(f.files["schema.json"])  # the edit was written as valid JSON
