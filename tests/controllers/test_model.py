@@ -48,3 +48,32 @@ def test_bad_input_is_a_command_error():
     ctrl = ModelController(WindowModel(1))
     with pytest.raises(CommandError, match="shape"):
         ctrl([[1.0, 2.0, 3.0]])
+
+
+def test_misuse_is_a_command_or_model_error():
+    from continuumlab.errors import ModelError
+
+    X = np.array([[0.0, 0.0], [30.0, 0.0], [0.0, 30.0], [10.0, 10.0]])
+    fitted = LinearRegression().fit(X, X @ np.ones((2, 3)))
+    with pytest.raises(ModelError, match="not fitted"):
+        ModelController(LinearRegression())
+    with pytest.raises(CommandError, match="n_inputs must be a positive whole number"):
+        ModelController(fitted, n_inputs="2")
+    with pytest.raises(ModelError, match="reads 2 inputs, the controller gives 3"):
+        ModelController(fitted, n_inputs=3)
+
+    class Broken:
+        n_features_in_ = 2
+
+        def __init__(self, out):
+            self.out = out
+
+        def predict(self, X):
+            return self.out
+
+    with pytest.raises(ModelError, match="non-finite tendon length"):
+        ModelController(Broken(np.full((1, 3), np.nan)))([1.0, 2.0])
+    with pytest.raises(ModelError, match=r"predict gave shape \(2, 3\) for 1 target"):
+        ModelController(Broken(np.zeros((2, 3))))([1.0, 2.0])
+    with pytest.raises(ModelError, match="no array of numbers"):
+        ModelController(Broken([["a", "b", "c"]]))([1.0, 2.0])

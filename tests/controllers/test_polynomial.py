@@ -178,3 +178,63 @@ def test_units_travel_with_the_json():
     # a file without units keeps the default meaning: degrees in, mm out
     del doc["units"]
     assert PolynomialTransferFunction.from_dict(doc).units == ("deg", "mm")
+
+
+_PAPER_DOC = PolynomialTransferFunction.from_degree(2, np.arange(18.0).reshape(3, 6)).to_dict()
+
+
+@pytest.mark.parametrize(
+    ("edit", "needle"),
+    [
+        (lambda d: d.update(terms=[*PAPER_TERMS[:3], "alpha^²", *PAPER_TERMS[4:]]), "'²' is not"),
+        (
+            lambda d: d.update(terms=[*PAPER_TERMS[:3], "alpha^" + "9" * 30, *PAPER_TERMS[4:]]),
+            "above 32",
+        ),
+        (
+            lambda d: d.update(terms=[*PAPER_TERMS[:3], "alpha^1000000000", *PAPER_TERMS[4:]]),
+            "above 32",
+        ),
+        (
+            lambda d: d.update(terms=[*PAPER_TERMS[:3], "alpha*" * 40 + "beta", *PAPER_TERMS[4:]]),
+            "above 32",
+        ),
+        (lambda d: d.update(inputs=5), "'inputs' must be a list of names"),
+        (lambda d: d.update(inputs="alpha"), "'inputs' must be a list of names"),
+        (lambda d: d.update(outputs=[1, 2, 3]), "'outputs' must be a list of names"),
+        (lambda d: d.update(name={"a": 1}), "'name' must be a string"),
+        (lambda d: d.update(units={"inputs": [1]}), "'units' must map"),
+        (lambda d: d["coefficients"]["L1"].__setitem__(0, 10**400), "L1 must be finite"),
+        (lambda d: d["coefficients"]["L2"].__setitem__(1, True), "L2 must be numbers"),
+    ],
+)
+def test_malformed_transfer_function_json_is_one_line(edit, needle):
+    # Before: ValueError, OverflowError, TypeError tracebacks, or a function with
+    # input names ('a', 'l', 'p', 'h', 'a') or a power of 1e9 (a huge array at call time).
+    doc = json.loads(json.dumps(_PAPER_DOC))
+    edit(doc)
+    with pytest.raises(TransferFunctionError, match=needle) as info:
+        PolynomialTransferFunction.from_json(json.dumps(doc))
+    assert "\n" not in str(info.value) and len(str(info.value)) < 300
+
+
+@pytest.mark.parametrize(
+    "text", ["[" * 10_000 + "]" * 10_000, '{"terms": ' + "1" * 5000 + "}", b"\xff\xfe{", None]
+)
+def test_deep_huge_or_non_text_json_is_one_line(text):
+    with pytest.raises(TransferFunctionError, match="transfer function: ") as info:
+        PolynomialTransferFunction.from_json(text)
+    assert len(str(info.value)) < 300
+
+
+def test_api_misuse_is_a_transfer_function_error():
+    with pytest.raises(TransferFunctionError, match="degree must be at most 32"):
+        PolynomialTransferFunction.from_degree(10**6, np.zeros((3, 1)))
+    with pytest.raises(TransferFunctionError, match="degree must be a whole number"):
+        monomial_exponents(True)
+    with pytest.raises(TransferFunctionError, match="input names must be a sequence"):
+        PolynomialTransferFunction([[0, 0]], [[1.0]] * 3, inputs=5)
+    with pytest.raises(TransferFunctionError, match="arrays of numbers"):
+        PolynomialTransferFunction([["a", "b"]], [[1.0]] * 3)
+    with pytest.raises(TransferFunctionError, match="units must be"):
+        PolynomialTransferFunction([[0, 0]], [[1.0]] * 3, units="deg")

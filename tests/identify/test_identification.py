@@ -147,3 +147,52 @@ def test_not_json_is_a_clear_error(tmp_path):
         load_transfer_functions(path)
     with pytest.raises(TransferFunctionError, match="no such file"):
         load_transfer_functions(tmp_path / "missing.json")
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("[" * 10_000 + "]" * 10_000, "nested too deeply"),
+        ('{"functions": ' + "9" * 5000 + "}", "4300 digits"),
+        ('{"functions": ' + "[" * 40 + "]" * 40 + "}", "nested deeper than 32"),
+    ],
+    ids=["nested-10000", "5000-digits", "nested-40"],
+)
+def test_deep_or_huge_json_is_one_line(tmp_path, text, needle):
+    path = tmp_path / "transfer_functions.json"
+    path.write_text(text)
+    with pytest.raises(TransferFunctionError, match=needle) as info:
+        load_transfer_functions(path)
+    assert str(info.value).startswith(str(path)) and len(str(info.value)) < 300
+
+
+@pytest.mark.parametrize(
+    ("edit", "needle"),
+    [
+        (lambda d: d.update(noise_floor_mse="low"), "noise_floor_mse must be a number"),
+        (lambda d: d.update(noise_floor_mse=10**400), "noise_floor_mse is too large"),
+        (lambda d: d["functions"]["KNN"].update(test_mse="x"), "'KNN': test_mse must be"),
+        (lambda d: d["functions"]["KNN"].update(test_mse_per_output=[1]), "test_mse_per_output"),
+        (lambda d: d["functions"]["KNN"].update(kind=3), "kind must be a string"),
+        (lambda d: d["functions"]["KNN"].update(name={"a": 1}), "'name' must be a string"),
+    ],
+)
+def test_malformed_figures_are_one_line_on_load(ident, tmp_path, edit, needle):
+    ident.save(tmp_path)
+    path = tmp_path / "transfer_functions.json"
+    doc = json.loads(path.read_text())
+    edit(doc)
+    path.write_text(json.dumps(doc))
+    with pytest.raises(TransferFunctionError, match=needle):
+        Identification.load(tmp_path)
+
+
+def test_best_or_compact_of_the_wrong_type_falls_back(ident, tmp_path):
+    # A list where a key belongs used to raise TypeError (unhashable); it names no function.
+    ident.save(tmp_path)
+    path = tmp_path / "transfer_functions.json"
+    doc = json.loads(path.read_text())
+    doc.update(best=["direct"], compact={"a": 1})
+    path.write_text("\ufeff" + json.dumps(doc), encoding="utf-8")  # and a byte-order mark
+    loaded = Identification.load(tmp_path)
+    assert loaded.best == next(iter(loaded.functions)) and loaded.compact is None

@@ -1,19 +1,16 @@
 """Loaded .skops models are checked before anything runs them (models/integrity.py).
 
-The issue's case first: a random forest whose child index is 1e9 segfaulted
-Python on ``predict``. It is reproduced in a subprocess (a crash fails the test
-there instead of killing pytest), which also runs the unchecked model to show
-the file really crashes; then every other kind of damage, in process.
+The issue's case: a random forest whose child index is 1e9 segfaulted Python on
+``predict``. Its reproduction runs in a subprocess (a crash fails the test there
+instead of killing pytest), together with random edits of tree arrays, in
+tests/properties/test_model_properties.py; here every kind of damage is refused
+in process, before any prediction could run.
 """
 
 from __future__ import annotations
 
 import copy
 import json
-import signal
-import subprocess
-import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -39,49 +36,6 @@ def forest_file(data, tmp_path_factory):
     X, Y = data
     model = make_model("RF", n_estimators=3).fit(X, Y)
     return save_model(model, tmp_path_factory.mktemp("rf") / "RF"), model
-
-
-# What the subprocess does: the checked loader refuses the file; the unchecked model
-# (skops alone, the trusted type list as before) is then asked to predict.
-_CRASH_SCRIPT = textwrap.dedent(
-    """
-    import sys
-    import numpy as np
-    import skops.io as sio
-    from continuumlab.errors import ModelError
-    from continuumlab.models import load_model
-    try:
-        load_model(sys.argv[1])
-        print("accepted", flush=True)
-    except ModelError as exc:
-        print("refused:", exc, flush=True)
-    model = sio.load(sys.argv[1], trusted=["sklearn.tree._tree.Tree"])
-    X = np.array([[-90.0, -90.0], [90.0, 90.0], [0.0, 0.0], [-45.0, 60.0]])
-    print("predicted", model.predict(X).shape, flush=True)
-    """
-)
-
-
-def test_forest_with_child_index_1e9_is_refused_instead_of_segfaulting(forest_file, tmp_path):
-    path, _ = forest_file
-
-    def far_child(nodes):
-        split = np.flatnonzero(nodes["left_child"] != -1)
-        nodes["left_child"][split] = 10**9  # every split: any prediction path hits one
-
-    bad = edit_tree(path, tmp_path / "RF_bad.skops", far_child)
-    run = subprocess.run(
-        [sys.executable, "-c", _CRASH_SCRIPT, str(bad)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    lines = run.stdout.splitlines()
-    assert lines and lines[0].startswith("refused:"), run.stdout + run.stderr
-    assert "has left child 1000000000" in lines[0] and str(bad) in lines[0]
-    # The same file, unchecked, takes the process down: the refusal above is what
-    # stands between it and a segfault.
-    assert run.returncode == -signal.SIGSEGV, (run.returncode, run.stdout, run.stderr[-500:])
 
 
 def _set(field, index, value):

@@ -324,3 +324,26 @@ def test_fit_and_predict_leave_the_callers_torch_random_state_alone(name, small_
     model = fast_model(name).fit(X[:40], Y[:40])
     model.predict(X[:5])
     np.testing.assert_array_equal(torch.rand(5).numpy(), expected.numpy())
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda: load_model(None), "a model path must be a non-empty path, got None"),
+        (lambda: load_model(5), "a model path must be a non-empty path"),
+        (lambda: load_model(""), "a model path must be a non-empty path"),
+        (lambda: make_model("Ridge", seed="x"), "seed must be a whole number, got 'x'"),
+        (lambda: make_model("Ridge", seed=1.5), "seed must be a whole number, got 1.5"),
+        (lambda: save_model(make_model("RNN"), "unused/RNN"), "RNNRegressor .*it is not fitted"),
+        (lambda: save_model(make_model("Ridge"), "unused/Ridge"), "Pipeline .*it is not fitted"),
+    ],
+)
+def test_api_misuse_is_a_model_error(call, message):
+    with pytest.raises(ModelError, match=message):
+        call()
+
+
+def test_a_skops_file_of_an_unfitted_model_is_refused(tmp_path):
+    sio.dump(make_model("Ridge"), tmp_path / "Ridge.skops")
+    with pytest.raises(ModelError, match="holds an unfitted Pipeline"):
+        load_model(tmp_path / "Ridge.skops")

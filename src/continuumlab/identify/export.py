@@ -122,8 +122,11 @@ def read_transfer_functions(
         for k in ("inputs", "outputs"):
             if k not in spec and k in doc:
                 spec[k] = doc[k]
+        label = entry.get("name", key)
+        if not isinstance(label, str):
+            raise TransferFunctionError(f"{where}: {key!r}: 'name' must be a string")
         out[str(key)] = PolynomialTransferFunction.from_dict(
-            spec, terms=terms, name=str(entry.get("name", key)), where=f"{where}: {key!r}"
+            spec, terms=terms, name=label, where=f"{where}: {key!r}"
         )
     return out
 

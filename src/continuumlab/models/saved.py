@@ -125,9 +125,7 @@ def check_saved_params(
         Keyword arguments for ``cls`` (lists turned back into tuples).
     """
     defaults = {
-        name: p.default
-        for name, p in inspect.signature(cls).parameters.items()
-        if name != "self"
+        name: p.default for name, p in inspect.signature(cls).parameters.items() if name != "self"
     }
     out: dict[str, Any] = {}
     for name, value in params.items():

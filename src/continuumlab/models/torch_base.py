@@ -372,7 +372,7 @@ class TorchRegressor(RegressorMixin, BaseEstimator, abc.ABC):
     #: subclasses add. Seeds as numpy takes them; threads as a machine has them.
     _saved_limits: ClassVar[dict[str, tuple[float, float]]] = {
         "random_state": (0, 2**32 - 1),
-        "n_threads": (1, 1024),
+        "n_threads": (1, 256),
         "validation_fraction": (1e-9, 0.5),
         "max_epochs": (0, 10**9),
         "patience": (0, 10**9),

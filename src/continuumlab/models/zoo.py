@@ -39,16 +39,19 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import skops.io as sio
 import torch
 from sklearn.base import BaseEstimator
 from sklearn.compose import TransformedTargetRegressor
 from sklearn.ensemble import GradientBoostingRegressor, RandomForestRegressor
+from sklearn.exceptions import NotFittedError
 from sklearn.linear_model import Lasso, Ridge
 from sklearn.multioutput import MultiOutputRegressor
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVR
+from sklearn.utils.validation import check_is_fitted
 from skops.io.exceptions import UntrustedTypesFoundException
 
 from continuumlab.errors import ModelError
@@ -276,6 +279,8 @@ def make_model(name: str, seed: int = 0, **params) -> BaseEstimator:
     continuumlab.errors.ModelError: unknown model 'XGB'; known models: RF, GB, Lasso, ..., RNN
     """
     key = _resolve(name)
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise ModelError(f"seed must be a whole number, got {seed!r:.40}")
     model = _REGISTRY[key].factory(int(seed))
     return _set_short_params(model, params, key) if params else model
 
@@ -309,7 +314,11 @@ _SUFFIXES = (".skops", ".pt", ".json")
 
 
 def _stem(path: str | os.PathLike[str]) -> Path:
+    if not isinstance(path, str | os.PathLike) or not str(path).strip():
+        raise ModelError(f"a model path must be a non-empty path, got {path!r:.60}")
     path = Path(path)
+    if not path.name:
+        raise ModelError(f"a model path must name a file, got {str(path)!r}")
     return path.with_suffix("") if path.suffix in _SUFFIXES else path
 
 
@@ -336,6 +345,13 @@ def save_model(model: BaseEstimator, path: str | os.PathLike[str]) -> Path:
         ``<stem>.skops`` or ``<stem>.json``: the file :func:`load_model` reads.
     """
     stem = _stem(path)
+    if isinstance(model, BaseEstimator):
+        try:
+            check_is_fitted(model)
+        except NotFittedError:
+            raise ModelError(
+                f"cannot save {type(model).__name__} to {stem}: it is not fitted"
+            ) from None
     if isinstance(model, TorchRegressor):
         tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_tensors().items()}
         pt, meta = stem.with_suffix(".pt"), stem.with_suffix(".json")
@@ -387,6 +403,10 @@ def _load_skops(path: Path) -> BaseEstimator:
         ) from None
     if not (isinstance(model, BaseEstimator) and hasattr(model, "predict")):
         raise ModelError(f"{path}: holds a {type(model).__name__}, not a fitted model")
+    try:
+        check_is_fitted(model)
+    except NotFittedError:
+        raise ModelError(f"{path}: holds an unfitted {type(model).__name__}") from None
     # Trusted types can still hold arrays that crash or hang compiled predict code
     # (a tree child index past the last node): check them all before returning.
     check_loaded_model(model, str(path))
