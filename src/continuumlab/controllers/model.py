@@ -69,6 +69,8 @@ class ModelController:
                 check_is_fitted(model)
             except NotFittedError:
                 raise ModelError(f"{self.name}: the model is not fitted; fit it first") from None
+            except TypeError:  # no fit method: scikit-learn cannot tell, predict will
+                pass
         expected = getattr(model, "n_features_in_", None)
         if isinstance(expected, int | np.integer) and expected != self.n_inputs * self.window:
             raise ModelError(

@@ -352,6 +352,8 @@ def save_model(model: BaseEstimator, path: str | os.PathLike[str]) -> Path:
             raise ModelError(
                 f"cannot save {type(model).__name__} to {stem}: it is not fitted"
             ) from None
+        except TypeError:  # no fit method: scikit-learn cannot tell
+            pass
     if isinstance(model, TorchRegressor):
         tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_tensors().items()}
         pt, meta = stem.with_suffix(".pt"), stem.with_suffix(".json")
@@ -407,6 +409,8 @@ def _load_skops(path: Path) -> BaseEstimator:
         check_is_fitted(model)
     except NotFittedError:
         raise ModelError(f"{path}: holds an unfitted {type(model).__name__}") from None
+    except TypeError:  # no fit method: the test prediction below decides
+        pass
     # Trusted types can still hold arrays that crash or hang compiled predict code
     # (a tree child index past the last node): check them all before returning.
     check_loaded_model(model, str(path))
