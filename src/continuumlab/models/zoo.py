@@ -23,8 +23,16 @@ Fitted models are stored without pickle (:func:`save_model`, :func:`load_model`)
 ``<stem>.pt`` + ``<stem>.json``
     PyTorch models (``BNN``, ``RNN``): tensors only (``torch.save`` of the
     state, read with ``weights_only=True``), and JSON with the class name,
-    the hyperparameters, the input/output scalers, the training history and
-    the SHA-256 of the ``.pt`` file, so a swapped or edited tensor file is refused.
+    the hyperparameters, the input/output scalers, the training history,
+    the SHA-256 of the ``.pt`` file (a swapped or edited tensor file is refused)
+    and its own ``description_sha256`` (an edited number is refused too).
+
+Loading checks before anything runs: a ``.skops`` model's trees and arrays
+(:mod:`continuumlab.models.integrity`: a damaged tree can crash compiled
+``predict``), a torch model's declared sizes, hyperparameters and tensor shapes
+(:mod:`continuumlab.models.saved`: nothing is allocated from a size the tensors
+do not confirm); then one test prediction. Any failure is a :class:`ModelError`
+naming the file and the field.
 
 The benchmark writes ``DIR/models/<NAME>.skops`` or ``DIR/models/<NAME>.pt`` +
 ``DIR/models/<NAME>.json``.
