@@ -2,10 +2,23 @@
 
 from __future__ import annotations
 
+import errno
+import os
+import stat
+from pathlib import Path
+
 import pytest
 
 from continuumlab.errors import OutputError
-from continuumlab.io import atomic_path, check_output_file, check_output_folder
+from continuumlab.io import (
+    MARKER,
+    atomic_path,
+    check_output_file,
+    check_output_folder,
+    check_result_folder,
+    current_umask,
+    staged_folder,
+)
 
 
 def test_failed_write_leaves_nothing(tmp_path):
@@ -62,3 +75,315 @@ def test_jsonable_makes_strict_json_of_numpy_and_paths():
     assert jsonable(doc) == {"a": None, "b": [2, None], "c": [0, 1], "d": "x"}
     json.dumps(jsonable(doc), allow_nan=False)  # strict JSON: would raise on NaN
     assert json.dumps({"k": np.float32(0.5)}, default=json_default) == '{"k": 0.5}'
+
+
+# --- what may be replaced: only a regular file (issue 13) --------------------------------
+
+
+def _one_line(exc: pytest.ExceptionInfo) -> str:
+    text = str(exc.value)
+    assert "\n" not in text and "Traceback" not in text
+    return text
+
+
+def test_a_fifo_is_refused_and_left_a_fifo(tmp_path):
+    fifo = tmp_path / "out.csv"
+    os.mkfifo(fifo)
+    for check in (
+        lambda: check_output_file(fifo, create=False),
+        lambda: atomic_path(fifo).__enter__(),
+    ):
+        with pytest.raises(OutputError) as exc:
+            check()
+        assert "fifo" in _one_line(exc) and str(fifo) in str(exc.value)
+    assert stat.S_ISFIFO(fifo.lstat().st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.csv"]  # no temporary file
+
+
+def test_a_link_to_dev_null_is_refused_and_dev_null_untouched(tmp_path):
+    # a link inside tmp_path: the real /dev/null is only ever looked at
+    link = tmp_path / "robot.xml"
+    link.symlink_to("/dev/null")
+    with pytest.raises(OutputError) as exc, atomic_path(link) as tmp:
+        tmp.write_text("<mujoco/>")
+    assert "symbolic link (to /dev/null)" in _one_line(exc)
+    assert os.readlink(link) == "/dev/null"
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    assert [p.name for p in tmp_path.iterdir()] == ["robot.xml"]
+
+
+def test_a_link_to_a_regular_file_is_refused_not_followed(tmp_path):
+    mine = tmp_path / "mine.json"
+    mine.write_text("keep")
+    link = tmp_path / "design.json"
+    link.symlink_to(mine)
+    with pytest.raises(OutputError, match="symbolic link"), atomic_path(link) as tmp:
+        tmp.write_text("new")
+    assert mine.read_text() == "keep" and link.is_symlink()
+
+
+def test_a_device_node_is_refused(tmp_path):
+    if os.geteuid() != 0:
+        pytest.skip("making a device node needs root")
+    node = tmp_path / "null"
+    os.mknod(node, stat.S_IFCHR | 0o666, os.makedev(1, 3))  # a /dev/null of our own
+    with pytest.raises(OutputError, match="character device"):
+        check_output_file(node, create=False)
+    assert stat.S_ISCHR(node.lstat().st_mode)
+
+
+def test_a_socket_is_refused(tmp_path):
+    import socket
+
+    path = tmp_path / "s.csv"
+    if len(os.fsencode(path)) >= 100:
+        pytest.skip("the temporary folder's path is too long for a unix socket")
+    with socket.socket(socket.AF_UNIX) as s:
+        s.bind(str(path))
+        with pytest.raises(OutputError, match="socket"):
+            check_output_file(path)
+
+
+# --- modes: what a plain open() would give ---------------------------------------------
+
+
+def test_new_files_and_folders_follow_the_umask(tmp_path):
+    old = os.umask(0o027)
+    try:
+        assert current_umask() == 0o027
+        with atomic_path(tmp_path / "a.csv") as tmp:
+            tmp.write_text("x")
+        with staged_folder(tmp_path / "R") as stage:
+            (stage / "f.txt").write_text("y")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "a.csv").stat().st_mode) == 0o640
+    assert stat.S_IMODE((tmp_path / "R").stat().st_mode) == 0o750
+    assert stat.S_IMODE((tmp_path / "R" / MARKER).stat().st_mode) == 0o640
+    # and the same as a plain open() under that umask
+    old = os.umask(0o027)
+    try:
+        (tmp_path / "plain").write_text("z")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "plain").stat().st_mode == (tmp_path / "a.csv").stat().st_mode
+
+
+def test_a_rewritten_file_keeps_its_mode(tmp_path):
+    target = tmp_path / "shared.csv"
+    target.write_text("old")
+    os.chmod(target, 0o664)
+    with atomic_path(target) as tmp:
+        tmp.write_text("new")
+    assert stat.S_IMODE(target.stat().st_mode) == 0o664 and target.read_text() == "new"
+
+
+# --- disk full, names too long: one line, nothing half-written ---------------------------
+
+
+@pytest.mark.parametrize(
+    ("code", "needle"),
+    [
+        (errno.ENOSPC, "disk full"),
+        (errno.EDQUOT, "quota"),
+        (errno.EFBIG, "too large"),
+        (errno.ENAMETOOLONG, "name too long"),
+        (errno.EACCES, "permission denied"),
+        (errno.EROFS, "read-only"),
+    ],
+)
+def test_write_errors_are_one_line_naming_the_file(tmp_path, code, needle):
+    target = tmp_path / "leaderboard.csv"
+    target.write_text("old")
+    with pytest.raises(OutputError) as exc, atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise OSError(code, os.strerror(code), str(tmp))
+    line = _one_line(exc)
+    assert str(target) in line and needle in line and ".leaderboard" not in line
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["leaderboard.csv"]
+
+
+def test_a_real_write_error_from_the_kernel(tmp_path):
+    """A write into /dev/full fails with ENOSPC: the error a full disk gives."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    with (
+        pytest.raises(OutputError, match="disk full") as exc,
+        atomic_path(tmp_path / "a.bin") as tmp,
+    ):
+        tmp.unlink()
+        tmp.symlink_to("/dev/full")  # the writer follows it; atomic_path never renames it
+        with open(tmp, "wb") as fh:
+            fh.write(b"x" * 65536)
+            fh.flush()
+    _one_line(exc)
+    assert list(tmp_path.iterdir()) == []
+    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+
+
+def test_a_name_too_long_is_one_line_before_any_write(tmp_path):
+    long = tmp_path / ("o" * 300)
+    for check in (
+        lambda: check_output_folder(long, create=False),
+        lambda: check_output_file(long / "a.csv", create=False),
+        lambda: check_result_folder(long),
+        lambda: atomic_path(long / "a.csv").__enter__(),
+    ):
+        with pytest.raises(OutputError) as exc:
+            check()
+        line = _one_line(exc)
+        assert "300 bytes" in line and "255" in line and len(line) < 200
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_temporary_name_fits_when_the_final_name_nearly_fills_the_limit(tmp_path):
+    target = tmp_path / ("n" * 250 + ".csv")
+    with atomic_path(target) as tmp:
+        tmp.write_text("ok")
+    assert target.read_text() == "ok"
+
+
+# --- result folders: complete or absent, never someone else's -----------------------------
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def test_staged_folder_replaces_the_whole_folder(tmp_path):
+    out = tmp_path / "B"
+    with staged_folder(out) as stage:
+        (stage / "models").mkdir()
+        (stage / "models" / "GPR.skops").write_text("gpr")
+        (stage / "leaderboard.csv").write_text("Ridge,GPR")
+    with staged_folder(out) as stage:
+        (stage / "leaderboard.csv").write_text("Ridge")
+    assert set(_tree(out)) == {MARKER, "leaderboard.csv"}
+    assert [p.name for p in tmp_path.iterdir()] == ["B"]  # no staging or old folder left
+
+
+@pytest.mark.parametrize("fault", [RuntimeError, KeyboardInterrupt])
+def test_a_failed_staging_leaves_the_old_folder_untouched(tmp_path, fault):
+    out = tmp_path / "B"
+    with staged_folder(out) as stage:
+        (stage / "a.txt").write_text("old")
+    before = _tree(out)
+    with pytest.raises(fault), staged_folder(out) as stage:
+        (stage / "a.txt").write_text("new")
+        raise fault
+    assert _tree(out) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["B"]
+    with pytest.raises(fault), staged_folder(tmp_path / "C") as stage:
+        raise fault
+    assert not (tmp_path / "C").exists()  # a first run that fails: absent
+
+
+def test_the_two_rename_fallback_gives_the_same_result(tmp_path, monkeypatch):
+    import continuumlab.io as cio
+
+    monkeypatch.setattr(cio, "_exchange", lambda a, b: False)  # a system without renameat2
+    out = tmp_path / "B"
+    for text in ("one", "two"):
+        with staged_folder(out) as stage:
+            (stage / f"{text}.txt").write_text(text)
+    assert set(_tree(out)) == {MARKER, "two.txt"}
+    assert [p.name for p in tmp_path.iterdir()] == ["B"]
+
+
+def test_a_foreign_folder_is_refused_never_emptied(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("years of work")
+    for check in (lambda: check_result_folder(out), lambda: staged_folder(out).__enter__()):
+        with pytest.raises(OutputError) as exc:
+            check()
+        assert "thesis.tex" in _one_line(exc) and MARKER in str(exc.value)
+    assert (out / "thesis.tex").read_text() == "years of work"
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with staged_folder(empty) as stage:  # an empty folder may be filled
+        (stage / "a").write_text("1")
+    assert (empty / "a").is_file()
+
+
+def test_folders_that_cannot_be_replaced_are_refused(tmp_path, monkeypatch):
+    real = tmp_path / "real"
+    with staged_folder(real) as stage:
+        (stage / "data.parquet").write_text("input")
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    with pytest.raises(OutputError, match="symbolic link"):
+        check_result_folder(link)
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    with pytest.raises(OutputError, match="fifo"):
+        check_result_folder(fifo)
+    with pytest.raises(OutputError, match="holds the input"):
+        check_result_folder(real, inputs=[real / "data.parquet"])
+    monkeypatch.chdir(real)
+    for here in (Path("."), real, tmp_path):
+        with pytest.raises(OutputError, match="current folder"):
+            check_result_folder(here)
+    assert _tree(real)["data.parquet"] == b"input"
+
+
+def test_what_a_killed_run_left_is_cleared_or_put_back(tmp_path):
+    out = tmp_path / "B"
+    with staged_folder(out) as stage:
+        (stage / "a.txt").write_text("old")
+    dead = _dead_pid()
+    stale = tmp_path / f".B.staging-{dead}-abc"
+    stale.mkdir()
+    (stale / "half.csv").write_text("half")
+    with staged_folder(out) as stage:
+        (stage / "a.txt").write_text("new")
+    assert [p.name for p in tmp_path.iterdir()] == ["B"]
+    # killed between moving the old folder aside and moving the new one in: put back
+    aside = tmp_path / f".B.old-{dead}-xyz"
+    aside.mkdir()
+    os.rename(out, aside / "old")
+    with pytest.raises(RuntimeError), staged_folder(out):
+        raise RuntimeError
+    assert (out / "a.txt").read_text() == "new"
+    assert [p.name for p in tmp_path.iterdir()] == ["B"]
+
+
+def _dead_pid() -> int:
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_a_resumable_staging_is_kept_on_error_and_resumed(tmp_path):
+    out = tmp_path / "sweep"
+    with pytest.raises(KeyboardInterrupt), staged_folder(out, resume=True) as stage:
+        (stage / "segments-1.parquet").write_text("done")
+        raise KeyboardInterrupt
+    assert not out.exists()
+    with staged_folder(out, resume=True) as stage:
+        assert (stage / "segments-1.parquet").read_text() == "done"  # what was finished
+        (stage / "segments-2.parquet").write_text("done too")
+    assert set(_tree(out)) == {MARKER, "segments-1.parquet", "segments-2.parquet"}
+    assert [p.name for p in tmp_path.iterdir()] == ["sweep"]
+
+
+def test_a_resumable_staging_of_a_live_process_is_not_shared(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    stage = tmp_path / ".sweep.staging"
+    stage.mkdir()
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        (stage / MARKER).write_text(json.dumps({"pid": proc.pid}) + "\n")
+        with pytest.raises(OutputError, match=f"process {proc.pid} is writing"):
+            staged_folder(tmp_path / "sweep", resume=True).__enter__()
+    finally:
+        proc.kill()
+        proc.wait()
+    assert (stage / MARKER).is_file()

@@ -1,24 +1,183 @@
-"""File output: atomic writes and JSON-safe values.
+"""File output: atomic files, staged result folders and JSON-safe values.
 
 Every writer in continuumlab goes through :func:`atomic_path`, so an
-interruption or an error never leaves a half-written CSV, Parquet or PNG; and
+interruption or an error never leaves a half-written CSV, Parquet or PNG; every
+command that writes a result folder (``benchmark``, ``identify``, ``validate``,
+``sweep``, ``collect --vary``) writes it through :func:`staged_folder`, so the
+folder is complete or absent and a rerun leaves none of the old run's files; and
 every JSON document is made of the values :func:`jsonable` returns (or goes
 through :func:`json_default`), the one rule for numpy scalars, arrays and paths.
+
+The rules for what may be replaced, in one place:
+
+* an existing **regular file** is replaced (atomically; it keeps its mode, and
+  its owner where we may set it; hard links to the old file keep the old content,
+  as with any atomic save);
+* a **folder**, a **device** (``/dev/null``), a **fifo**, a **socket** or a
+  **symbolic link** (to anything: following it would write where the link
+  points, replacing it would silently cut the link) is never touched:
+  :class:`~continuumlab.errors.OutputError` names it;
+* a new file gets the mode a plain ``open()`` would give it (``0o666`` less the
+  umask), a new folder ``0o777`` less the umask;
+* a result folder is replaced as a whole only when it is empty or was written by
+  :func:`staged_folder` (it holds :data:`MARKER`): a folder of someone's own
+  files is refused, never emptied.
+
+Running out of room (``ENOSPC``, ``EDQUOT``, ``EFBIG``), a name too long, a
+read-only file system or a permission denied while writing are one
+:class:`~continuumlab.errors.OutputError` line naming the file and the cause.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import json
 import math
 import os
+import re
+import shutil
+import stat
 import tempfile
-from collections.abc import Iterator, Mapping
+import threading
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from continuumlab.errors import OutputError
+from continuumlab.errors import ContinuumLabError, OutputError
+
+#: The file :func:`staged_folder` leaves in every result folder it writes: the
+#: sign that the folder is continuumlab's to replace on the next run.
+MARKER = ".continuumlab-output"
+
+#: The longest name of one file or folder, in bytes (Linux, macOS, Windows: 255).
+NAME_MAX = 255
+#: The longest path the kernel takes (Linux ``PATH_MAX``), in bytes.
+PATH_MAX = 4096
+
+#: What writing can run into that is the user's to fix (room, names, permissions):
+#: these become one OutputError line; any other OSError is a bug and stays itself.
+_WRITE_ERRNOS = {
+    errno.ENOSPC: "no space left on the device (disk full)",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.EFBIG: "file too large for the file system or the process's file size limit",
+    errno.ENAMETOOLONG: f"file name too long (at most {NAME_MAX} bytes per name)",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "operation not permitted",
+    errno.EROFS: "read-only file system",
+    errno.EIO: "input/output error of the device",
+}
+
+_KINDS = (
+    (stat.S_ISCHR, "character device"),
+    (stat.S_ISBLK, "block device"),
+    (stat.S_ISFIFO, "named pipe (fifo)"),
+    (stat.S_ISSOCK, "socket"),
+)
+
+
+def output_error(path: str | os.PathLike[str], exc: OSError) -> OutputError:
+    """The one-line :class:`OutputError` for ``exc`` met while writing ``path``."""
+    cause = _WRITE_ERRNOS.get(exc.errno or 0) or (exc.strerror or str(exc)).lower()
+    return OutputError(f"cannot write {path}: {cause}")
+
+
+def _is_write_error(exc: BaseException) -> bool:
+    return (
+        isinstance(exc, OSError)
+        and not isinstance(exc, ContinuumLabError)
+        and exc.errno in _WRITE_ERRNOS
+    )
+
+
+_umask_lock = threading.Lock()
+_umask_fallback: int | None = None
+
+
+def current_umask() -> int:
+    """The process's umask, read without changing it.
+
+    Linux (4.7 and later) shows it in ``/proc/self/status``, which can be read
+    at every call: always current, no race. Elsewhere the only way is to set it
+    and set it back, which a thread creating a file at that moment could see; so
+    that is done once, under a lock, and remembered.
+    """
+    global _umask_fallback
+    with contextlib.suppress(OSError, ValueError):
+        with open("/proc/self/status", encoding="ascii", errors="replace") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    with _umask_lock:
+        if _umask_fallback is None:
+            _umask_fallback = os.umask(0o022)
+            os.umask(_umask_fallback)
+        return _umask_fallback
+
+
+def check_names(path: str | os.PathLike[str]) -> Path:
+    """Refuse a path the file system cannot hold: a name over 255 bytes, a path over 4096.
+
+    Raises
+    ------
+    OutputError
+        Naming the part that is too long and its length, without echoing a long
+        path whole.
+    """
+    p = Path(path)
+    for part in p.parts:
+        n = len(os.fsencode(part))
+        if n > NAME_MAX:
+            short = part if len(part) <= 40 else part[:20] + "…" + part[-12:]
+            raise OutputError(
+                f"cannot write {short!r}: a name of {n} bytes; "
+                f"a file or folder name has at most {NAME_MAX}"
+            )
+    n = len(os.fsencode(os.path.abspath(p)))
+    if n >= PATH_MAX:
+        raise OutputError(f"cannot write {p.name!r}: its path is {n} bytes; at most {PATH_MAX - 1}")
+    return p
+
+
+def _lstat(path: Path) -> os.stat_result | None:
+    try:
+        return path.lstat()
+    except FileNotFoundError:
+        return None
+    except NotADirectoryError:
+        return None  # a file in the way of a parent folder: check_output_folder names it
+    except OSError as exc:
+        raise output_error(path, exc) from None
+
+
+def refuse_special(path: str | os.PathLike[str]) -> os.stat_result | None:
+    """Refuse an existing ``path`` that is anything but a regular file; its ``lstat`` or None.
+
+    Raises
+    ------
+    OutputError
+        ``path`` is a folder, a symbolic link (named with where it points), a
+        device, a fifo or a socket: none of them is followed or replaced.
+    """
+    final = Path(path)
+    st = _lstat(final)
+    if st is None or stat.S_ISREG(st.st_mode):
+        return st
+    if stat.S_ISDIR(st.st_mode):
+        raise OutputError(f"cannot write {final}: it is a folder; give a file name")
+    if stat.S_ISLNK(st.st_mode):
+        try:
+            to = os.readlink(final)
+        except OSError:
+            to = "?"
+        raise OutputError(
+            f"cannot write {final}: it is a symbolic link (to {to}); continuumlab neither "
+            "follows nor replaces links: remove it or give another name"
+        )
+    kind = next((k for test, k in _KINDS if test(st.st_mode)), "special file")
+    raise OutputError(f"cannot write {final}: it is a {kind}, not a regular file; give a file name")
 
 
 @contextlib.contextmanager
@@ -28,14 +187,23 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     Parameters
     ----------
     path : path-like
-        The final destination. Its parent folder is created if missing.
+        The final destination: absent or a regular file (anything else is
+        refused, see the module's rules). Its parent folder is created if missing.
 
     Yields
     ------
     Path
         A temporary file in the same folder (same file system, so the final
         ``os.replace`` is atomic). It keeps ``path``'s suffix, so libraries that
-        pick a format from the suffix (matplotlib, pandas) still do.
+        pick a format from the suffix (matplotlib, pandas) still do. On success it
+        gets the mode ``path`` had, or ``0o666`` less the umask for a new file.
+
+    Raises
+    ------
+    OutputError
+        ``path`` cannot be a file (see :func:`refuse_special`), a name is too
+        long, or writing ran out of room or permission (then nothing is left: no
+        temporary file, and an old ``path`` is untouched).
 
     Examples
     --------
@@ -47,23 +215,50 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     'done'
     """
     final = check_output_file(path)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=final.suffix, dir=final.parent)
+    old = refuse_special(final)
+    suffix = final.suffix if len(final.suffix) <= 16 else ""
+    try:
+        fd, tmp_name = tempfile.mkstemp(
+            prefix=f".{final.name[:64]}.", suffix=suffix, dir=final.parent
+        )
+    except OSError as exc:
+        raise output_error(final, exc) from None
     os.close(fd)
     tmp = Path(tmp_name)
     try:
         yield tmp
-        try:
-            os.replace(tmp, final)
-        except OSError as exc:
-            raise OutputError(f"cannot write {final}: {exc.strerror or exc}") from None
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
+        # Again at the last moment: what stands there now is what would be replaced.
+        old = refuse_special(final)
+        _take_mode(tmp, old)
+        os.replace(tmp, final)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
             tmp.unlink()
+        if _is_write_error(exc):
+            raise output_error(final, exc) from None  # type: ignore[arg-type]
         raise
 
 
+def _take_mode(tmp: Path, old: os.stat_result | None) -> None:
+    """Give ``tmp`` the mode a plain ``open()`` of the final name would have left.
+
+    ``mkstemp`` creates 0600 whatever the umask; a rewritten file keeps its mode
+    (and, where we may, its owner and group), a new one gets 0o666 less the umask.
+    """
+    if not stat.S_ISREG(os.lstat(tmp).st_mode):
+        # never chmod (or rename into place) what someone put at our temporary name
+        raise OutputError(f"cannot write {tmp}: the temporary file was replaced meanwhile")
+    if old is None:
+        os.chmod(tmp, 0o666 & ~current_umask())
+        return
+    os.chmod(tmp, stat.S_IMODE(old.st_mode))
+    if (old.st_uid, old.st_gid) != (os.geteuid(), os.getegid()):
+        with contextlib.suppress(OSError):
+            os.chown(tmp, old.st_uid, old.st_gid)
+
+
 def check_output_file(path: str | os.PathLike[str], *, create: bool = True) -> Path:
-    """Make sure ``path`` can become a file: refuse a folder in its place.
+    """Make sure ``path`` can become a file: refuse a folder or a special file in its place.
 
     Called by :func:`atomic_path` (which also creates the parent folder), and by
     commands with ``create=False`` before long work, so that a bad ``--out`` is
@@ -72,11 +267,11 @@ def check_output_file(path: str | os.PathLike[str], *, create: bool = True) -> P
     Raises
     ------
     OutputError
-        ``path`` is a folder, or its folder cannot be created (a file is in the way).
+        ``path`` is a folder, a symbolic link, a device, fifo or socket; a name is
+        too long; or its folder cannot be created (a file is in the way).
     """
-    final = Path(path)
-    if final.is_dir():
-        raise OutputError(f"cannot write {final}: it is a folder; give a file name")
+    final = check_names(path)
+    refuse_special(final)
     check_output_folder(final.parent, create=create)
     return final
 
@@ -87,20 +282,296 @@ def check_output_folder(path: str | os.PathLike[str], *, create: bool = True) ->
     Raises
     ------
     OutputError
-        A file stands at ``path`` or at one of its parents.
+        A file stands at ``path`` or at one of its parents, a name is too long,
+        or the nearest existing folder cannot be written in.
     """
-    folder = Path(path)
+    folder = check_names(path)
     existing = folder
-    while not existing.exists() and existing != existing.parent:
+    while _lstat(existing) is None and existing != existing.parent:
         existing = existing.parent
     if existing.exists() and not existing.is_dir():
         raise OutputError(f"cannot create the folder {folder}: {existing} is a file")
+    if existing.is_dir() and not os.access(existing, os.W_OK | os.X_OK):
+        where = "" if existing == folder else f": {existing} is not writable"
+        raise OutputError(f"cannot write in the folder {folder}{where or ': not writable'}")
     if create:
         try:
             folder.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:
+            raise OutputError(f"cannot create the folder {folder}: a file is in the way") from None
         except OSError as exc:
-            raise OutputError(f"cannot create the folder {folder}: {exc.strerror or exc}") from None
+            cause = _WRITE_ERRNOS.get(exc.errno or 0) or exc.strerror or str(exc)
+            raise OutputError(f"cannot create the folder {folder}: {cause}") from None
     return folder
+
+
+def check_result_folder(
+    path: str | os.PathLike[str],
+    *,
+    inputs: Iterable[str | os.PathLike[str] | None] = (),
+    create: bool = False,
+) -> Path:
+    """Make sure ``path`` can be replaced by a result folder (see :func:`staged_folder`).
+
+    Commands call it before their work (``create=False``), so that an ``--out``
+    that would be refused is refused at once; :func:`staged_folder` calls it again
+    (creating the parent folder) when it starts.
+
+    Raises
+    ------
+    OutputError
+        ``path`` is a file, a symbolic link, a mount point, the current folder or
+        one holding it, or a non-empty folder that :func:`staged_folder` did not
+        write (someone's own files are never removed), or it holds one of
+        ``inputs`` (the files or folders the command reads); or its parent cannot
+        be written in (the staging folder is made beside it).
+    """
+    final = check_names(path)
+    here = Path.cwd().resolve()
+    resolved = final.resolve()
+    if resolved == here or resolved in here.parents:
+        raise OutputError(
+            f"cannot replace the folder {final}: it is the current folder or holds it; "
+            "give a folder beside it"
+        )
+    st = _lstat(final)
+    if st is not None:
+        if stat.S_ISLNK(st.st_mode):
+            raise OutputError(
+                f"cannot replace {final}: it is a symbolic link (to {os.readlink(final)}); "
+                "give the folder's real path or another name"
+            )
+        if not stat.S_ISDIR(st.st_mode):
+            kind = next((k for test, k in _KINDS if test(st.st_mode)), "file")
+            raise OutputError(f"cannot create the folder {final}: it is a {kind}")
+        if os.path.ismount(final):
+            raise OutputError(f"cannot replace {final}: it is a mount point; give a folder in it")
+        for given in inputs:
+            if given is None or str(given) == "":
+                continue
+            where = Path(given).resolve()
+            if where == resolved or resolved in where.parents:
+                raise OutputError(
+                    f"cannot replace the folder {final}: it holds the input {given}, which "
+                    "replacing it would delete; give another folder"
+                )
+        foreign = _foreign_entry(final)
+        if foreign is not None:
+            raise OutputError(
+                f"cannot replace the folder {final}: it is not empty and was not written as a "
+                f"whole by a continuumlab command (no {MARKER}; it holds e.g. {foreign}); "
+                "give a new or empty folder, or remove it"
+            )
+    check_output_folder(resolved.parent, create=create)
+    return final
+
+
+def _foreign_entry(folder: Path) -> str | None:
+    """A name in ``folder`` when it is neither empty nor a result folder; else None."""
+    try:
+        names = sorted(os.listdir(folder))
+    except OSError as exc:
+        raise output_error(folder, exc) from None
+    if not names or MARKER in names:
+        return None
+    return names[0]
+
+
+_ORPHAN = re.compile(r"\.(staging|old)-(\d+)-")
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True  # someone else's process (EPERM): alive
+    return True
+
+
+def _sweep_orphans(final: Path) -> None:
+    """Clear what a killed :func:`staged_folder` left beside ``final``.
+
+    A staging folder of a dead process is removed; a moved-aside old folder is put
+    back when ``final`` is missing (killed between the two renames), else removed.
+    """
+    head = f".{final.name[:64]}."
+    with contextlib.suppress(OSError):
+        for entry in os.scandir(final.parent):
+            if not entry.name.startswith(head):
+                continue
+            m = _ORPHAN.match(entry.name[len(head) - 1 :])
+            if m is None or _alive(int(m.group(2))) or not entry.is_dir(follow_symlinks=False):
+                continue
+            orphan = Path(entry.path)
+            if m.group(1) == "old" and _lstat(final) is None:
+                with contextlib.suppress(OSError):
+                    os.rename(orphan / "old", final)
+            shutil.rmtree(orphan, ignore_errors=True)
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two folders in one step (Linux ``renameat2(RENAME_EXCHANGE)``); False if unsupported."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    rc = renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
+    if rc == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False  # old kernel or a file system without it: two renames instead
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _commit(stage: Path, final: Path) -> None:
+    """Put ``stage`` in the place of ``final``: in one step where the system can, else two."""
+    if _lstat(final) is None:
+        os.rename(stage, final)
+        return
+    # what stands there now is what gets removed: check it again at the last moment
+    check_result_folder(final)
+    if _exchange(stage, final):
+        shutil.rmtree(stage, ignore_errors=True)  # the old folder, now at the staging name
+        return
+    aside = Path(
+        tempfile.mkdtemp(prefix=f".{final.name[:64]}.old-{os.getpid()}-", dir=final.parent)
+    )
+    os.rename(final, aside / "old")
+    try:
+        os.rename(stage, final)
+    except BaseException:
+        os.rename(aside / "old", final)
+        shutil.rmtree(aside, ignore_errors=True)
+        raise
+    shutil.rmtree(aside, ignore_errors=True)
+
+
+def _new_folder_mode(folder: Path) -> None:
+    os.chmod(folder, 0o777 & ~current_umask())
+
+
+def _write_marker(stage: Path) -> None:
+    doc = {"written_by": "continuumlab", "pid": os.getpid()}
+    with atomic_path(stage / MARKER) as tmp:
+        tmp.write_text(
+            "# This folder was written by continuumlab as a whole; the next run into it\n"
+            "# replaces it as a whole.\n" + json.dumps(doc) + "\n",
+            encoding="utf-8",
+        )
+
+
+def _resume_owner(stage: Path) -> int | None:
+    """The pid recorded in a kept staging folder, or None."""
+    with contextlib.suppress(OSError, ValueError, IndexError, TypeError):
+        text = (stage / MARKER).read_text(encoding="utf-8")
+        return int(json.loads(text.splitlines()[-1])["pid"])
+    return None
+
+
+@contextlib.contextmanager
+def staged_folder(
+    out_dir: str | os.PathLike[str],
+    *,
+    resume: bool = False,
+    inputs: Iterable[str | os.PathLike[str] | None] = (),
+) -> Iterator[Path]:
+    """Yield a staging folder to write a result folder into; put it at ``out_dir`` on success.
+
+    The staging folder is made beside ``out_dir`` (same file system). When the
+    block ends without an error it replaces ``out_dir`` as a whole — in one step
+    on Linux (``renameat2`` exchange), else the old folder is moved aside, the new
+    one moved in and the old one removed — so ``out_dir`` is always either the old
+    result, complete, or the new one, complete; and none of the old run's files
+    survive (a rerun with fewer models leaves no stale model files). On an error
+    (or Ctrl-C) ``out_dir`` is untouched and the staging folder is removed. What a
+    killed process leaves (a staging folder, a moved-aside old folder) is cleared,
+    or put back, by the next :func:`staged_folder` into the same ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        The result folder: absent, empty, or written by :func:`staged_folder`
+        before (it holds :data:`MARKER`); see :func:`check_result_folder`.
+    resume : bool
+        For work that resumes after an interruption (``collect --vary``): the
+        staging folder has a fixed name (``.<name>.staging``) and is kept on an
+        error, so that the next run finds what the interrupted one finished and
+        goes on from there. Two processes never share it: one that finds another
+        live process's staging folder stops with OutputError.
+    inputs : iterable of path-like or None
+        What the command reads (``--data``, ``--models``): refused when it lies in
+        ``out_dir``, which the new folder would replace.
+
+    Yields
+    ------
+    Path
+        The staging folder (mode 0o777 less the umask), holding :data:`MARKER`.
+
+    Raises
+    ------
+    OutputError
+        ``out_dir`` cannot be replaced (see :func:`check_result_folder`), or
+        writing ran out of room or permission: one line naming the file and the cause.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "result"
+    >>> with staged_folder(out) as stage:
+    ...     _ = (stage / "a.txt").write_text("one")
+    >>> sorted(p.name for p in out.iterdir())
+    ['.continuumlab-output', 'a.txt']
+    """
+    final = check_result_folder(out_dir, inputs=inputs, create=True)
+    _sweep_orphans(final)
+    try:
+        if resume:
+            stage = final.parent / f".{final.name[:64]}.staging"
+            owner = _resume_owner(stage) if stage.is_dir() else None
+            if owner is not None and owner != os.getpid() and _alive(owner):
+                raise OutputError(
+                    f"cannot write {final}: process {owner} is writing it now ({stage})"
+                )
+            stage.mkdir(exist_ok=True)
+        else:
+            stage = Path(
+                tempfile.mkdtemp(
+                    prefix=f".{final.name[:64]}.staging-{os.getpid()}-", dir=final.parent
+                )
+            )
+        _new_folder_mode(stage)
+    except OSError as exc:
+        if isinstance(exc, ContinuumLabError) or not _is_write_error(exc):
+            raise
+        raise output_error(final, exc) from None
+    try:
+        _write_marker(stage)
+        yield stage
+        _commit(stage, final)
+    except BaseException as exc:
+        if not resume or _is_empty_stage(stage):
+            shutil.rmtree(stage, ignore_errors=True)
+        if isinstance(exc, OutputError):
+            # name the file where it was going, not the hidden staging folder
+            raise OutputError(str(exc).replace(str(stage), str(final))) from None
+        if _is_write_error(exc):
+            raise output_error(final, exc) from None  # type: ignore[arg-type]
+        raise
+
+
+def _is_empty_stage(stage: Path) -> bool:
+    with contextlib.suppress(OSError):
+        return set(os.listdir(stage)) <= {MARKER}
+    return True
 
 
 def json_default(o: Any) -> Any:

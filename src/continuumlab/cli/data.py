@@ -22,7 +22,12 @@ from continuumlab.cli.app import (
     robot_design,
 )
 from continuumlab.errors import ContinuumLabError
-from continuumlab.io import check_output_file, check_output_folder
+from continuumlab.io import (
+    check_output_file,
+    check_output_folder,
+    check_result_folder,
+    staged_folder,
+)
 from continuumlab.report.console import (
     print_dataset_summary,
 )
@@ -92,7 +97,7 @@ def collect_command(
     if vary:
         if out_path.suffix.lower() in (".parquet", ".pq"):
             raise fail(f"--out {out}: --vary writes one dataset per variant; give a folder")
-        check_output_folder(out_path, create=False)
+        check_result_folder(out_path)
         if figures:
             raise fail("--figures: not with --vary (one figure set per dataset: 'inspect' each)")
         _collect_variants(
@@ -193,9 +198,9 @@ def _collect_variants(base, vary, doe, out: Path, *, scheduler: str, **kw) -> No
 
     variants = parse_vary(vary, base)
     workers = kw.pop("workers")
-    with backend(scheduler or None, workers) as where:
+    with staged_folder(out, resume=True) as stage, backend(scheduler or None, workers) as where:
         typer.echo(f"{len(variants)} variants on {where.describe()}")
-        table = collect_variants(variants, doe, out, workers=where.workers, **kw)
+        table = collect_variants(variants, doe, stage, workers=where.workers, **kw)
     view = Table(title=f"Variants: {out / SUMMARY}")
     cols = {
         "variant": "variant",

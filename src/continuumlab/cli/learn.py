@@ -21,7 +21,7 @@ from continuumlab.cli.app import (
 )
 from continuumlab.cli.data import columns_for, load_dataset
 from continuumlab.errors import ContinuumLabError
-from continuumlab.io import check_output_folder
+from continuumlab.io import check_output_folder, check_result_folder, staged_folder
 from continuumlab.report.console import (
     print_leaderboard,
 )
@@ -103,7 +103,7 @@ def benchmark_command(
     for option, value, low in limits:
         if value < low:
             raise fail(f"{option} must be at least {low}; got {value}")
-    check_output_folder(out, create=False)
+    check_result_folder(out, inputs=[data])
     from continuumlab.data.variants import is_variant_set, load_variant_set
     from continuumlab.parallel import backend
 
@@ -111,7 +111,10 @@ def benchmark_command(
         jobs = [(data, out)]
         if is_variant_set(data):
             jobs = [(path, out / slug) for _, slug, path, _ in load_variant_set(data)]
-        with backend(scheduler or None, workers) as where:
+        with (
+            staged_folder(out, inputs=[data]) as stage,
+            backend(scheduler or None, workers) as where,
+        ):
             for data_path, folder in jobs:
                 ds = load_dataset(
                     data_path,
@@ -138,11 +141,12 @@ def benchmark_command(
                     on_leak=on_leak,
                 )
                 # Nothing is written before the whole benchmark has run, every file atomically.
-                written = save_leaderboard(board, folder)
+                staged = stage / folder.relative_to(out)
+                written = save_leaderboard(board, staged)
                 if figures:
                     from continuumlab.report.figures.models import write_benchmark_figures
 
-                    written += write_benchmark_figures(board, folder / "figures")
+                    written += write_benchmark_figures(board, staged / "figures")
                 print_leaderboard(board)
                 typer.echo(f"best: {board.best}; wrote {len(written)} files in {folder}")
     except ContinuumLabError as exc:
@@ -211,7 +215,7 @@ def identify_command(
         raise fail(f"--grid-step must be > 0 deg; got {grid_step}")
     if not data.is_file():
         raise fail(f"--data {data}: no such file")
-    check_output_folder(out, create=False)
+    check_result_folder(out, inputs=[data, models])
     try:
         from continuumlab.identify import identify
 
@@ -232,11 +236,12 @@ def identify_command(
             test_size=float(split["test_size"]),
             seed=int(split["seed"]),
         )
-        written = ident.save(out)
-        if figures:
-            from continuumlab.report.figures.identify import write_identify_figures
+        with staged_folder(out, inputs=[data, models]) as stage:
+            written = ident.save(stage)
+            if figures:
+                from continuumlab.report.figures.identify import write_identify_figures
 
-            written += write_identify_figures(ident, out / "figures")
+                written += write_identify_figures(ident, stage / "figures")
     except ContinuumLabError as exc:
         raise fail(str(exc)) from None
     from rich.console import Console
@@ -305,6 +310,8 @@ def validate_command(
     if threads < 1:
         raise fail(f"--threads must be at least 1; got {threads}")
     check_output_folder(out, create=False)
+    if variants is None:
+        check_result_folder(out, inputs=[tf, models])
     from continuumlab.parallel import backend
 
     try:
@@ -379,11 +386,12 @@ def _validate_one(tf, models, out, design, threads, refine, random_targets, seed
     hull = doc.get("reachable_hull_deg")
     targets = workspace_targets(hull, n_random=random_targets, seed=seed)
     result = closed_loop(sim, controllers, targets, refine=refine, workers=workers)
-    written = result.save(out)
-    if figures:
-        from continuumlab.report.figures.closed_loop import write_closed_loop_figures
+    with staged_folder(out, inputs=[tf, models]) as stage:
+        written = result.save(stage)
+        if figures:
+            from continuumlab.report.figures.closed_loop import write_closed_loop_figures
 
-        written += write_closed_loop_figures(result, out / "figures")
+            written += write_closed_loop_figures(result, stage / "figures")
     from rich.console import Console
     from rich.table import Table
     from rich.text import Text

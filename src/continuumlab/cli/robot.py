@@ -13,7 +13,7 @@ from continuumlab.cli.app import (
     fail,
     robot_design,
 )
-from continuumlab.io import check_output_file, check_output_folder
+from continuumlab.io import check_output_file, check_result_folder, staged_folder
 from continuumlab.report.console import (
     print_sweep_summary,
 )
@@ -90,7 +90,7 @@ def sweep(
     from continuumlab.experiments.sweep import sweep as run_sweep
     from continuumlab.report.figures.sweep import write_sweep_figures
 
-    check_output_folder(out, create=False)
+    check_result_folder(out)
     design = robot_design(preset, robot)
     result = run_sweep(
         design,
@@ -99,7 +99,8 @@ def sweep(
         step_deg=step,
         hold_s=hold,
     )
-    result.save_csv(out / "sweep.csv")
-    paths = write_sweep_figures(result, out)
+    with staged_folder(out) as stage:
+        result.save_csv(stage / "sweep.csv")
+        paths = write_sweep_figures(result, stage)
     print_sweep_summary(result)
     typer.echo(f"wrote {out / 'sweep.csv'} and {len(paths)} figures in {out}")

@@ -33,6 +33,7 @@ The benchmark writes ``DIR/models/<NAME>.skops`` or ``DIR/models/<NAME>.pt`` +
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 from collections.abc import Callable, Iterable
@@ -337,8 +338,12 @@ def save_model(model: BaseEstimator, path: str | os.PathLike[str]) -> Path:
     if isinstance(model, TorchRegressor):
         tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_tensors().items()}
         pt, meta = stem.with_suffix(".pt"), stem.with_suffix(".json")
+        # Serialised in memory, written by Python: a full disk is then an OSError that
+        # atomic_path names (torch's own writer reports it as a bare RuntimeError).
+        buffer = io.BytesIO()
+        torch.save(tensors, buffer)
         with atomic_path(pt) as tmp:
-            torch.save(tensors, tmp)
+            tmp.write_bytes(buffer.getvalue())
             digest = _sha256(tmp)
         params = {
             k: list(v) if isinstance(v, tuple) else v
