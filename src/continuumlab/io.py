@@ -449,8 +449,11 @@ def _commit(stage: Path, final: Path) -> None:
     try:
         os.rename(stage, final)
     except BaseException:
-        os.rename(aside / "old", final)
-        shutil.rmtree(aside, ignore_errors=True)
+        # put the old folder back; if even that fails it stays aside, and the next
+        # staged_folder into ``final`` (another process) puts it back
+        with contextlib.suppress(OSError):
+            os.rename(aside / "old", final)
+            shutil.rmtree(aside, ignore_errors=True)
         raise
     shutil.rmtree(aside, ignore_errors=True)
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from continuumlab.errors import DatasetError
+from continuumlab.errors import DatasetError, OutputError
 from continuumlab.io import atomic_path
 
 #: Name of the file that marks a folder as a checkpoint and holds its digest.
@@ -51,6 +51,11 @@ class Checkpoint:
         self.digest = hashlib.sha256(text.encode()).hexdigest()[:16]
         if self.path is None:
             return
+        if self.path.is_symlink():  # its chunks would go where it points, and rmtree refuses it
+            raise OutputError(
+                f"{self.path}: the checkpoint folder is a symbolic link (to "
+                f"{os.readlink(self.path)}); remove the link and rerun"
+            )
         if self.path.exists() and not self.path.is_dir():
             raise DatasetError(
                 f"{self.path}: checkpoint must be a folder (or a path that does not exist yet), "
