@@ -7,7 +7,10 @@ import os
 import stat
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from continuumlab.errors import OutputError
 from continuumlab.io import (
@@ -387,3 +390,130 @@ def test_a_resumable_staging_of_a_live_process_is_not_shared(tmp_path):
         proc.kill()
         proc.wait()
     assert (stage / MARKER).is_file()
+
+
+# --- properties (Hypothesis) ---------------------------------------------------------------
+
+
+#: One name of a file: any characters but the separator and NUL, up to 300 of them (names
+#: over 255 bytes must be refused), including '.', '..', spaces, emoji and control codes.
+names = st.text(st.characters(exclude_characters="/\x00", codec="utf-8"), min_size=1, max_size=300)
+quick = settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+
+
+@quick
+@given(name=names, content=st.binary(max_size=64))
+def test_any_name_is_written_whole_or_refused_in_one_line(tmp_path_factory, name, content):
+    folder = tmp_path_factory.mktemp("names")
+    try:
+        with atomic_path(folder / name) as tmp:
+            tmp.write_bytes(content)
+    except OutputError as exc:
+        assert "\n" not in str(exc)
+        assert len(os.fsencode(name)) > 255 or name in (".", "..")
+        assert list(folder.iterdir()) == []
+        return
+    target = folder / name
+    assert target.read_bytes() == content
+    assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~current_umask()
+    assert list(folder.iterdir()) == [target]  # no temporary file left
+
+
+@quick
+@given(umask=st.integers(0, 0o777))
+def test_modes_follow_any_umask(tmp_path_factory, umask):
+    folder = tmp_path_factory.mktemp("umask")
+    old = os.umask(umask)
+    try:
+        with atomic_path(folder / "a.csv") as tmp:
+            tmp.write_text("x")
+        (folder / "plain.csv").write_text("x")  # what open() gives, for comparison
+        if umask & 0o300 == 0:  # a folder we can still write into and enter
+            with staged_folder(folder / "R") as stage:
+                (stage / "b").write_text("y")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((folder / "a.csv").stat().st_mode) == 0o666 & ~umask
+    assert (folder / "a.csv").stat().st_mode == (folder / "plain.csv").stat().st_mode
+    if umask & 0o300 == 0:
+        assert stat.S_IMODE((folder / "R").stat().st_mode) == 0o777 & ~umask
+
+
+#: A result folder's content: relative file paths (up to 3 deep) and their bytes.
+trees = st.dictionaries(
+    st.lists(
+        st.sampled_from(["a", "b", "models", "figures", "c.h", "x.csv"]), min_size=1, max_size=3
+    ).map(lambda parts: "/".join(parts)),
+    st.binary(max_size=32),
+    max_size=8,
+)
+
+
+def _write_tree(stage: Path, tree: dict[str, bytes], fail_at: int | None) -> None:
+    for k, (rel, data) in enumerate(sorted(tree.items())):
+        if k == fail_at:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        path = stage / rel
+        if any(p.is_file() for p in path.parents) or path.is_dir():
+            continue  # a prefix of another path: a folder there, skip
+        with atomic_path(path) as tmp:
+            tmp.write_bytes(data)
+
+
+@quick
+@given(old=st.none() | trees, new=trees, fail_at=st.none() | st.integers(0, 8))
+def test_a_result_folder_is_always_the_old_or_the_new_one(tmp_path_factory, old, new, fail_at):
+    root = tmp_path_factory.mktemp("staged")
+    out = root / "R"
+    if old is not None:
+        with staged_folder(out) as stage:
+            _write_tree(stage, old, None)
+    before = _tree(out) if old is not None else None
+    fails = fail_at is not None and fail_at < len(new)
+    try:
+        with staged_folder(out) as stage:
+            _write_tree(stage, new, fail_at)
+            expected = _tree(stage)
+    except OutputError as exc:
+        assert fails and "disk full" in str(exc) and str(out) in str(exc)
+        assert (_tree(out) if out.exists() else None) == before
+    else:
+        assert not fails
+        assert _tree(out) == expected
+    assert [p.name for p in root.iterdir()] in ([], ["R"])  # no staging or old folder left
+
+
+#: Values result documents hold: nested dicts and lists of numbers, numpy scalars and
+#: arrays (NaN and inf included), strings and paths.
+leaves = (
+    st.floats(allow_nan=True, allow_infinity=True)
+    | st.integers(-(2**63), 2**63 - 1)
+    | st.text(max_size=5)
+    | st.booleans()
+    | st.none()
+    | st.floats(allow_nan=True, allow_infinity=True).map(np.float64)
+    | st.integers(-(2**31), 2**31 - 1).map(np.int64)
+    | st.lists(st.floats(width=32), max_size=4).map(lambda v: np.asarray(v, dtype=np.float32))
+    | st.text(max_size=5).map(Path)
+)
+documents = st.recursive(
+    leaves,
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner, max_size=4)
+    ),
+    max_leaves=20,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(doc=documents)
+def test_jsonable_always_gives_strict_json(doc):
+    import json
+
+    from continuumlab.io import jsonable
+
+    plain = jsonable(doc)
+    text = json.dumps(plain, allow_nan=False)  # raises on NaN, inf or a numpy value
+    assert json.loads(text) == plain  # plain Python values: they survive the round trip
