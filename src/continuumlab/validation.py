@@ -20,6 +20,42 @@ TRUE_WORDS = frozenset({"true", "1", "yes", "y", "t"})
 FALSE_WORDS = frozenset({"false", "0", "no", "n", "f"})
 
 
+def as_numbers(value: ArrayLike, name: str, shape: str = "") -> NDArray[np.float64]:
+    """An array of real numbers (int or float) as float64, or CommandError.
+
+    Texts (``"1"``), booleans, None, objects, complex numbers and ragged nesting
+    are refused rather than converted: a tendon length or an angle is a number.
+
+    Examples
+    --------
+    >>> as_numbers([1, 2.5], "L")
+    array([1. , 2.5])
+    """
+    where = f" {shape}" if shape else ""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nesting
+        raise CommandError(f"{name} must be real numbers{where}, got a ragged sequence") from None
+    kind = arr.dtype.kind
+    if kind in "iuf" and isinstance(value, list | tuple) and _holds_bool(value):
+        kind = "b"  # numpy turns [True, 2.0] into [1.0, 2.0]
+    if kind not in "iuf":
+        kinds = {"b": "booleans", "U": "texts", "S": "bytes", "c": "complex numbers"}
+        what = kinds.get(kind, "values that are not numbers (None, objects, huge integers)")
+        raise CommandError(f"{name} must be real numbers{where}, got {what}")
+    return arr.astype(float)
+
+
+def _holds_bool(seq: list[Any] | tuple[Any, ...]) -> bool:
+    """Whether a nested list or tuple holds a boolean anywhere."""
+    for item in seq:
+        if isinstance(item, bool | np.bool_):
+            return True
+        if isinstance(item, list | tuple) and _holds_bool(item):
+            return True
+    return False
+
+
 def check_targets(
     targets: ArrayLike, *, allow_single: bool = True
 ) -> tuple[NDArray[np.float64], bool]:
@@ -42,12 +78,7 @@ def check_targets(
     >>> check_targets([10.0, -5.0])
     (array([[10., -5.]]), True)
     """
-    try:
-        arr = np.asarray(targets, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise CommandError(
-            f"targets must be numbers of shape (n, 2) (alpha, beta in degrees): {exc}"
-        ) from None
+    arr = as_numbers(targets, "targets", "of shape (n, 2) (alpha, beta in degrees)")
     single = arr.ndim == 1 and allow_single
     if single:
         if arr.shape != (2,):

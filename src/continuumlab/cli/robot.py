@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import TextIO
 
 import typer
 
@@ -58,6 +62,27 @@ def export_mjcf(
     typer.echo(f"wrote {output} ({design.n_vertebrae} vertebrae, sliders tendon1..tendon3 in m)")
 
 
+@contextmanager
+def warnings_as_lines() -> Iterator[None]:
+    """Show the library's warnings as they come, one ``warning: ...`` line each on stderr
+    (not Python's two-line ``file:line: RuntimeWarning`` form)."""
+
+    def show(
+        message: Warning | str,
+        category: type[Warning],
+        filename: str,
+        lineno: int,
+        file: TextIO | None = None,
+        line: str | None = None,
+    ) -> None:
+        typer.echo(f"warning: {message}", err=True)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", RuntimeWarning)
+        warnings.showwarning = show
+        yield
+
+
 def segment_counts(values: list[str], extra: list[str]) -> list[int]:
     """Parse ``--segments 1 2 3 4`` (or ``1,2,3,4``): Click gives the first value to
     the option and leaves the rest as extra arguments."""
@@ -92,13 +117,14 @@ def sweep(
 
     check_output_folder(out, create=False)
     design = robot_design(preset, robot)
-    result = run_sweep(
-        design,
-        segments=segment_counts(segments, ctx.args),
-        limit_deg=limit,
-        step_deg=step,
-        hold_s=hold,
-    )
+    with warnings_as_lines():
+        result = run_sweep(
+            design,
+            segments=segment_counts(segments, ctx.args),
+            limit_deg=limit,
+            step_deg=step,
+            hold_s=hold,
+        )
     result.save_csv(out / "sweep.csv")
     paths = write_sweep_figures(result, out)
     print_sweep_summary(result)

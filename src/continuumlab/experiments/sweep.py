@@ -12,11 +12,19 @@ distance of the reached tip from where the disk chain puts it when bent evenly
 to the target (:func:`~continuumlab.robot.constant_curvature.discrete_tip_position`,
 the constant-curvature pose of the same arm): a tip can point right and sit in
 the wrong place (a sagging backbone, an uneven bend).
+
+A hold that did not settle, or that ends with a vertebra past its bend cone (the
+dynamics' cones are stiff but compliant: a design whose cables push hard enough
+presses through them), is flagged ``converged=False`` in the table, and
+:func:`sweep` warns (:class:`RuntimeWarning`, one line per N) how many holds
+were flagged and how far past the limit they ended.
 """
 
 from __future__ import annotations
 
+import math
 import os
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +39,12 @@ from continuumlab.errors import CommandError
 from continuumlab.io import atomic_path
 from continuumlab.robot.constant_curvature import discrete_tip_position
 from continuumlab.robot.design import RobotDesign
+from continuumlab.robot.health import LIMIT_TOLERANCE_DEG, limit_excess_deg
+from continuumlab.robot.kinematics import tilt_deg
 from continuumlab.robot.simulator import Simulator, Trajectory
+
+#: Largest sweep limit, degrees: a tip swing is at most 180°.
+MAX_LIMIT_DEG = 180.0
 
 #: Columns of ``sweep.csv``, in order.
 SWEEP_COLUMNS = (
@@ -59,6 +72,16 @@ def sweep_targets(limit_deg: float = 90.0, step_deg: float = 10.0) -> NDArray[np
     >>> sweep_targets(30, 15).tolist()
     [-30.0, -15.0, 0.0, 15.0, 30.0]
     """
+    for name, value in (("limit_deg", limit_deg), ("step_deg", step_deg)):
+        if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+            raise CommandError(f"sweep {name} must be a number of degrees, got {value!r}")
+        if not math.isfinite(value):
+            raise CommandError(f"sweep {name} must be a finite number of degrees, got {value!r}")
+    if not 0 < limit_deg <= MAX_LIMIT_DEG:
+        raise CommandError(
+            f"the sweep limit (limit_deg, --limit) must be > 0° and at most {MAX_LIMIT_DEG:g}° "
+            f"(a tip swings at most 180°), got {limit_deg!r}"
+        )
     if not (0 < step_deg <= limit_deg):
         raise CommandError(
             f"sweep step must be in (0, limit]; got step_deg={step_deg}, limit_deg={limit_deg}"
@@ -94,6 +117,14 @@ class SegmentSweep:
     axis: NDArray[np.str_]
     trajectory: Trajectory
     reference_tip_mm: NDArray[np.float64]
+
+    def limit_excess_deg(self, limit_deg: float) -> NDArray[np.float64]:
+        """How far each hold's end pose passes the vertebrae's bend cone, degrees (m,).
+
+        ``limit_deg`` is one vertebra's cone (``design.joint_limit_deg``); ≤ 0 is inside.
+        """
+        qpos = self.trajectory.end_poses.qpos
+        return np.array([limit_excess_deg(tilt_deg(q), limit_deg) for q in qpos])
 
     def to_frame(self) -> pd.DataFrame:
         """One row per target, columns :data:`SWEEP_COLUMNS`."""
@@ -200,19 +231,32 @@ def sweep(
     Returns
     -------
     SweepResult
+
+    Raises
+    ------
+    CommandError
+        A limit outside (0, 180]° or one whose commands leave the actuators' stroke
+        (the message names ``limit_deg``), a step that does not divide it, or no
+        segment counts.
+
+    Warns
+    -----
+    RuntimeWarning
+        Per N, when holds end unsettled or past the bend limit (flagged
+        ``converged=False``); before a run expected to take minutes.
     """
     design = design or RobotDesign.preset("tensegrity-spine")
     controller = controller or DecoupledTransferFunction()
-    seg_list = [int(n) for n in segments]
-    if not seg_list:
-        raise CommandError("sweep needs at least one number of segments")
+    seg_list = _segment_list(segments)
     axis_targets = sweep_targets(limit_deg, step_deg)
     zeros = np.zeros_like(axis_targets)
     targets = np.concatenate(
         [np.column_stack([axis_targets, zeros]), np.column_stack([zeros, axis_targets])]
     )
     axis = np.array(["yaw"] * axis_targets.size + ["pitch"] * axis_targets.size)
+    name = str(getattr(controller, "name", type(controller).__name__))
     commands = np.asarray(controller(targets), dtype=float)
+    _check_stroke(commands, design, limit_deg, name)
     runs = []
     for n in seg_list:
         sim = Simulator(design.replace(segments=n))
@@ -220,17 +264,73 @@ def sweep(
         reference = discrete_tip_position(
             targets, sim.design.n_vertebrae, sim.design.vertebra_spacing_mm
         )
-        runs.append(
-            SegmentSweep(
-                segments=n,
-                targets=targets,
-                axis=axis,
-                trajectory=traj,
-                reference_tip_mm=reference,
-            )
+        run = SegmentSweep(
+            segments=n,
+            targets=targets,
+            axis=axis,
+            trajectory=traj,
+            reference_tip_mm=reference,
         )
-    name = getattr(controller, "name", type(controller).__name__)
-    return SweepResult(runs=runs, design=design, controller_name=str(name))
+        _warn_flagged(run, sim.design, hold_s)
+        runs.append(run)
+    return SweepResult(runs=runs, design=design, controller_name=name)
+
+
+def _segment_list(segments: Iterable[int]) -> list[int]:
+    """The numbers of segments to sweep: whole numbers (the design checks the range)."""
+    try:
+        seg_list = list(segments)
+    except TypeError:
+        raise CommandError(f"segments must be a list of whole numbers, got {segments!r}") from None
+    for n in seg_list:
+        if isinstance(n, bool) or not isinstance(n, int | np.integer):
+            raise CommandError(f"segments must be whole numbers (1 to 8), got {n!r}")
+    if not seg_list:
+        raise CommandError("sweep needs at least one number of segments")
+    return [int(n) for n in seg_list]
+
+
+def _check_stroke(
+    commands: NDArray[np.float64], design: RobotDesign, limit: float, name: str
+) -> None:
+    """Refuse a limit whose commands leave the actuators' stroke, naming the limit."""
+    stroke = design.max_stroke_mm
+    finite = np.isfinite(commands)
+    largest = float(np.max(np.abs(commands[finite]))) if finite.any() else 0.0
+    if largest > stroke:
+        # the baseline is linear in the target: scale the limit down to the stroke
+        allowed = limit * stroke / largest
+        raise CommandError(
+            f"the sweep limit ±{limit:g}° (limit_deg, --limit) needs tendon commands up to "
+            f"{largest:.1f} mm from the {name} controller, beyond the actuator range "
+            f"±{stroke:g} mm (max_stroke_mm); use a limit of at most about {allowed:.0f}°"
+        )
+
+
+def _warn_flagged(run: SegmentSweep, design: RobotDesign, hold_s: float) -> None:
+    """One warning line for the holds of one N flagged not converged, and why."""
+    end = run.trajectory.end_poses
+    flagged = ~np.asarray(end.converged, dtype=bool)
+    if not flagged.any():
+        return
+    why = "still moving at the end of the hold"
+    limit = design.joint_limit_deg
+    if limit is not None:
+        excess = run.limit_excess_deg(limit)
+        past = excess > LIMIT_TOLERANCE_DEG
+        if past.any():
+            moving = int((flagged & ~past).sum())
+            why = (
+                f"{int(past.sum())} end past the bend limit ({design.bend_limit_deg:g}° per "
+                f"segment; a vertebra up to {float(excess.max()):.2f}° past its cone, where the "
+                "real disks would stop)" + (f", {moving} still moving at the end" if moving else "")
+            )
+    warnings.warn(
+        f"sweep N={run.segments}: {int(flagged.sum())} of {len(end)} holds of {hold_s:g} s "
+        f"flagged converged=False: {why}",
+        RuntimeWarning,
+        stacklevel=3,
+    )
 
 
 @dataclass

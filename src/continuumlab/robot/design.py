@@ -61,15 +61,21 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar
 
+import numpy as np
+
 from continuumlab.errors import DesignError
 
 MOUNTINGS = ("upright", "horizontal", "hanging")
+
+#: Largest design file read, bytes: a design is a score of numbers (about 600 bytes).
+MAX_FILE_BYTES = 1_000_000
+#: Longest integer literal read from a design file, digits.
+MAX_INT_DIGITS = 30
 
 # (low, high) accepted, inclusive; None in high means unbounded.
 _RANGES: dict[str, tuple[float, float]] = {
@@ -89,6 +95,27 @@ _RANGES: dict[str, tuple[float, float]] = {
     "joint_damping_Nms_per_rad": (0.0, 100.0),
     "cable_damping_Ns_per_m": (0.0, 1e4),
 }
+
+
+def shown(value: Any) -> str:
+    """``repr`` of a value, cut to one short line (a 5,000-digit number is not echoed)."""
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:40]}... ({len(text)} characters)"
+
+
+def _plain(value: Any) -> Any:
+    """A NumPy scalar (np.int64, np.float32, np.bool_) as the Python number it holds."""
+    if isinstance(value, np.bool_ | np.integer | np.floating):
+        return value.item()
+    return value
+
+
+def _parse_int(text: str) -> int:
+    """JSON integer literals, refused beyond :data:`MAX_INT_DIGITS` digits."""
+    digits = len(text.lstrip("-"))
+    if digits > MAX_INT_DIGITS:
+        raise DesignError(f"an integer of {digits} digits (no design parameter needs so many)")
+    return int(text)
 
 
 @dataclass(frozen=True)
@@ -184,28 +211,32 @@ class RobotDesign:
     def __post_init__(self) -> None:
         for f in fields(self):
             name = f.name
-            value = getattr(self, name)
+            value = _plain(getattr(self, name))
+            object.__setattr__(self, name, value)  # NumPy scalars become Python ones
             if name in ("segments", "vertebrae_per_segment"):
                 if isinstance(value, bool) or not isinstance(value, int):
                     lo, hi = _RANGES[name]
-                    raise DesignError(f"{name} must be an integer from {lo} to {hi}, got {value!r}")
+                    raise DesignError(
+                        f"{name} must be an integer from {lo} to {hi}, got {shown(value)}"
+                    )
             if name == "gravity":
                 if not isinstance(value, bool):
-                    raise DesignError(f"gravity must be True or False, got {value!r}")
+                    raise DesignError(f"gravity must be True or False, got {shown(value)}")
                 continue
             if name == "mounting":
-                if value not in MOUNTINGS:
+                if not isinstance(value, str) or value not in MOUNTINGS:
                     raise DesignError(
-                        f"mounting must be one of {', '.join(MOUNTINGS)}, got {value!r}"
+                        f"mounting must be one of {', '.join(MOUNTINGS)}, got {shown(value)}"
                     )
                 continue
             if name == "bend_limit_deg" and value is None:
                 continue
             lo, hi = _RANGES[name]
             if isinstance(value, bool) or not isinstance(value, int | float):
-                raise DesignError(f"{name} must be a number from {lo} to {hi}, got {value!r}")
-            if not math.isfinite(value) or not lo <= value <= hi:
-                raise DesignError(f"{name} must be from {lo} to {hi}, got {value!r}")
+                raise DesignError(f"{name} must be a number from {lo} to {hi}, got {shown(value)}")
+            # compared as given (NaN fails): a 400-digit integer does not fit a float
+            if not lo <= value <= hi:
+                raise DesignError(f"{name} must be from {lo} to {hi}, got {shown(value)}")
         if self.disk_radius_mm < self.tendon_radius_mm:
             raise DesignError(
                 f"disk_radius_mm must be at least tendon_radius_mm ({self.tendon_radius_mm}), "
@@ -265,7 +296,7 @@ class RobotDesign:
         """
         if name not in cls._PRESETS:
             raise DesignError(
-                f"preset must be one of {', '.join(cls.preset_names())}, got {name!r}"
+                f"preset must be one of {', '.join(cls.preset_names())}, got {shown(name)}"
             )
         params = {**cls._PRESETS[name], **changes}
         return cls(**cls._checked_keys(params))
@@ -281,7 +312,7 @@ class RobotDesign:
         for key in params:
             if key not in known:
                 raise DesignError(
-                    f"unknown design parameter {key!r}; known: {', '.join(sorted(known))}"
+                    f"unknown design parameter {shown(key)}; known: {', '.join(sorted(known))}"
                 )
         return params
 
@@ -321,25 +352,49 @@ class RobotDesign:
         Parameters left out keep the default robot's values, so a file may hold
         only what differs: ``{"segments": 3, "vertebra_mass_g": 25}``.
 
+        The file is UTF-8 JSON (a byte-order mark is accepted, as editors on Windows
+        write one), at most :data:`MAX_FILE_BYTES` long.
+
         Raises
         ------
         DesignError
-            Missing file, invalid JSON (with line and column), unknown parameter or
-            a value out of range; the message starts with the file name.
+            Missing or unreadable file, a folder, not UTF-8, invalid JSON (with line
+            and column), nested too deeply, an integer of more than
+            :data:`MAX_INT_DIGITS` digits, unknown parameter or a value out of range;
+            the message starts with the file name.
         """
         p = Path(path)
         try:
-            text = p.read_text(encoding="utf-8")
+            if p.is_dir():
+                raise DesignError(f"{p}: is a folder, not a design file")
+            with p.open("rb") as fh:
+                raw = fh.read(MAX_FILE_BYTES + 1)
         except FileNotFoundError:
             raise DesignError(f"{p}: no such design file") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise DesignError(f"{p}: cannot read the design file ({exc})") from None
+        except OSError as exc:
+            raise DesignError(f"{p}: cannot read the design file ({exc.strerror or exc})") from None
+        if len(raw) > MAX_FILE_BYTES:
+            raise DesignError(
+                f"{p}: larger than {MAX_FILE_BYTES} bytes; a design file holds about 20 numbers"
+            )
+        if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+            raise DesignError(f"{p}: UTF-16 text; save the design file as UTF-8")
         try:
-            data = json.loads(text)
+            text = raw.decode("utf-8-sig")
+        except UnicodeDecodeError as exc:
+            raise DesignError(
+                f"{p}: not UTF-8 text (byte {exc.start}); save the design file as UTF-8 JSON"
+            ) from None
+        try:
+            data = json.loads(text, parse_int=_parse_int)
         except json.JSONDecodeError as exc:
             raise DesignError(
                 f"{p}: not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
             ) from None
+        except RecursionError:
+            raise DesignError(f"{p}: JSON nested too deeply; a design is one flat object") from None
+        except DesignError as exc:
+            raise DesignError(f"{p}: {exc}") from None
         try:
             return cls.from_dict(data)
         except DesignError as exc:

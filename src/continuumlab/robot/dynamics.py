@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from continuumlab.robot.design import RobotDesign
-from continuumlab.robot.kinematics import check_health
+from continuumlab.robot.health import check_health
 from continuumlab.robot.mjcf import Dynamics, build_mjcf, realistic_dynamics
 from continuumlab.robot.statics import CapstanTendons
 

@@ -19,7 +19,6 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from continuumlab.errors import SimulationError
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.mjcf import joint_names
 from continuumlab.robot.poses import Pose, swing_twist
@@ -163,23 +162,6 @@ class TendonJacobian:
         J = np.zeros(self.shape)
         J[self.rows, self.cols] = d.ten_J[self.src]
         return J
-
-
-def check_health(d: mujoco.MjData, index: int, steps: int) -> None:
-    """Raise SimulationError if MuJoCo warned or the state holds NaN."""
-    warned = [
-        mujoco.mjtWarning(i).name
-        for i in range(len(d.warning))
-        if d.warning[i].number > 0 and i != mujoco.mjtWarning.mjWARN_BADCTRL
-    ]
-    if d.warning[mujoco.mjtWarning.mjWARN_BADCTRL].number > 0:
-        warned.append("mjWARN_BADCTRL")
-    if warned or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
-        what = ", ".join(warned) if warned else "NaN in the state"
-        raise SimulationError(
-            f"simulation of command row {index} blew up after {steps} steps ({what}); "
-            "the design is numerically unstable (too stiff or too light for the step)"
-        )
 
 
 class PoseReader:

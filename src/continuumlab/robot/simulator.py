@@ -41,6 +41,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
@@ -51,20 +53,46 @@ from continuumlab.errors import CommandError, SimulationError
 from continuumlab.robot.constant_curvature import bend_from_lengths
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.dynamics import CapstanFriction, DampedSettler
+from continuumlab.robot.health import (
+    LIMIT_TOLERANCE_DEG,
+    capture_mujoco_warnings,
+    check_health,
+    limit_excess_deg,
+    take_mujoco_warnings,
+)
 from continuumlab.robot.kinematics import (
     JointMap,
     PoseReader,
-    check_health,
     project_onto_cone,
     tilt_deg,
 )
-from continuumlab.robot.mjcf import build_mjcf
+from continuumlab.robot.mjcf import JOINT_ORDERS, build_mjcf
+from continuumlab.robot.options import (
+    MAX_HOLD_S,
+    MAX_SAMPLES,
+    MAX_STEPS_RANGE,
+    THREADS_RANGE,
+    TOL_DEG_PER_S_RANGE,
+    TOL_RAD_PER_S_RANGE,
+    TOL_RAD_RANGE,
+    check_choice,
+    check_count,
+    check_design,
+    check_number,
+)
 from continuumlab.robot.poses import Pose, Poses, Trajectory
 from continuumlab.robot.statics import StaticSolver
+from continuumlab.validation import as_numbers
 
 __all__ = ["Pose", "Poses", "SimulationError", "Simulator", "Trajectory"]
 
 FloatArray = NDArray[np.float64]
+
+#: ``run`` warns before it starts when it expects to take longer than this, s of wall
+#: time (the default robot's ±90° sweep takes about 10 s at N = 1, 100 s at N = 4).
+RUN_WARN_S = 300.0
+#: Steps timed to estimate the cost of one step of the real dynamics.
+PROBE_STEPS = 20
 
 
 class Simulator:
@@ -75,21 +103,38 @@ class Simulator:
     design : RobotDesign, optional
         The robot; default ``RobotDesign.preset("tensegrity-spine")``.
     threads : int
-        Threads used by :meth:`settle_many` (results do not depend on it). The
+        Threads used by :meth:`settle_many`, 1 to 256 (results do not depend on it). The
         default is 1: up to N = 4 the quasi-Newton solve spends most of its time in
         Python, so threads contend for the GIL. For parallel work across cores use
         processes, as ``collect(..., workers=2)`` does.
     tol_rad : float
         Convergence tolerance of the static solve: it stops when no bend moves more
-        than this per iteration, rad.
+        than this per iteration, rad, 1e-15 to 1e-3.
     tol_rad_per_s : float
         Convergence tolerance of the damped dynamic settle (the fallback when the
-        static solve stalls): every joint slower than this, rad/s.
+        static solve stalls): every joint slower than this, rad/s, 1e-9 to 1.
     max_steps : int
-        Step budget of one damped settle; a pose that needs more is flagged not converged.
+        Step budget of one damped settle, 5 to 10⁷; a pose that needs more is flagged
+        not converged.
     joint_order : {"yaw-pitch", "pitch-yaw"}
         Which bend axis the vertebra joints split around the other (the same
         mechanism to third order; a check, not a design choice).
+
+    Raises
+    ------
+    DesignError
+        ``design`` is not a :class:`RobotDesign`.
+    CommandError
+        An option is not a number (or an integer) in its range.
+
+    Notes
+    -----
+    No pose past a bend limit is reported as converged: every returned pose whose
+    most tilted vertebra passes its cone by more than
+    :data:`~continuumlab.robot.health.LIMIT_TOLERANCE_DEG` (the static solve puts
+    them on it exactly; the damped fallback and the real dynamics have compliant
+    limits) comes back with ``converged=False`` (and ``at_bend_limit=True``), so that
+    collections count it unusable and sweeps flag it.
 
     Attributes
     ----------
@@ -110,12 +155,13 @@ class Simulator:
         max_steps: int = 6000,
         joint_order: str = "yaw-pitch",
     ) -> None:
-        self.design = design if design is not None else RobotDesign.preset()
-        self.threads = max(1, int(threads))
-        self.tol_rad = float(tol_rad)
-        self.tol_rad_per_s = float(tol_rad_per_s)
-        self.max_steps = int(max_steps)
-        self.joint_order = joint_order
+        self.design = check_design(design)
+        self.threads = check_count("threads", threads, *THREADS_RANGE)
+        self.tol_rad = check_number("tol_rad", tol_rad, *TOL_RAD_RANGE)
+        self.tol_rad_per_s = check_number("tol_rad_per_s", tol_rad_per_s, *TOL_RAD_PER_S_RANGE)
+        self.max_steps = check_count("max_steps", max_steps, *MAX_STEPS_RANGE)
+        self.joint_order = check_choice("joint_order", joint_order, JOINT_ORDERS)
+        capture_mujoco_warnings()
         self.xml = build_mjcf(self.design, joint_order=joint_order)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self._n = self.design.n_vertebrae
@@ -128,6 +174,7 @@ class Simulator:
         lim = self.design.joint_limit_deg
         self._limit_rad = math.radians(lim) if lim is not None else math.inf
         self._solvers: dict[int, tuple[StaticSolver, DampedSettler | None]] = {}
+        self._step_cost_s: float | None = None
 
     # ---------------------------------------------------------------- helpers
     def _solver(self) -> StaticSolver:
@@ -153,7 +200,7 @@ class Simulator:
         return settler
 
     def _check_commands(self, L: ArrayLike, *, single: bool) -> FloatArray:
-        arr = np.array(L, dtype=float)
+        arr = as_numbers(L, "L", "(L1, L2, L3 in mm)")
         if single:
             if arr.shape != (3,):
                 raise CommandError(f"L must have shape (3,) (L1, L2, L3 in mm), got {arr.shape}")
@@ -174,13 +221,28 @@ class Simulator:
             )
         return np.ascontiguousarray(arr)
 
-    def _check_start(self, qpos: ArrayLike, n: int) -> FloatArray:
-        q = np.asarray(qpos, dtype=float).reshape(n, -1) if np.size(qpos) else np.zeros((n, 0))
-        if q.shape != (n, 2 * self._n) or not np.isfinite(q).all():
+    def _check_start(self, start: object, n: int, kind: type[Pose] | type[Poses]) -> FloatArray:
+        if not isinstance(start, kind):
+            raise CommandError(
+                f"start must be a {kind.__name__} returned by this simulator, "
+                f"got {type(start).__name__}"
+            )
+        qpos = np.asarray(start.qpos)
+        if qpos.dtype.kind != "f" or qpos.size != n * 2 * self._n:
             raise CommandError(
                 f"start must be pose(s) of this robot ({2 * self._n} joint angles each, n={n})"
             )
+        q = qpos.astype(float).reshape(n, 2 * self._n)
+        if not np.isfinite(q).all():
+            raise CommandError("start holds joint angles that are not finite numbers")
         return q
+
+    def _limit_checked(self, pose: Pose) -> Pose:
+        """The pose, flagged not converged if a vertebra is past its bend cone."""
+        excess = limit_excess_deg(tilt_deg(pose.qpos), self.reader.limit_deg)
+        if pose.converged and excess > LIMIT_TOLERANCE_DEG:
+            return dataclasses.replace(pose, converged=False)
+        return pose
 
     def initial_qpos(self, L_mm: FloatArray) -> FloatArray:
         """Warm start: the constant-curvature bend of the command, spread evenly (2n,)."""
@@ -216,22 +278,28 @@ class Simulator:
                 if pose is not None:
                     pose = dataclasses.replace(pose, steps=pose.steps + free.steps)
         if pose is not None:
-            return pose
+            return self._limit_checked(pose)
         # the static solve stalled (tendons switching between slack and taut):
         # settle dynamically from the start instead
         return self.settle_dynamic(L_mm, q0, index)
 
     def settle_dynamic(self, L_mm: FloatArray, q0: FloatArray, index: int = 0) -> Pose:
-        """Heavily damped time stepping from bends q0 until the joints stop (the fallback)."""
+        """Heavily damped time stepping from bends q0 until the joints stop (the fallback).
+
+        Its bend cones are soft: a pose that comes to rest past one by more than
+        :data:`~continuumlab.robot.health.LIMIT_TOLERANCE_DEG` is not the robot's rest
+        state and comes back with ``converged=False``.
+        """
         settler = self._settler()
         converged, steps = settler.settle(L_mm, self.jmap.full(q0), index)
         d = settler.data
         mujoco.mj_forward(settler.model, d)
         q = self.jmap.bends(d.qpos.copy())
         unstable = self._solver().unstable_at(L_mm, q)
-        return self.reader.pose(
+        pose = self.reader.pose(
             d, q, -d.actuator_force[:3], L_mm, converged, steps, unstable=unstable
         )
+        return self._limit_checked(pose)
 
     def settle(self, L: ArrayLike, start: Pose | None = None) -> Pose:
         """Static equilibrium under tendon length changes L.
@@ -251,7 +319,7 @@ class Simulator:
         Pose
         """
         L_mm = self._check_commands(L, single=True)[0]
-        q0 = None if start is None else self._check_start(start.qpos, 1)[0]
+        q0 = None if start is None else self._check_start(start, 1, Pose)[0]
         return self._settle_one(L_mm, self._start_qpos(L_mm, q0), 0)
 
     def settle_many(self, L: ArrayLike, start: Poses | None = None) -> Poses:
@@ -273,7 +341,7 @@ class Simulator:
         """
         L_mm = self._check_commands(L, single=False)
         n = len(L_mm)
-        q0 = None if start is None else self._check_start(start.qpos, n)
+        q0 = None if start is None else self._check_start(start, n, Poses)
         starts = [self._start_qpos(L_mm[i], None if q0 is None else q0[i]) for i in range(n)]
 
         def work(rows: range) -> list[Pose]:
@@ -299,6 +367,68 @@ class Simulator:
         return self.reader.pose(d, np.zeros(2 * self._n), zeros, zeros, True, 0)
 
     # ---------------------------------------------------------------- run
+    @property
+    def timestep_s(self) -> float:
+        """Step of the real dynamics (:meth:`run`), s: set by the design's fastest mode."""
+        return float(self.model.opt.timestep)
+
+    def step_cost_s(self) -> float:
+        """Wall time of one step of the real dynamics on this machine, s (timed once)."""
+        if self._step_cost_s is None:
+            m = self.model
+            d = mujoco.MjData(m)
+            friction = (
+                CapstanFriction(m, self.design) if self.design.tendon_friction_coefficient else None
+            )
+            t0 = time.perf_counter()
+            if friction is not None:
+                friction.step(m, d, PROBE_STEPS)
+            else:
+                mujoco.mj_step(m, d, nstep=PROBE_STEPS)
+            self._step_cost_s = (time.perf_counter() - t0) / PROBE_STEPS
+            # a design that blows up says so in its own run, for its own command row
+            take_mujoco_warnings()
+        return self._step_cost_s
+
+    def estimate_run_s(self, hold_s: float | ArrayLike, n_commands: int = 1) -> float:
+        """Expected wall time of :meth:`run` for ``n_commands`` holds of ``hold_s``, s."""
+        holds = self._check_holds(hold_s, check_count("n_commands", n_commands, 1, 10**9))
+        dt = self.timestep_s
+        steps = sum(max(1, round(h / dt)) for h in holds)
+        return steps * self.step_cost_s()
+
+    def _check_holds(self, hold_s: float | ArrayLike, m_cmd: int) -> FloatArray:
+        holds = as_numbers(hold_s, "hold_s", "(s, one or one per command)")
+        if holds.shape not in ((), (m_cmd,)):
+            raise CommandError(
+                f"hold_s must be one time or one per command ({m_cmd}), got shape {holds.shape}"
+            )
+        holds = np.broadcast_to(holds, (m_cmd,)).copy()
+        bad = ~(np.isfinite(holds) & (holds > 0) & (holds <= MAX_HOLD_S))
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise CommandError(
+                f"hold_s must be > 0 and at most {MAX_HOLD_S:g} s for every command; "
+                f"command {k} has {holds[k]:g} s"
+            )
+        return holds
+
+    def _warn_if_slow(self, n_steps: int, simulated_s: float) -> None:
+        """Warn before a run expected to take more than :data:`RUN_WARN_S` of wall time."""
+        cost = self.step_cost_s()
+        expected = n_steps * cost
+        if expected <= RUN_WARN_S:
+            return
+        warnings.warn(
+            f"Simulator.run: {simulated_s:g} s of motion takes {n_steps:.3g} steps of "
+            f"{self.timestep_s:.3g} s (the step resolves the design's fastest mode: cable "
+            f"stiffness and joint stiffness against the tip disk's inertia), about "
+            f"{_duration(expected)} at {cost * 1e6:.3g} µs per step; shorten hold_s, or use "
+            "settle() for rest poses (the static solve does not depend on the step)",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
     def run(
         self,
         commands: ArrayLike,
@@ -329,20 +459,28 @@ class Simulator:
         """
         cmds = self._check_commands(commands, single=False)
         m_cmd = len(cmds)
-        holds = np.broadcast_to(np.asarray(hold_s, dtype=float), (m_cmd,)).copy()
-        if not np.isfinite(holds).all() or (holds <= 0).any():
-            raise CommandError("hold_s must be positive and finite for every command")
-        if not (math.isfinite(record_hz) and record_hz > 0):
-            raise CommandError(f"record_hz must be positive, got {record_hz!r}")
+        if m_cmd == 0:
+            raise CommandError("commands must hold at least one command (shape (m, 3), m >= 1)")
         m = self.model
+        dt = m.opt.timestep
+        holds = self._check_holds(hold_s, m_cmd)
+        record_hz = check_number("record_hz", record_hz, 1e-6, 1.0 / dt)
+        tol_deg_per_s = check_number("tol_deg_per_s", tol_deg_per_s, *TOL_DEG_PER_S_RANGE)
+        q_start = None if start is None else self._check_start(start, 1, Pose)[0]
+        every = max(1, round(1.0 / (record_hz * dt)))  # steps between samples
+        n_steps_total = int(sum(max(1, round(h / dt)) for h in holds))
+        if n_steps_total // every + 1 > MAX_SAMPLES:
+            raise CommandError(
+                f"run would record {n_steps_total // every + 1} samples (more than "
+                f"{MAX_SAMPLES}); lower record_hz ({record_hz:g} Hz) or shorten hold_s"
+            )
+        self._warn_if_slow(n_steps_total, float(holds.sum()))
         d = mujoco.MjData(m)
-        if start is not None:
-            d.qpos[:] = self.jmap.full(self._check_start(start.qpos, 1)[0])
+        if q_start is not None:
+            d.qpos[:] = self.jmap.full(q_start)
         friction = (
             CapstanFriction(m, self.design) if self.design.tendon_friction_coefficient else None
         )
-        dt = m.opt.timestep
-        every = max(1, round(1.0 / (record_hz * dt)))  # steps between samples
         t_rec: list[float] = []
         idx_rec: list[int] = []
         frames: list[Pose] = []
@@ -382,7 +520,7 @@ class Simulator:
                     if math.isfinite(limit):
                         penetration = max(penetration, float(tilt_deg(pose.qpos).max() - limit))
             converged = bool(np.abs(d.qvel).max() < tol_v)
-            end.append(now(k, converged))
+            end.append(self._limit_checked(now(k, converged)))
         return Trajectory(
             t=np.array(t_rec),
             alpha=np.array([p.alpha for p in frames]),
@@ -396,3 +534,12 @@ class Simulator:
             end_poses=Poses.stack(end),
             max_cone_penetration_deg=max(0.0, penetration),
         )
+
+
+def _duration(seconds: float) -> str:
+    """A wall time in words: ``"40 s"``, ``"12 min"``, ``"3.5 h"``."""
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"

@@ -32,11 +32,11 @@ from numpy.typing import NDArray
 
 from continuumlab.errors import SimulationError
 from continuumlab.robot.design import RobotDesign
+from continuumlab.robot.health import check_health
 from continuumlab.robot.kinematics import (
     JointMap,
     PoseReader,
     TendonJacobian,
-    check_health,
     cone_gradient,
     cone_hessian,
     kinematics,
