@@ -131,3 +131,68 @@ def test_hysteresis_band_grows_with_friction_and_vanishes_without():
     assert none[0].band_width_deg() < 1e-4  # the static solve's tolerance
     with pytest.raises(CommandError, match="axis"):
         hysteresis(base, axis="roll")
+
+
+# ---------------------------------------------------------------- issue 13
+@pytest.mark.parametrize("limit", [1000.0, 181.0, -10.0, float("nan"), float("inf"), "90", True])
+def test_a_limit_beyond_a_swing_names_the_limit(limit):
+    with pytest.raises(CommandError, match="limit_deg"):
+        sweep(segments=[1], limit_deg=limit, step_deg=10.0)
+
+
+def test_a_limit_beyond_the_stroke_names_the_limit_not_a_tendon():
+    # 90° needs L1 = 60 mm from the baseline: beyond a 50 mm stroke, refused before
+    # any simulation with the limit named and the largest one that fits
+    design = RobotDesign.preset(segments=1, max_stroke_mm=50.0)
+    with pytest.raises(CommandError, match=r"limit_deg, --limit.*at most about 75°"):
+        sweep(design, segments=[1], limit_deg=90.0, step_deg=10.0)
+
+
+@pytest.mark.parametrize("segments", [[], ["1"], [1.5], [True], 3])
+def test_bad_segment_lists_are_a_command_error(segments):
+    with pytest.raises(CommandError, match="segments"):
+        sweep(segments=segments, limit_deg=20.0, step_deg=20.0)
+
+
+def _soft_stiff() -> RobotDesign:
+    # the issue's design: a 500 N pretension on a 1e-4 N·m² backbone (the drive
+    # raised to 1 kN so that the pretension is below it): the cables press the
+    # vertebrae through their compliant cones in the dynamics
+    return RobotDesign.preset(
+        segments=1, pretension_N=500.0, bending_stiffness_Nm2=1e-4, max_tension_N=1000.0
+    )
+
+
+def test_soft_stiff_design_past_its_limit_is_flagged_and_warned():
+    design = _soft_stiff()
+    with pytest.warns(RuntimeWarning, match=r"sweep N=1: \d+ of 6 holds .* past the bend limit"):
+        result = sweep(design, segments=[1], limit_deg=30.0, step_deg=30.0, hold_s=0.5)
+    frame = result.frame
+    swing = np.hypot(frame["alpha_deg"], frame["beta_deg"])
+    limit = design.bend_limit_deg
+    past = result.runs[0].limit_excess_deg(design.joint_limit_deg) > 0.05
+    bent = (frame["target_deg"] != 0).to_numpy()
+    assert (swing[bent] > limit + 0.5).all()  # e.g. 25.5° against 24°
+    # the zero commands too: 500 N buckles the straight state into a zigzag on the cones
+    assert past.all()
+    assert not frame["converged"].any()  # never reported converged
+
+
+def test_sweep_command_prints_warnings_as_lines_and_names_limit(tmp_path):
+    from typer.testing import CliRunner
+
+    from continuumlab.cli import app
+
+    runner = CliRunner()
+    result = runner.invoke(app, ["sweep", "-n", "1", "--limit", "1000", "--out", str(tmp_path)])
+    assert isinstance(result.exception, CommandError) and "--limit" in str(result.exception)
+    robot = tmp_path / "soft.json"
+    _soft_stiff().save(robot)
+    out = tmp_path / "out"
+    args = ["sweep", "-n", "1", "--robot", robot, "--limit", "30", "--step", "30", "--hold", "0.3"]
+    result = runner.invoke(app, [str(a) for a in args] + ["--out", str(out)])
+    assert result.exit_code == 0, result.output
+    lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
+    assert lines and all(ln.startswith("warning: sweep N=1: ") for ln in lines), lines
+    assert "RuntimeWarning" not in result.stderr
+    assert (out / "sweep.csv").exists()

@@ -96,3 +96,55 @@ def test_bad_design_files_name_the_file_and_the_problem(tmp_path, text, needle):
     assert str(info.value).startswith(str(path))
     with pytest.raises(DesignError, match="no such design file"):
         RobotDesign.load(tmp_path / "missing.json")
+
+
+# ---------------------------------------------------------------- hostile files (issue 13)
+def test_a_byte_order_mark_is_accepted(tmp_path):
+    path = tmp_path / "robot.json"
+    path.write_bytes(b"\xef\xbb\xbf" + json.dumps({"segments": 3}).encode())
+    assert RobotDesign.load(path) == RobotDesign.preset(segments=3)
+
+
+@pytest.mark.parametrize(
+    "raw, needle",
+    [
+        (b'{"segments": ' + b"[" * 100_000 + b"]" * 100_000 + b"}", "nested too deeply"),
+        (b'{"segments": ' + b"1" * 5000 + b"}", "an integer of 5000 digits"),
+        (b'{"pretension_N": ' + b"1" * 400 + b"}", "an integer of 400 digits"),
+        (b'{"pretension_N": -' + b"1" * 400 + b"}", "an integer of 400 digits"),
+        (b'{"pretension_N": 1' + b"0" * 5000 + b".0}", "pretension_N must be from 0.0 to 500.0"),
+        (b'{"pretension_N": NaN}', "pretension_N must be from"),
+        (b'{"pretension_N": -Infinity}', "pretension_N must be from"),
+        ('{"segments": 2}'.encode("utf-16"), "UTF-16 text; save the design file as UTF-8"),
+        ('{"mounting": "h\xe9"}'.encode("latin-1"), "not UTF-8 text"),
+        (b'{"mounting": "' + b"x" * 10_000 + b'"}', r"\(10002 characters\)"),
+        (b'{"' + b"k" * 10_000 + b'": 1}', "unknown design parameter"),
+        (b'{"segments": ' + b"[" * 500 + b"]" * 500 + b"}", r"segments must be an integer"),
+        (b" " * 1_000_001, "larger than 1000000 bytes"),
+        (b"", "not valid JSON"),
+    ],
+)
+def test_hostile_design_files_are_one_line_design_errors(tmp_path, raw, needle):
+    path = tmp_path / "robot.json"
+    path.write_bytes(raw)
+    with pytest.raises(DesignError, match=needle) as info:
+        RobotDesign.load(path)
+    message = str(info.value)
+    assert message.startswith(str(path)) and "\n" not in message
+    assert len(message) < 700  # a 10,000-character value is not echoed
+
+
+def test_a_folder_is_not_a_design_file(tmp_path):
+    with pytest.raises(DesignError, match="is a folder"):
+        RobotDesign.load(tmp_path)
+
+
+def test_numpy_scalars_are_plain_parameters():
+    import numpy as np
+
+    d = RobotDesign.preset(segments=np.int64(2), pretension_N=np.float32(10.0), gravity=np.True_)
+    assert d == RobotDesign.preset(segments=2, pretension_N=10.0, gravity=True)
+    assert type(d.segments) is int and type(d.pretension_N) is float
+    assert json.loads(json.dumps(d.to_dict())) == d.to_dict()
+    with pytest.raises(DesignError, match="segments must be an integer"):
+        RobotDesign.preset(segments=np.float64(2.0))
