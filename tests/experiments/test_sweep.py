@@ -196,3 +196,21 @@ def test_sweep_command_prints_warnings_as_lines_and_names_limit(tmp_path):
     assert lines and all(ln.startswith("warning: sweep N=1: ") for ln in lines), lines
     assert "RuntimeWarning" not in result.stderr
     assert (out / "sweep.csv").exists()
+
+
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"step_deg": "2.5"}, "step_deg"),
+        ({"step_deg": 0.0}, "step_deg"),
+        ({"amplitude_deg": float("nan")}, "amplitude_deg"),
+        ({"amplitude_deg": 1e6}, "amplitude_deg"),
+        ({"segments": ["1"]}, "segments"),
+        ({"segments": [2.0]}, "segments"),
+    ],
+)
+def test_bad_hysteresis_arguments_are_a_command_error(kwargs, needle):
+    from continuumlab.experiments.sweep import hysteresis
+
+    with pytest.raises(CommandError, match=needle):
+        hysteresis(**kwargs)

@@ -261,3 +261,13 @@ def test_an_ordinary_run_does_not_warn(spine1):
         traj = spine1.run([[-2.0, 1.0, 1.0]], hold_s=0.1)
     assert spine1.estimate_run_s(1.5, 38) < RUN_WARN_S
     assert len(traj.end_poses) == 1
+
+
+def test_the_public_fallback_checks_its_inputs(spine1):
+    q0 = np.zeros(2 * spine1.design.n_vertebrae)
+    with pytest.raises(CommandError, match="L must be real numbers"):
+        spine1.settle_dynamic(["a", "b", "c"], q0)
+    with pytest.raises(CommandError, match="q0 must be 10 finite bends"):
+        spine1.settle_dynamic(np.zeros(3), np.zeros(4))
+    with pytest.raises(CommandError, match="q0 must be real numbers"):
+        spine1.settle_dynamic(np.zeros(3), ["x"] * 10)

@@ -408,14 +408,22 @@ def hysteresis(
     """
     if axis not in ("yaw", "pitch"):
         raise CommandError(f"axis must be 'yaw' or 'pitch', got {axis!r}")
-    if not step_deg > 0:
-        raise CommandError(f"step_deg must be positive, got {step_deg!r}")
+    for name, value in (("step_deg", step_deg), ("amplitude_deg", amplitude_deg)):
+        if value is None and name == "amplitude_deg":
+            continue
+        number = not isinstance(value, bool) and isinstance(value, int | float | np.number)
+        if not (number and math.isfinite(value) and 0 < value <= MAX_LIMIT_DEG):
+            raise CommandError(
+                f"{name} must be a number of degrees > 0 and at most {MAX_LIMIT_DEG:g}, "
+                f"got {value!r}"
+            )
+    segments = _segment_list(segments)
     design = design or RobotDesign.preset("tensegrity-spine-friction")
     controller = controller or DecoupledTransferFunction()
     col = 0 if axis == "yaw" else 1
     loops = []
     for n in segments:
-        amp = float(amplitude_deg) if amplitude_deg is not None else 20.0 * int(n)
+        amp = float(amplitude_deg) if amplitude_deg is not None else 20.0 * n
         up = np.arange(0.0, amp + 1e-9, step_deg)
         command = np.concatenate([up, up[::-1][1:]])
         targets = np.zeros((len(command), 2))

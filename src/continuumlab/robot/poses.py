@@ -106,7 +106,9 @@ class Pose:
     tensions_N : ndarray of shape (3,)
         Tendon tensions at the actuators, N (≥ 0; 0 = slack).
     converged : bool
-        The solve met its tolerance (static: step; dynamic: joint velocities).
+        The solve met its tolerance (static: step; dynamic: joint velocities) and no
+        vertebra rests past its bend cone by more than
+        :data:`~continuumlab.robot.health.LIMIT_TOLERANCE_DEG`.
     steps : int
         Iterations (static solve) or integration steps taken.
     buckled : bool

@@ -290,6 +290,10 @@ class Simulator:
         :data:`~continuumlab.robot.health.LIMIT_TOLERANCE_DEG` is not the robot's rest
         state and comes back with ``converged=False``.
         """
+        L_mm = self._check_commands(L_mm, single=True)[0]
+        q0 = as_numbers(q0, "q0", f"({2 * self._n} bends in rad)")
+        if q0.shape != (2 * self._n,) or not np.isfinite(q0).all():
+            raise CommandError(f"q0 must be {2 * self._n} finite bends (rad), got shape {q0.shape}")
         settler = self._settler()
         converged, steps = settler.settle(L_mm, self.jmap.full(q0), index)
         d = settler.data
