@@ -100,7 +100,11 @@ def realistic_dynamics(design: RobotDesign) -> Dynamics:
 
     The step is chosen from the fastest mode: the tip disk on its joint spring plus
     the three cables' rotational stiffness (the actuator stiffness is integrated
-    explicitly, so the step must resolve it).
+    explicitly, so the step must resolve it). A stiff backbone on small, light disks
+    needs steps of 10⁻⁷ s: such a design stays valid (the static solve, which
+    collections and validations use, does not depend on the step), and
+    :meth:`~continuumlab.robot.simulator.Simulator.run` warns with its estimated
+    wall time before a run that would take minutes.
     """
     r = design.tendon_radius_mm * 1e-3
     armature = 0.25 * tip_disk_inertia(design)  # rotor-like inertia: damps the clamp limit cycle
