@@ -290,6 +290,18 @@ def _segment_list(segments: Iterable[int]) -> list[int]:
     return [int(n) for n in seg_list]
 
 
+def _check_angle(name: str, value: object) -> None:
+    """An angle step or amplitude: a number of degrees > 0 and at most 180."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float | np.integer | np.floating)
+        or not 0 < float(value) <= MAX_LIMIT_DEG  # NaN fails too
+    ):
+        raise CommandError(
+            f"{name} must be a number of degrees > 0 and at most {MAX_LIMIT_DEG:g}, got {value!r}"
+        )
+
+
 def _check_stroke(
     commands: NDArray[np.float64], design: RobotDesign, limit: float, name: str
 ) -> None:
@@ -408,15 +420,9 @@ def hysteresis(
     """
     if axis not in ("yaw", "pitch"):
         raise CommandError(f"axis must be 'yaw' or 'pitch', got {axis!r}")
-    for name, value in (("step_deg", step_deg), ("amplitude_deg", amplitude_deg)):
-        if value is None and name == "amplitude_deg":
-            continue
-        number = not isinstance(value, bool) and isinstance(value, int | float | np.number)
-        if not (number and math.isfinite(value) and 0 < value <= MAX_LIMIT_DEG):
-            raise CommandError(
-                f"{name} must be a number of degrees > 0 and at most {MAX_LIMIT_DEG:g}, "
-                f"got {value!r}"
-            )
+    _check_angle("step_deg", step_deg)
+    if amplitude_deg is not None:
+        _check_angle("amplitude_deg", amplitude_deg)
     segments = _segment_list(segments)
     design = design or RobotDesign.preset("tensegrity-spine-friction")
     controller = controller or DecoupledTransferFunction()
