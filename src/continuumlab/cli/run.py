@@ -62,6 +62,12 @@ def run_command(
     test_size: float | None = typer.Option(None, help="Share of the targets held out."),
     tune: bool | None = typer.Option(None, "--tune", help="Search hyperparameters with Optuna."),
     trials: int | None = typer.Option(None, help="Optuna trials per model with --tune."),
+    vary: list[str] | None = typer.Option(
+        None,
+        "--vary",
+        help="Also sweep robot designs: NAME=V1,V2,... (repeatable, as for 'collect --vary'); "
+        "every combination is collected and benchmarked into OUT/variants/.",
+    ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress."),
 ) -> None:
     """The whole workflow, in the paper's order, into one folder with a report.
@@ -74,6 +80,8 @@ def run_command(
     5. OUT/closed_loop/: every controller on the robot, before and after.
     6. OUT/animation/: the sweep under the baseline and the best controller (GIF).
     7. OUT/report.html: everything on one self-contained page.
+    With --vary (or [variants] vary): OUT/variants/, a dataset and a benchmark per
+    robot variant and their summary.
 
     Settings: defaults < --quick < --config FILE < options. Finished stages are
     reused when their settings and inputs are unchanged; an interrupted run
@@ -108,6 +116,7 @@ def run_command(
             "tune": tune,
             "trials": trials,
         },
+        "variants": {"vary": vary or None},
     }
     check_output_folder(out, create=False)
     cfg = resolve(quick=quick, file=config, overrides=overrides)

@@ -124,6 +124,11 @@ def run_pipeline(
 
     console = console or Console()
     stages = list(stages) if stages is not None else default_stages()
+    plan = [_why_skipped(stage, config) for stage in stages]
+    # settings only a stage can judge fail now, not after the stages before it
+    for stage, why in zip(stages, plan, strict=True):
+        if not why:
+            stage.check(config)
     root = check_output_folder(out)
     started = time.perf_counter()
     with atomic_path(root / "config.toml") as tmp:
@@ -133,7 +138,6 @@ def run_pipeline(
         _remove(root / MANIFESTS)
         _remove(root / "data.parquet.partial")
 
-    plan = [_why_skipped(stage, config) for stage in stages]
     weights = [
         0.0 if why else max(stage.estimate_s(config), 0.5)
         for stage, why in zip(stages, plan, strict=True)

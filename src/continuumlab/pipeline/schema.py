@@ -347,6 +347,28 @@ SCHEMA: tuple[Section, ...] = (
         ),
     ),
     Section(
+        "variants",
+        "A design sweep: the collection of stage 2 on every robot variant, a model fitted to each.",
+        (
+            _s(
+                "vary",
+                None,
+                "design parameters to vary, as 'collect --vary': each 'name=v1,v2,...'; "
+                "every combination is one robot; empty: no design sweep",
+                "list[str]",
+                example=["segments=2,3,4", "tendon_radius_mm=30,38.2"],
+            ),
+            _s(
+                "models",
+                ["GPR"],
+                "models benchmarked on every variant (the best one's test MSE and its "
+                "ratio to the variant's noise floor go into the summary)",
+                "list[str]",
+                choices=_model_names,
+            ),
+        ),
+    ),
+    Section(
         "report",
         "The animation and report.html.",
         (

@@ -91,6 +91,10 @@ class Stage:
     input_files : callable
         ``input_files(config) -> list of Path``: files outside DIR whose bytes
         key the stage (a user's CSV, a design file).
+    check : callable
+        ``check(config)``: raise the project's error for settings that the
+        schema cannot judge alone (e.g. design parameters to vary); called for
+        every stage that will run, before the first one starts.
     """
 
     name: str
@@ -103,6 +107,7 @@ class Stage:
     enabled: Callable[[RunConfig], str] = lambda config: ""
     estimate_s: Callable[[RunConfig], float] = lambda config: 5.0
     input_files: Callable[[RunConfig], list[Path]] = lambda config: []
+    check: Callable[[RunConfig], None] = lambda config: None
 
 
 def write_csv(frame: Any, path: Path) -> Path:
@@ -126,3 +131,31 @@ def fitted_models(out: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     board = json.loads((out / "benchmark" / "leaderboard.json").read_text(encoding="utf-8"))
     names = [m["model"] for m in board["models"]]
     return board, {n: load_model(out / "benchmark" / "models" / n) for n in names}
+
+
+def target_design(config: RunConfig) -> Any:
+    """The design of experiment of ``[collect]`` (targets in deg), seeded by ``[run] seed``."""
+    from continuumlab.data.designs import (
+        GridDesign,
+        LatinHypercubeDesign,
+        SobolDesign,
+        TrajectoryDesign,
+    )
+
+    cfg, seed = config["collect"], config.get("run", "seed")
+    box = (-cfg["limit_deg"], cfg["limit_deg"])
+    makers: dict[str, Callable[[], Any]] = {
+        "grid": lambda: GridDesign(cfg["step_deg"], box, box, seed),
+        "sobol": lambda: SobolDesign(cfg["samples"], box, box, seed),
+        "lhs": lambda: LatinHypercubeDesign(cfg["samples"], box, box, seed),
+        "trajectory": lambda: TrajectoryDesign(cfg["step_deg"], box, box, cfg["order"], seed),
+    }
+    return makers[cfg["design"]]()
+
+
+def collection_noise(config: RunConfig) -> Any:
+    """The measurement noise of ``[collect]``: motion-capture angles, encoder lengths."""
+    from continuumlab.data.noise import Noise
+
+    cfg = config["collect"]
+    return Noise(angle_deg=cfg["angle_noise_deg"], length_mm=cfg["length_noise_mm"])

@@ -29,7 +29,6 @@ The report reads ``DIR/identify/`` and ``DIR/closed_loop/`` whenever they exist.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -41,10 +40,13 @@ from continuumlab.pipeline.stage import (
     Stage,
     StageContext,
     StageOutput,
+    collection_noise,
     fitted_models,
+    target_design,
     write_csv,
     write_json,
 )
+from continuumlab.pipeline.variants import check_variants, run_variants, vary_enabled
 
 __all__ = ["Stage", "StageContext", "StageOutput", "default_stages"]
 
@@ -141,30 +143,15 @@ def run_data(ctx: StageContext) -> StageOutput:
 
 def _collect(ctx: StageContext, data_path: Path) -> Any:
     from continuumlab.data.collect import collect, remove_checkpoint
-    from continuumlab.data.designs import (
-        GridDesign,
-        LatinHypercubeDesign,
-        SobolDesign,
-        TrajectoryDesign,
-    )
-    from continuumlab.data.noise import Noise
     from continuumlab.robot.simulator import Simulator
 
-    cfg, seed = ctx.config["collect"], ctx.config.get("run", "seed")
-    box = (-cfg["limit_deg"], cfg["limit_deg"])
-    makers: dict[str, Callable[[], Any]] = {
-        "grid": lambda: GridDesign(cfg["step_deg"], box, box, seed),
-        "sobol": lambda: SobolDesign(cfg["samples"], box, box, seed),
-        "lhs": lambda: LatinHypercubeDesign(cfg["samples"], box, box, seed),
-        "trajectory": lambda: TrajectoryDesign(cfg["step_deg"], box, box, cfg["order"], seed),
-    }
     checkpoint = data_path.with_name(data_path.name + ".partial")
     ds = collect(
         Simulator(ctx.design()),
-        makers[cfg["design"]](),
-        repeats=cfg["repeats"],
-        noise=Noise(angle_deg=cfg["angle_noise_deg"], length_mm=cfg["length_noise_mm"]),
-        seed=seed,
+        target_design(ctx.config),
+        repeats=ctx.config["collect"]["repeats"],
+        noise=collection_noise(ctx.config),
+        seed=ctx.config.get("run", "seed"),
         workers=ctx.config.get("run", "workers"),
         checkpoint=checkpoint,
         progress=True,
@@ -342,11 +329,22 @@ def _benchmark_estimate(config: RunConfig) -> float:
     return len(cfg["models"]) * (1.0 + fits * (0.5 + rows / 8000)) * (1 + 4 * cfg["tune"])
 
 
+def _variants_estimate(config: RunConfig) -> float:
+    from math import prod
+
+    specs = config.get("variants", "vary") or []
+    count = prod(len(str(spec).partition("=")[2].split(",")) for spec in specs)
+    models = {**config.values["benchmark"], "models": config.get("variants", "models")}
+    bench = RunConfig(values={**config.values, "benchmark": models}, sources=config.sources)
+    return count * (3.0 + _benchmark_estimate(bench))
+
+
 def default_stages() -> list[Stage]:
     """The stages of ``continuumlab run``, in order.
 
     The transfer-function stage (``identify``) and the closed-loop stage
-    (``closed_loop``) go between ``benchmark`` and ``animation``.
+    (``closed_loop``) go between ``benchmark`` and ``animation``; the design
+    sweep (``variants``, only with ``[variants] vary``) after them.
     """
 
     def sweep_enabled(config: RunConfig) -> str:
@@ -406,6 +404,19 @@ def default_stages() -> list[Stage]:
             simulated=True,
             estimate_s=lambda config: 5.0 + 0.1 * config["closed_loop"]["random_targets"],
             input_files=_data_files,
+        ),
+        Stage(
+            "variants",
+            "Design sweep over robot variants",
+            sections=("run", "robot", "collect", "benchmark", "variants"),
+            needs=(),
+            outputs=("variants",),
+            run=run_variants,
+            simulated=True,
+            enabled=vary_enabled,
+            estimate_s=_variants_estimate,
+            input_files=_data_files,
+            check=check_variants,
         ),
         Stage(
             "animation",

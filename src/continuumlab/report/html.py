@@ -8,9 +8,9 @@ opens from disk with no network.
 Sections, in the paper's order: the robot, the baseline's validation, the
 collected data, the leaderboard, every model's predictions and training curves,
 the identified transfer functions, the 3D surfaces, the closed loop, the
-recommendation, and how the run was made. A section whose stage did not run
-says so. The report writes its own figures (PNG and SVG) into ``DIR/report/``
-and every table it shows as CSV into ``DIR/tables/``.
+robot variants of a design sweep, the recommendation, and how the run was made.
+A section whose stage did not run says so. The report writes its own figures
+(PNG and SVG) into ``DIR/report/`` and every table it shows as CSV into ``DIR/tables/``.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from continuumlab.report.sections import (
     summary_lines,
     surfaces_section,
     validation_section,
+    variants_section,
 )
 
 #: Section ids of the page, in order (the browser test checks every one).
@@ -50,6 +51,7 @@ SECTIONS = (
     "equations",
     "surfaces",
     "closed-loop",
+    "variants",
     "recommendation",
     "provenance",
 )
@@ -104,6 +106,7 @@ def write_report(
     step(4, steps, "equations, closed loop")
     ctx["equations"] = equations_section(root, files)
     ctx["closed_loop"] = closed_loop_section(root, files)
+    ctx["variants"] = variants_section(root, files)
     ctx["recommendation"] = recommendation(board, ctx, files, root)
     ctx["provenance"] = provenance(root, ctx["run"], files)
     ctx["summary"] = summary_lines(ctx)

@@ -309,6 +309,53 @@ def closed_loop_section(root: Path, files: list[Path]) -> dict[str, Any]:
     return section
 
 
+def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
+    """The design sweep (``DIR/variants/summary.csv``): one row per robot variant."""
+    import pandas as pd
+
+    path = root / "variants" / "summary.csv"
+    if not path.is_file():
+        return {"present": False}
+    table = pd.read_csv(path)
+    header = [
+        "variant",
+        "targets reached [%]",
+        "reach [deg]",
+        "baseline RMS error [mm]",
+        "noise floor [mm²]",
+        "best model",
+        "its test MSE [mm²]",
+        "× noise floor",
+    ]
+    rows = [
+        [
+            str(r["variant"]),
+            _fmt_num(100 * r["reachable_share"], 3),
+            _fmt_num(r["reach_deg"], 3),
+            _fmt_num(r["baseline_rmse_mm"], 3),
+            _fmt_num(r["noise_floor_mse_mm2"], 3),
+            r["best_model"] if isinstance(r.get("best_model"), str) else "–",
+            _fmt_num(r.get("best_mse_mm2"), 3),
+            _fmt_num(r.get("best_over_floor"), 3),
+        ]
+        for _, r in table.iterrows()
+    ]
+    files.append(_write_table(root, "variants", header, rows))
+    ratio = pd.to_numeric(table.get("best_over_floor", pd.Series(dtype=float)), errors="coerce")
+    closest = str(table["variant"][ratio.idxmin()]) if ratio.notna().any() else ""
+    figure = _img(
+        root, root / "variants" / "figures" / "variants.png", "The robot variants compared"
+    )
+    return {
+        "present": True,
+        "header": header,
+        "rows": rows,
+        "closest": closest,
+        "csv": "tables/variants.csv",
+        "figures": [f for f in (figure,) if f is not None],
+    }
+
+
 def recommendation(
     board: Any, ctx: dict[str, Any], files: list[Path], root: Path
 ) -> dict[str, Any]:
