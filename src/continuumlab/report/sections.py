@@ -342,7 +342,7 @@ def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
     ]
     files.append(_write_table(root, "variants", header, rows))
     ratio = pd.to_numeric(table.get("best_over_floor", pd.Series(dtype=float)), errors="coerce")
-    closest = str(table["variant"][ratio.idxmin()]) if ratio.notna().any() else ""
+    closest = str(table["variant"].iloc[int(np.nanargmin(ratio))]) if ratio.notna().any() else ""
     figure = _img(
         root, root / "variants" / "figures" / "variants.png", "The robot variants compared"
     )
