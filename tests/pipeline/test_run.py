@@ -209,7 +209,9 @@ def test_rerun_reuses_every_stage(quick_run, tmp_path):
     assert result.exit_code == 0, result.output
     assert "reused" in result.output
     doc = json.loads((out / "run.json").read_text())
-    assert {s["status"] for s in doc["stages"]} == {"reused"}
+    status = {s["name"]: s["status"] for s in doc["stages"]}
+    assert status.pop("variants") == "skipped"  # no [variants] vary in --quick
+    assert set(status.values()) == {"reused"}
 
 
 def test_interrupted_run_resumes_to_the_same_results(quick_run, tmp_path):
@@ -241,7 +243,7 @@ def test_interrupted_run_resumes_to_the_same_results(quick_run, tmp_path):
     assert not (out / ".stages" / "benchmark.json").exists()
     summary = run_pipeline(cfg, out, show_progress=False)
     assert [r.status for r in summary.records] == [
-        "reused", "reused", "ran", "ran", "ran", "skipped", "ran"
+        "reused", "reused", "ran", "ran", "ran", "skipped", "skipped", "ran"
     ]  # fmt: skip
     a = pd.read_csv(out / "benchmark" / "leaderboard.csv", index_col=0)
     b = pd.read_csv(quick_run / "benchmark" / "leaderboard.csv", index_col=0)
@@ -281,6 +283,7 @@ def test_own_data_skips_the_simulator_and_says_so(quick_run, tmp_path):
         "benchmark": "ran",
         "identify": "ran",
         "closed_loop": "skipped",
+        "variants": "skipped",
         "animation": "skipped",
         "report": "ran",
     }
