@@ -5,14 +5,22 @@ folder's ``manifest.json`` holds the digest of everything the result depends
 on (robot, design, repeats, noise, seed, solver settings, chunk size, version),
 so a rerun with the same arguments continues where an interrupted one stopped,
 and a rerun with other arguments is refused instead of mixing two collections.
+
+The manifest also holds the SHA-256 of every chunk, recorded after the chunk
+is in place: a chunk whose bytes no longer match (edited, truncated, damaged)
+is refused on resume with one line that names the folder and says to delete
+it -- its values never reach the dataset. A chunk file without a recorded hash
+(a run stopped between the two writes) or a deleted chunk is computed again.
 """
 
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import shutil
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -57,39 +65,91 @@ class Checkpoint:
                 "but it is a file"
             )
         manifest = self.path / MANIFEST
+        self.chunks: dict[str, str] = {}
+        self._key = key
         if manifest.is_file():
-            try:
-                old = json.loads(manifest.read_text())
-            except (OSError, ValueError):
-                raise DatasetError(f"{manifest}: unreadable checkpoint manifest") from None
+            old = self._read_manifest(manifest)
             if old.get("digest") != self.digest:
                 raise DatasetError(
                     f"{self.path}: checkpoint of a different collection (other robot, design, "
                     "repeats, noise or seed); delete the folder or choose another checkpoint"
                 )
+            self.chunks = old["chunks"]
         else:
             if self.path.exists() and any(self.path.iterdir()):
                 raise DatasetError(f"{self.path}: exists and is not a collection checkpoint")
-            with atomic_path(manifest) as tmp:
-                tmp.write_text(json.dumps({"digest": self.digest, "key": key}, default=str))
+            self._write_manifest()
+
+    def _damaged(self, what: str) -> DatasetError:
+        return DatasetError(
+            f"{self.path}: damaged checkpoint ({what}); delete the folder {self.path} "
+            "to collect again from the start"
+        )
+
+    def _read_manifest(self, manifest: Path) -> dict[str, Any]:
+        try:
+            old = json.loads(manifest.read_text(encoding="utf-8"))
+        except (OSError, ValueError, RecursionError):
+            raise self._damaged(f"unreadable {MANIFEST}") from None
+        if not isinstance(old, dict):
+            raise self._damaged(f"{MANIFEST} is not a JSON object")
+        chunks = old.setdefault("chunks", {})
+        if not isinstance(chunks, dict) or not all(
+            isinstance(k, str) and isinstance(v, str) for k, v in chunks.items()
+        ):
+            raise self._damaged(f"{MANIFEST} has malformed chunk hashes")
+        return old
+
+    def _write_manifest(self) -> None:
+        assert self.path is not None
+        doc = {"digest": self.digest, "key": self._key, "chunks": self.chunks}
+        with atomic_path(self.path / MANIFEST) as tmp:
+            tmp.write_text(json.dumps(doc, default=str, sort_keys=True), encoding="utf-8")
 
     def _file(self, phase: str, i: int) -> Path:
         assert self.path is not None
         return self.path / f"{phase}-{i:05d}.npz"
 
     def get(self, phase: str, i: int) -> dict[str, NDArray[Any]] | None:
-        """Chunk ``i`` of ``phase`` as saved, or None when it is not done yet."""
-        if self.path is None or not self._file(phase, i).is_file():
+        """Chunk ``i`` of ``phase`` as saved, or None when it is not done yet.
+
+        Raises
+        ------
+        DatasetError
+            The chunk's bytes do not match the hash in the manifest, or it cannot
+            be read: one line naming the folder and saying to delete it.
+        """
+        if self.path is None:
             return None
-        with np.load(self._file(phase, i), allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
+        f = self._file(phase, i)
+        expected = self.chunks.get(f.name)
+        if expected is None or not f.is_file():
+            # not done, stopped before its hash was recorded, or deleted: compute it again
+            return None
+        try:
+            raw = f.read_bytes()
+        except OSError as exc:
+            raise self._damaged(f"{f.name}: {exc.strerror or exc}") from None
+        if hashlib.sha256(raw).hexdigest() != expected:
+            raise self._damaged(f"{f.name} was changed: its SHA-256 does not match {MANIFEST}")
+        try:
+            with np.load(io.BytesIO(raw), allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+            raise self._damaged(f"{f.name}: {type(exc).__name__}: {exc}") from None
 
     def put(self, phase: str, i: int, arrays: dict[str, NDArray[Any]]) -> None:
-        """Keep chunk ``i`` of ``phase`` (atomically)."""
+        """Keep chunk ``i`` of ``phase`` (atomically), then its hash in the manifest."""
         if self.path is None:
             return
-        with atomic_path(self._file(phase, i)) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as bool
+        buffer = io.BytesIO()
+        np.savez(buffer, **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as bool
+        raw = buffer.getvalue()
+        f = self._file(phase, i)
+        with atomic_path(f) as tmp:
+            tmp.write_bytes(raw)
+        self.chunks[f.name] = hashlib.sha256(raw).hexdigest()
+        self._write_manifest()
 
 
 def remove_checkpoint(path: str | os.PathLike[str]) -> None:

@@ -32,6 +32,7 @@ from continuumlab.data.columns import (
     few,
 )
 from continuumlab.data.grouping import ORDER_COLUMNS
+from continuumlab.data.numbers import parse_number_texts, shorten
 from continuumlab.errors import DatasetError
 from continuumlab.validation import FALSE_WORDS, TRUE_WORDS
 
@@ -93,8 +94,8 @@ def read_columns(
     missing = [c for c in (*in_map, *out_map) if c not in where]
     if missing:
         raise DatasetError(
-            f"{p}: missing column(s) {', '.join(map(repr, missing))}; "
-            f"the header has {', '.join(map(repr, header))}"
+            f"{p}: missing column(s) {', '.join(map(shorten, missing))}; "
+            f"the header has {_names(header)}"
         )
     numeric = [*in_map, *out_map]
     optional = [c for c in (*INT_COLUMNS, *EXTRA_FLOAT_COLUMNS, *POSE_COLUMNS) if c in where]
@@ -102,8 +103,8 @@ def read_columns(
     absent = [c for c in carry if c not in where]
     if absent:
         raise DatasetError(
-            f"{p}: no column(s) {', '.join(map(repr, absent))} (named by --groups or --order); "
-            f"the header has {', '.join(map(repr, header))}"
+            f"{p}: no column(s) {', '.join(map(shorten, absent))} (named by --groups or --order); "
+            f"the header has {_names(header)}"
         )
     checked_set = {*numeric, *optional, *flags}
     texts_kept = [c for c in dict.fromkeys([*carry, *ORDER_COLUMNS]) if c in where]
@@ -142,9 +143,6 @@ def read_columns(
     frame = pd.DataFrame({c: values[c] for c in checked})
     for c in texts_kept:
         frame[c] = cells[where[c]].str.strip().to_numpy()[keep]
-    for c in optional:
-        if c in INT_COLUMNS:
-            frame[c] = frame[c].astype(np.int64)
     rename = {**in_map, **out_map}
     frame = frame.rename(columns=rename)
     dropped_lines = sorted({b[0] for b in bad}) if dropped else []
@@ -201,7 +199,7 @@ def _read_csv_table(p: Path) -> tuple[list[str], pd.DataFrame, NDArray[np.int64]
         if seen[h] == 2:
             dups.append(h)
     if dups:
-        raise DatasetError(f"{p}: duplicated column(s) {', '.join(map(repr, dups))} in the header")
+        raise DatasetError(f"{p}: duplicated column(s) {_names(dups)} in the header")
     data = records[1:]
     if not len(data):
         raise DatasetError(f"{p}: only a header line, no data rows")
@@ -210,26 +208,70 @@ def _read_csv_table(p: Path) -> tuple[list[str], pd.DataFrame, NDArray[np.int64]
 
 
 def _csv_text(p: Path) -> str:
-    """The file as text: refuses a missing, empty, binary or non-UTF-8 file."""
-    if not p.is_file():
+    """The file as text: UTF-8 (with or without BOM) or UTF-16 (BOM or ASCII-range text).
+
+    Refuses a missing, unreadable, empty, binary or otherwise encoded file.
+    """
+    if p.is_dir():
+        raise DatasetError(f"{p} is a folder; give a .csv file")
+    if not p.exists():
         raise DatasetError(f"{p}: no such file")
-    raw = p.read_bytes()
+    if not p.is_file():
+        raise DatasetError(f"{p}: not a regular file (a device, pipe or socket); give a .csv file")
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise DatasetError(f"{p}: cannot read the file ({exc.strerror or exc})") from None
     if not raw.strip():
         raise DatasetError(f"{p}: the file is empty (expected a header line and data rows)")
-    nul = raw.find(b"\x00")
-    if nul >= 0:
-        raise DatasetError(f"{p}: binary content (NUL byte at offset {nul}); expected a text CSV")
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise DatasetError(
-            f"{p}: not UTF-8 text (undecodable byte at line {line}); expected a text CSV"
-        ) from None
+    utf16 = _utf16_codec(raw)
+    if utf16:
+        try:
+            text = raw.decode(utf16)
+        except UnicodeDecodeError:
+            raise DatasetError(
+                f"{p}: UTF-16: save as UTF-8 (the file does not decode as UTF-16 text)"
+            ) from None
+        log.info("%s: read as UTF-16 text", p)
+        if "\x00" in text:
+            raise DatasetError(f"{p}: binary content (NUL character in UTF-16 text)")
+    else:
+        nul = raw.find(b"\x00")
+        if nul >= 0:
+            raise DatasetError(
+                f"{p}: binary content (NUL byte at offset {nul}); expected a text CSV"
+            )
+        try:
+            text = raw.decode("utf-8-sig")
+        except UnicodeDecodeError as exc:
+            line = raw[: exc.start].count(b"\n") + 1
+            raise DatasetError(
+                f"{p}: not UTF-8 text (undecodable byte at line {line}); expected a text CSV "
+                "(save it as UTF-8)"
+            ) from None
     bad_chars = len(_CONTROL_CHARACTERS.findall(text))
     if bad_chars:
         raise DatasetError(f"{p}: binary content ({bad_chars} control characters); expected CSV")
     return text
+
+
+def _utf16_codec(raw: bytes) -> str | None:
+    """"utf-16" (BOM), "utf-16-le"/"utf-16-be" (no BOM) or None when ``raw`` is not UTF-16.
+
+    Without a BOM, UTF-16 text of a CSV's characters (digits, letters, separators:
+    all below U+0100) has a NUL in every other byte and in no other: that pattern,
+    over the whole file, is what tells it from binary content.
+    """
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff") and raw[:3] != b"\xef\xbb\xbf":
+        return "utf-16"
+    if len(raw) < 4 or len(raw) % 2:
+        return None
+    even, odd = raw[0::2], raw[1::2]
+    if odd.count(0) == len(odd) and even.count(0) == 0:
+        return "utf-16-le"
+    if even.count(0) == len(even) and odd.count(0) == 0:
+        return "utf-16-be"
+    return None
 
 
 def _record_structure(
@@ -278,27 +320,10 @@ def _record_structure(
     )
 
 
-def _parse_numbers(texts: pd.Series, *, whole: bool) -> tuple[NDArray[np.float64], NDArray[Any]]:
-    """Cells as float64 (Python's ``float`` of each text, which ignores surrounding spaces)
-    and what is wrong with each."""
-    cells = texts.to_numpy(dtype=object)
-    kinds = np.full(len(cells), "", dtype=object)
-    try:
-        values = cells.astype(np.float64)
-    except ValueError:  # some cell is not a number: find which, one by one
-        values = np.full(len(cells), np.nan)
-        for i, t in enumerate(cells):
-            try:
-                values[i] = float(t)
-            except ValueError:
-                kinds[i] = "not a number" if t.strip() else "empty"
-    finite = np.isfinite(values)
-    kinds[(kinds == "") & ~finite] = "NaN or infinite"
-    if whole:
-        with np.errstate(invalid="ignore"):
-            fraction = finite & (values != np.trunc(values))
-        kinds[(kinds == "") & fraction] = "not a whole number"
-    return values, kinds
+def _parse_numbers(texts: pd.Series, *, whole: bool) -> tuple[NDArray[Any], NDArray[Any]]:
+    """Cells as float64 (int64 when ``whole``) and what is wrong with each
+    (:func:`continuumlab.data.numbers.parse_number_texts`: ASCII decimal numbers only)."""
+    return parse_number_texts(texts.to_numpy(dtype=object), whole=whole)
 
 
 def _parse_flags(texts: pd.Series) -> tuple[NDArray[np.bool_], NDArray[Any]]:
@@ -310,9 +335,15 @@ def _parse_flags(texts: pd.Series) -> tuple[NDArray[np.bool_], NDArray[Any]]:
     return values, kinds
 
 
+def _names(names: Sequence[str], n: int = 12) -> str:
+    """A header's names for a message: each shortened, at most ``n`` of them."""
+    shown = ", ".join(map(shorten, names[:n]))
+    return shown + (f" and {len(names) - n} more" if len(names) > n else "")
+
+
 def _describe_bad(p: Path, bad: list[tuple[int, str, str, str]], bad_lines: list[int]) -> str:
     line, col, text, kind = bad[0]
-    what = f"{text!r} is {kind}" if text else f"{kind} value"
+    what = f"{shorten(text)} is {kind}" if text else f"{kind} value"
     first = f"line {line}, column {col!r}: {what}"
     more = ""
     if len(bad_lines) > 1:

@@ -35,7 +35,6 @@ bad rows and records how many in ``meta["dropped_invalid"]``.
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 from collections.abc import Mapping, Sequence
@@ -61,9 +60,11 @@ from continuumlab.data.grouping import (
     group_ids,
     order_columns,
 )
+from continuumlab.data.integrity import read_parquet, write_parquet
+from continuumlab.data.numbers import float_column, shorten, whole_column
 from continuumlab.data.units import parse_units, units_of
 from continuumlab.errors import DatasetError
-from continuumlab.io import atomic_path, json_default
+from continuumlab.io import atomic_path
 from continuumlab.stats import noise_floor
 from continuumlab.validation import parse_flag
 
@@ -72,8 +73,6 @@ log = logging.getLogger(__name__)
 #: Fewest rows (and distinct targets) a file must have to train on part and test on the rest.
 MIN_ROWS = 10
 MIN_TARGETS = 2
-#: Key of the continuumlab metadata inside the Parquet schema metadata.
-PARQUET_KEY = b"continuumlab"
 
 
 class Dataset:
@@ -266,7 +265,10 @@ class Dataset:
             [alpha, beta] targets in degrees), ``converged_share`` (rows),
             ``ranges`` (column -> [min, max] over usable rows), ``has_order``,
             ``noise_floor`` (per-output and mean MSE in mm², from the
-            repeats of usable rows; None without repeats).
+            repeats of usable rows; None without repeats), ``integrity`` (of
+            the Parquet file it was loaded from: content hash verified, or not
+            verified for files older than the hash; None when not loaded from
+            Parquet).
         """
         f = self.frame
         by_target = f.groupby("target_id", sort=True)
@@ -305,6 +307,7 @@ class Dataset:
             "ranges": ranges,
             "has_order": self.has_order,
             "noise_floor": floor,
+            "integrity": self.meta.get("integrity"),
         }
 
     # ------------------------------------------------------------ constructors
@@ -356,50 +359,57 @@ class Dataset:
 
     # --------------------------------------------------------------------- I/O
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the dataset as Parquet, with its metadata (JSON) inside the file."""
-        import pyarrow as pa
-        import pyarrow.parquet as pq
+        """Write the dataset as Parquet, with its metadata (JSON) inside the file.
 
-        table = pa.Table.from_pandas(self.frame, preserve_index=False)
-        info = {"meta": self.meta, "inputs": list(self.inputs), "outputs": list(self.outputs)}
-        md = dict(table.schema.metadata or {})
-        md[PARQUET_KEY] = json.dumps(info, sort_keys=True, default=json_default).encode()
-        table = table.replace_schema_metadata(md)
-        final = Path(path)
+        With page checksums and a SHA-256 of the content
+        (:mod:`~continuumlab.data.integrity`): :meth:`load` refuses a damaged file.
+        """
+        meta = {k: v for k, v in self.meta.items() if k != "integrity"}
+        info = {"meta": meta, "inputs": list(self.inputs), "outputs": list(self.outputs)}
+        final = _path_of(path, "path")
         with atomic_path(final) as tmp:
-            pq.write_table(table, tmp)
+            write_parquet(self.frame, info, tmp)
         return final
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Dataset:
-        """Read a dataset written by :meth:`save` (or a ``.csv`` via :meth:`from_csv`)."""
-        p = Path(path)
-        if not p.is_file():
+        """Read a dataset written by :meth:`save` (or a ``.csv`` via :meth:`from_csv`).
+
+        ``meta["integrity"]`` says whether the content hash was verified (files
+        written before hashes existed load unverified).
+
+        Raises
+        ------
+        DatasetError
+            A folder, a missing or unreadable file, not Parquet, a damaged file
+            (page checksum or content hash mismatch), malformed metadata, or a
+            table that is not a dataset.
+        """
+        p = _path_of(path, "path")
+        if p.is_dir():
+            raise DatasetError(f"{p} is a folder; give a .parquet file from 'continuumlab collect'")
+        if not p.exists():
             raise DatasetError(f"{p}: no such file")
+        if not p.is_file():
+            raise DatasetError(f"{p}: not a regular file (a device, pipe or socket)")
         if p.suffix.lower() == ".csv":
             return cls.from_csv(p)
-        import pyarrow.parquet as pq
-
-        with open(p, "rb") as fh:
-            head = fh.read(4)
-        if head != b"PAR1":
-            raise DatasetError(
-                f"{p}: not a Parquet file (expected a file written by 'continuumlab collect', "
-                "or a .csv)"
-            )
-        try:
-            table = pq.read_table(p)
-        except Exception as exc:  # pyarrow raises several types for damaged files
-            raise DatasetError(f"{p}: damaged Parquet file ({exc})") from None
-        info = _parquet_info(p, (table.schema.metadata or {}).get(PARQUET_KEY))
+        frame, info, integrity = read_parquet(p)
         inputs = tuple(info.get("inputs", INPUTS))
         outputs = tuple(info.get("outputs", OUTPUTS))
-        frame = table.to_pandas()
+        try:
+            check_model_columns(inputs, outputs)
+        except DatasetError as exc:
+            raise DatasetError(f"{p}: {exc}") from None
         missing = [c for c in (*inputs, *outputs) if c not in frame.columns]
         if missing:
-            raise DatasetError(f"{p}: missing column(s) {missing}; found {list(frame.columns)}")
+            raise DatasetError(
+                f"{p}: missing column(s) {', '.join(map(shorten, missing))}; "
+                f"found {', '.join(map(shorten, frame.columns[:12]))}"
+            )
         meta = dict(info.get("meta", {}))
         meta.setdefault("source", str(p))
+        meta["integrity"] = integrity
         try:
             return cls(frame, meta, inputs, outputs)
         except DatasetError as exc:
@@ -407,7 +417,7 @@ class Dataset:
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
         """Write the table as CSV (floats with full precision: the round trip is exact)."""
-        final = Path(path)
+        final = _path_of(path, "path")
         with atomic_path(final) as tmp:
             # '%.17g' keeps every bit of a float64, so from_csv reads back the same numbers.
             self.frame.to_csv(tmp, index=False, float_format="%.17g")
@@ -452,9 +462,16 @@ class Dataset:
             Empty file, binary content, header only, duplicated or missing
             columns, ragged rows, non-numeric values, NaN/inf, too few rows.
         """
-        p = Path(path)
-        in_map = _column_map(inputs, INPUTS)
-        out_map = _column_map(outputs, OUTPUTS)
+        p = _path_of(path, "path")
+        in_map = _column_map(inputs, INPUTS, "inputs")
+        out_map = _column_map(outputs, OUTPUTS, "outputs")
+        try:
+            check_model_columns(tuple(in_map.values()), tuple(out_map.values()))
+        except DatasetError as exc:
+            raise DatasetError(f"{p}: {exc}") from None
+        for name, value in (("groups", groups), ("order", order)):
+            if value is not None and not isinstance(value, str | list | tuple):
+                raise DatasetError(f"{name} must be a column name (or names), got {value!r}")
         order = list(order) if order else None
         carry = [c for c in [groups, *(order or [])] if c]
         table = read_columns(p, in_map, out_map, drop_invalid=drop_invalid, carry=carry)
@@ -498,10 +515,7 @@ def _normalise_frame(
     """
     if not isinstance(frame, pd.DataFrame):
         raise DatasetError(f"frame must be a pandas DataFrame, got {type(frame).__name__}")
-    if len(set(inputs)) != len(inputs) or len(set(outputs)) != len(outputs):
-        raise DatasetError(f"inputs {inputs} and outputs {outputs} must not repeat a name")
-    if set(inputs) & set(outputs):
-        raise DatasetError(f"columns {sorted(set(inputs) & set(outputs))} are inputs and outputs")
+    check_model_columns(inputs, outputs)
     dup = frame.columns[frame.columns.duplicated()].tolist()
     if dup:
         raise DatasetError(f"duplicated column(s) {dup}")
@@ -510,14 +524,7 @@ def _normalise_frame(
         raise DatasetError(f"missing column(s) {missing}; found {list(frame.columns)}")
     f = frame.reset_index(drop=True).copy()
     for c in (*inputs, *outputs, *[e for e in EXTRA_FLOAT_COLUMNS if e in f.columns]):
-        try:
-            f[c] = pd.to_numeric(f[c], errors="raise").astype(np.float64)
-        except (ValueError, TypeError):
-            raise DatasetError(f"column {c!r} is not numeric") from None
-        finite = np.isfinite(f[c].to_numpy())
-        if not finite.all():
-            rows = np.flatnonzero(~finite)
-            raise DatasetError(f"column {c!r} has NaN or infinite values in rows {few(rows)}")
+        f[c] = float_column(f[c], c)
     grouping = None
     if "target_id" not in f.columns:
         # Repeats of one target share its commanded target; measured inputs are noisy, so
@@ -531,25 +538,67 @@ def _normalise_frame(
         if c not in f.columns:
             f[c] = -1
     for c in INT_COLUMNS:
-        v = pd.to_numeric(f[c], errors="coerce").to_numpy(dtype=float)
-        if not np.isfinite(v).all() or (v != np.round(v)).any():
-            raise DatasetError(f"column {c!r} must hold whole numbers")
-        f[c] = v.astype(np.int64)
+        f[c] = whole_column(f[c], c)
     for c in BOOL_COLUMNS:
         f[c] = _as_flags(f[c], c) if c in f.columns else True
     known = [*inputs, *outputs, *INT_COLUMNS, *BOOL_COLUMNS]
     return f[known + [c for c in f.columns if c not in known]], grouping
 
 
-def _column_map(spec: Sequence[str] | Mapping[str, str] | None, default: tuple[str, ...]):
+def check_model_columns(inputs: Sequence[str], outputs: Sequence[str]) -> None:
+    """The model's columns: names, none twice, none both, none of the bookkeeping columns.
+
+    Raises
+    ------
+    DatasetError
+        Empty or repeated names, a column that is input and output, or
+        ``target_id``/``repeat``/``trajectory``/``step``/``converged``/``reachable``.
+    """
+    names = (*inputs, *outputs)
+    if not inputs or not outputs or not all(isinstance(c, str) and c for c in names):
+        raise DatasetError(
+            f"inputs {list(inputs)} and outputs {list(outputs)} must be non-empty column names"
+        )
+    if len(set(inputs)) != len(inputs) or len(set(outputs)) != len(outputs):
+        raise DatasetError(f"inputs {list(inputs)} and outputs {list(outputs)} name a column twice")
+    if set(inputs) & set(outputs):
+        raise DatasetError(f"columns {sorted(set(inputs) & set(outputs))} are inputs and outputs")
+    bookkeeping = [c for c in names if c in (*INT_COLUMNS, *BOOL_COLUMNS)]
+    if bookkeeping:
+        raise DatasetError(
+            f"column(s) {', '.join(map(repr, bookkeeping))} cannot be model inputs or outputs: "
+            "they are bookkeeping (which target, repeat or path; whether it settled); "
+            "choose measured columns"
+        )
+
+
+def _column_map(
+    spec: Sequence[str] | Mapping[str, str] | None, default: tuple[str, ...], option: str
+) -> dict[str, str]:
     """File column -> dataset column name."""
     if spec is None:
         return {c: c for c in default}
     if isinstance(spec, str):
         spec = [s.strip() for s in spec.split(",") if s.strip()]
     if isinstance(spec, Mapping):
-        return {str(k): str(v) for k, v in spec.items()}
-    return {str(c): str(c) for c in spec}
+        out = {str(k): str(v) for k, v in spec.items()}
+    elif isinstance(spec, Sequence) and all(isinstance(c, str) for c in spec):
+        out = {str(c): str(c) for c in spec}
+    else:
+        raise DatasetError(f"{option} must be column names, got {shorten(spec)}")
+    names = list(spec.values()) if isinstance(spec, Mapping) else list(spec)
+    if not out or any(not str(c).strip() for c in names):
+        raise DatasetError(f"{option} must name at least one column, got {shorten(spec)}")
+    if len(out) != len(names) or len(set(out.values())) != len(out):
+        raise DatasetError(f"{option} names a column twice: {shorten(spec)}")
+    return out
+
+
+def _path_of(path: Any, name: str) -> Path:
+    """``path`` as a Path; anything but a str or path-like is a user error, not a TypeError."""
+    if isinstance(path, bytes) or not isinstance(path, str | os.PathLike) or not str(path):
+        raise DatasetError(f"{name} must be a file path (str or pathlib.Path), got {shorten(path)}")
+    return Path(path)
 
 
 def _n_targets(frame: pd.DataFrame, inputs: list[str]) -> int:
@@ -587,25 +636,3 @@ def _as_flags(col: pd.Series, name: str) -> NDArray[np.bool_]:
             f"({len(bad)} bad row(s): {few(bad)})"
         )
     return out
-
-
-def _parquet_info(p: Path, raw: bytes | None) -> dict[str, Any]:
-    """The continuumlab metadata of a Parquet file, checked ({} when it has none)."""
-    if raw is None:
-        return {}
-    try:
-        info = json.loads(raw)
-    except ValueError as exc:  # JSONDecodeError and UnicodeDecodeError
-        raise DatasetError(
-            f"{p}: damaged continuumlab metadata in the Parquet file ({exc}); "
-            "write it again with 'continuumlab collect' or Dataset.save"
-        ) from None
-    if not isinstance(info, dict):
-        raise DatasetError(f"{p}: continuumlab metadata must be a JSON object")
-    for k in ("inputs", "outputs"):
-        v = info.get(k)
-        if v is not None and not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
-            raise DatasetError(f"{p}: continuumlab metadata {k!r} must be a list of column names")
-    if not isinstance(info.get("meta", {}), dict):
-        raise DatasetError(f"{p}: continuumlab metadata 'meta' must be a JSON object")
-    return info

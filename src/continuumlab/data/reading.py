@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from continuumlab.data.dataset import Dataset
+from continuumlab.data.numbers import shorten
 from continuumlab.errors import DatasetError
 
 
@@ -55,12 +56,16 @@ def read_measurements(
         A folder, a missing file, another kind of file, missing columns, or any of
         :meth:`Dataset.from_csv`'s and :meth:`Dataset.load`'s errors.
     """
+    if isinstance(path, bytes) or not isinstance(path, str | os.PathLike) or not str(path):
+        raise DatasetError(f"path must be a file path (str or pathlib.Path), got {path!r:.40}")
     p = Path(path)
     where = where or str(p)
     if p.is_dir():
         raise DatasetError(f"{where} is a folder; give a .parquet or .csv file")
-    if not p.is_file():
+    if not p.exists():
         raise DatasetError(f"{where}: no such file")
+    if not p.is_file():
+        raise DatasetError(f"{where}: not a regular file (a device, pipe or socket)")
     suffix = p.suffix.lower()
     order = list(order) if order else None
     if suffix == ".csv":
@@ -74,14 +79,21 @@ def read_measurements(
         )
     elif suffix in (".parquet", ".pq") or any_parquet:
         ds = Dataset.load(p)
+        if not len(ds):
+            raise DatasetError(
+                f"{where}: the dataset is empty (0 rows); collect it again or give another file"
+            )
         if list(ds.inputs) != list(inputs) or list(ds.outputs) != list(outputs):
             missing = [c for c in (*inputs, *outputs) if c not in ds.frame.columns]
             if missing:
                 raise DatasetError(
-                    f"{where}: no column(s) {', '.join(map(repr, missing))}; "
-                    f"it has {', '.join(map(repr, ds.frame.columns))}"
+                    f"{where}: no column(s) {', '.join(map(shorten, missing))}; "
+                    f"it has {', '.join(map(shorten, ds.frame.columns))}"
                 )
-            ds = Dataset(ds.frame, ds.meta, list(inputs), list(outputs))
+            try:
+                ds = Dataset(ds.frame, ds.meta, list(inputs), list(outputs))
+            except DatasetError as exc:
+                raise DatasetError(f"{where}: {exc}") from None
         if groups:
             ds = ds.with_groups(groups)
         if order:
