@@ -57,7 +57,7 @@ def _one_line(exc: pytest.ExceptionInfo) -> str:
         ("beta", "\u0663", "not a number"),  # Arabic-Indic three
         ("L1", "\uff11\uff12", "not a number"),  # full-width digits
         ("L2", "1e400", "beyond the float64 range"),
-        ("L3", "1e200", "beyond ±1e+150"),
+        ("L3", "1e39", "beyond ±1e+38"),
         ("alpha", "2024-01-01T10:00:00", "not a number"),  # a timestamp as an angle
         ("alpha", "north", "not a number"),
     ],
@@ -140,7 +140,7 @@ def test_damaged_utf16_says_save_as_utf8(tmp_path):
 def test_latin1_says_save_as_utf8(tmp_path):
     path = tmp_path / "d.csv"
     path.write_bytes("alpha,beta,L1,L2,L3\n1,2,3,4,5°\n".encode("latin-1"))
-    with pytest.raises(DatasetError, match="not UTF-8 text .*save it as UTF-8"):
+    with pytest.raises(DatasetError, match=r"not UTF-8 text .*save it as UTF-8"):
         Dataset.from_csv(path)
 
 
@@ -151,7 +151,7 @@ def test_a_folder_is_called_a_folder(tmp_path):
     for call in (Dataset.load, Dataset.from_csv):
         with pytest.raises(DatasetError, match="is a folder"):
             call(tmp_path)
-    with pytest.raises(DatasetError, match="--data .* is a folder"):
+    with pytest.raises(DatasetError, match=r"--data .* is a folder"):
         read_measurements(tmp_path, ["alpha", "beta"], ["L1"], where=f"--data {tmp_path}")
 
 
@@ -173,10 +173,10 @@ def test_an_unreadable_file_is_one_line(tmp_path, monkeypatch):
 
     # as root chmod 000 still reads: the OSError is injected where the file is opened
     monkeypatch.setattr(Path, "read_bytes", denied)
-    with pytest.raises(DatasetError, match="cannot read the file .Permission denied"):
+    with pytest.raises(DatasetError, match=r"cannot read the file .Permission denied"):
         Dataset.from_csv(path)
     monkeypatch.setattr("builtins.open", denied)
-    with pytest.raises(DatasetError, match="cannot read the file .Permission denied"):
+    with pytest.raises(DatasetError, match=r"cannot read the file .Permission denied"):
         Dataset.load(tmp_path / "d.parquet")
 
 
@@ -263,10 +263,10 @@ def test_values_whose_squares_overflow_are_refused_naming_the_column(tmp_path):
     rows = [[*r[:2], "1e308", "1e308", "1e308"] for r in _rows()]
     with pytest.raises(DatasetError) as exc:
         Dataset.from_csv(_write(tmp_path, COLUMNS, rows))
-    assert "column 'L1': '1e308' is beyond ±1e+150" in _one_line(exc)
+    assert "column 'L1': '1e308' is beyond ±1e+38" in _one_line(exc)
     frame = pd.DataFrame({c: np.full(12, 1e308) for c in COLUMNS})
     frame["alpha"] = np.arange(12.0)
-    with pytest.raises(DatasetError, match="column 'beta' has values beyond ±1e\\+150 in rows 0"):
+    with pytest.raises(DatasetError, match="column 'beta' has values beyond ±1e\\+38 in rows 0"):
         Dataset(frame)
     # the edge itself is fine, and so is everything a real robot measures
     frame[["beta", "L1", "L2", "L3"]] = MAX_ABS
@@ -331,7 +331,7 @@ def test_flipped_bytes_in_the_footer_are_refused(tmp_path):
 def test_changed_values_with_valid_pages_are_refused_by_the_hash(tmp_path):
     # rewritten by another tool with a changed value and fresh page checksums: the
     # content hash still tells
-    ds, path = _saved(tmp_path)
+    _, path = _saved(tmp_path)
     table = pq.read_table(path)
     alpha = table.column("alpha").to_numpy().copy()
     alpha[7] += 1e-9
@@ -410,7 +410,7 @@ def test_an_empty_parquet_dataset_says_it_is_empty(tmp_path):
     ds, _ = _saved(tmp_path, n=30)
     empty = Dataset(ds.frame.iloc[:0], ds.meta)
     path = empty.save(tmp_path / "empty.parquet")
-    with pytest.raises(DatasetError, match="the dataset is empty .0 rows"):
+    with pytest.raises(DatasetError, match=r"the dataset is empty .0 rows"):
         read_measurements(path, ["alpha", "beta"], ["L1", "L2", "L3"])
 
 
@@ -419,7 +419,7 @@ def test_a_header_only_csv_says_so_not_unreachable(tmp_path):
     with pytest.raises(DatasetError, match="only a header line, no data rows"):
         read_measurements(path, ["alpha", "beta"], ["L1", "L2", "L3"])
     rows = [[*r[:4], "x"] for r in _rows()]
-    with pytest.raises(DatasetError, match="only 0 valid row.* after dropping 12 invalid"):
+    with pytest.raises(DatasetError, match=r"only 0 valid row.* after dropping 12 invalid"):
         read_measurements(
             _write(tmp_path, COLUMNS, rows), ["alpha", "beta"], ["L1", "L2", "L3"],
             drop_invalid=True,

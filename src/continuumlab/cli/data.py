@@ -137,13 +137,25 @@ def collect_command(
 #: Help texts shared by inspect and benchmark (issue 9: a real robot's own CSV).
 
 
-def columns_for(direction: str, inputs: str, outputs: str) -> tuple[list[str], list[str]]:
-    """Input and output columns from --direction and any explicit --inputs/--outputs."""
+def columns_for(
+    direction: str, inputs: str | None, outputs: str | None
+) -> tuple[list[str], list[str]]:
+    """Input and output columns from --direction and any explicit --inputs/--outputs.
+
+    None (the option not given) takes the direction's default; an explicit empty
+    list (``--inputs ""``) is an error, not the default.
+    """
     if direction not in DIRECTIONS:
         raise fail(f"--direction must be one of {', '.join(DIRECTIONS)}; got {direction!r}")
     default_in, default_out = DIRECTIONS[direction]
-    ins = column_list("--inputs", inputs or default_in)
-    outs = column_list("--outputs", outputs or default_out)
+    ins = column_list("--inputs", default_in if inputs is None else inputs)
+    outs = column_list("--outputs", default_out if outputs is None else outputs)
+    from continuumlab.data.dataset import check_model_columns
+
+    try:
+        check_model_columns(ins, outs)
+    except ContinuumLabError as exc:
+        raise fail(f"--inputs {','.join(ins)} --outputs {','.join(outs)}: {exc}") from None
     return ins, outs
 
 
@@ -216,11 +228,11 @@ def _collect_variants(base, vary, doe, out: Path, *, scheduler: str, **kw) -> No
 @app.command("inspect")
 def inspect_command(
     file: str = typer.Argument(..., help="A .parquet from 'continuumlab collect' or a .csv."),
-    inputs: str = typer.Option(
-        "", help="Input columns, comma-separated (default by --direction: alpha,beta)."
+    inputs: str | None = typer.Option(
+        None, help="Input columns, comma-separated (default by --direction: alpha,beta)."
     ),
-    outputs: str = typer.Option(
-        "", help="Output columns, comma-separated (default by --direction: L1,L2,L3)."
+    outputs: str | None = typer.Option(
+        None, help="Output columns, comma-separated (default by --direction: L1,L2,L3)."
     ),
     direction: str = typer.Option("inverse", help=DIRECTION_HELP),
     groups: str = typer.Option("", "--groups", help=GROUPS_HELP),

@@ -38,11 +38,11 @@ def benchmark_command(
     out: Path = typer.Option(
         ..., "--out", "-o", help="Output folder: leaderboard.*, models/, figures/."
     ),
-    inputs: str = typer.Option(
-        "", help="Input columns, comma-separated (default by --direction: alpha,beta)."
+    inputs: str | None = typer.Option(
+        None, help="Input columns, comma-separated (default by --direction: alpha,beta)."
     ),
-    outputs: str = typer.Option(
-        "", help="Output columns, comma-separated (default by --direction: L1,L2,L3)."
+    outputs: str | None = typer.Option(
+        None, help="Output columns, comma-separated (default by --direction: L1,L2,L3)."
     ),
     direction: str = typer.Option("inverse", help=DIRECTION_HELP),
     groups: str = typer.Option("", "--groups", help=GROUPS_HELP),
@@ -209,6 +209,8 @@ def identify_command(
         raise fail(f"--degree takes a whole number >= 1 or 'cv'; got {degree!r}")
     if not grid_step > 0:
         raise fail(f"--grid-step must be > 0 deg; got {grid_step}")
+    if data.is_dir():
+        raise fail(f"--data {data} is a folder; give a .parquet or .csv file")
     if not data.is_file():
         raise fail(f"--data {data}: no such file")
     check_output_folder(out, create=False)

@@ -256,7 +256,7 @@ def _csv_text(p: Path) -> str:
 
 
 def _utf16_codec(raw: bytes) -> str | None:
-    """"utf-16" (BOM), "utf-16-le"/"utf-16-be" (no BOM) or None when ``raw`` is not UTF-16.
+    """ "utf-16" (BOM), "utf-16-le"/"utf-16-be" (no BOM) or None when ``raw`` is not UTF-16.
 
     Without a BOM, UTF-16 text of a CSV's characters (digits, letters, separators:
     all below U+0100) has a NUL in every other byte and in no other: that pattern,

@@ -3,8 +3,9 @@
 Python's ``float`` (and so numpy and pandas) reads more than a measurement file
 should hold: ``1_000`` (a thousands separator), digits of other scripts
 (``'٣'``, Arabic-Indic three), ``1e400`` (infinity). A model column must hold
-plain ASCII decimal numbers whose squares still fit in float64 (every model,
-error and noise floor squares them); a whole-number column (``target_id``,
+plain ASCII decimal numbers within ±1e38 (:data:`MAX_ABS`: what float32, the
+type of the tree models and networks, holds, and whose squares every error and
+noise floor computes fit in float64); a whole-number column (``target_id``,
 ``repeat``, ``trajectory``, ``step``) must hold whole numbers that fit in
 int64 exactly. Anything else is refused with what is wrong, never coerced.
 """
@@ -21,10 +22,11 @@ from numpy.typing import NDArray
 from continuumlab.data.columns import few
 from continuumlab.errors import DatasetError
 
-#: Largest magnitude accepted in a float column: the square of anything above it
-#: (sqrt(float64 max) = 1.34e154), summed over up to a million rows, overflows float64,
-#: so every mean squared error, variance and noise floor of such a column is infinite.
-MAX_ABS = 1e150
+#: Largest magnitude accepted in a float column. Tree models (RF, GB) and the torch
+#: networks (BNN, RNN) hold values as float32, whose largest is 3.4e38: beyond it a
+#: value is infinite there, and (beyond 1.3e154) its square is infinite in float64 too,
+#: so no error, variance or noise floor could be computed. 1e38 keeps every model finite.
+MAX_ABS = 1e38
 #: Whole numbers of float type are exact only up to 2**53 (beyond, neighbours merge).
 MAX_EXACT_WHOLE = 2**53
 _INT64 = np.iinfo(np.int64)
@@ -47,9 +49,7 @@ def shorten(text: Any, n: int = SHOWN) -> str:
     return f"{s[:n]!r}… ({len(s)} characters)"
 
 
-def parse_number_texts(
-    cells: NDArray[Any], *, whole: bool
-) -> tuple[NDArray[Any], NDArray[Any]]:
+def parse_number_texts(cells: NDArray[Any], *, whole: bool) -> tuple[NDArray[Any], NDArray[Any]]:
     """CSV cells (str) as numbers, and what is wrong with each ("" when nothing).
 
     Returns float64 values, or int64 when ``whole`` (0 where a cell is bad).
@@ -83,7 +83,7 @@ def parse_number_texts(
         fraction = rest & (values != np.trunc(values))
         inexact = rest & ~fraction & (np.abs(values) > MAX_EXACT_WHOLE)
     kinds[fraction] = "not a whole number"
-    kinds[inexact] = f"beyond ±2**53 written as a decimal (not exact; write the digits)"
+    kinds[inexact] = "beyond ±2**53 written as a decimal (not exact; write the digits)"
     ok = rest & ~fraction & ~inexact
     out[ok] = values[ok].astype(np.int64)
     return out, kinds
@@ -117,8 +117,8 @@ def float_column(values: pd.Series, name: str, where: str = "") -> NDArray[np.fl
         rows = np.flatnonzero(big)
         raise DatasetError(
             f"{prefix}column {name!r} has values beyond ±{MAX_ABS:g} in rows {few(rows)} "
-            f"(e.g. {v[rows[0]]:.3g}): their squares overflow float64, so no error or noise "
-            "floor could be computed; rescale the column (other units)"
+            f"(e.g. {v[rows[0]]:.3g}): beyond float32, which tree models and networks use, "
+            "no model or error could be computed; rescale the column (other units)"
         )
     return v
 
@@ -165,9 +165,7 @@ def whole_column(values: pd.Series, name: str, where: str = "") -> NDArray[np.in
         bad |= np.abs(v) > MAX_EXACT_WHOLE
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise DatasetError(
-            f"{what} (exact below 2**53 as floats); row {i} has {v[i]:.17g}"
-        )
+        raise DatasetError(f"{what} (exact below 2**53 as floats); row {i} has {v[i]:.17g}")
     return v.astype(np.int64)
 
 
@@ -200,4 +198,3 @@ def _kind(values: pd.Series) -> str:
     if isinstance(first, str):
         return f"text (e.g. {shorten(first)})"
     return f"{type(first).__name__} values"
-

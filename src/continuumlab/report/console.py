@@ -89,6 +89,8 @@ def print_dataset_summary(title: str, summary: dict[str, Any], ds: Dataset) -> N
         table.add_row(f"noise floor MSE ({squared})", f"{nf['mean_mse']:.3g} ({per})")
     if ds.n_dropped:
         table.add_row("rows dropped (invalid)", str(ds.meta.get("dropped_invalid", 0)))
+    if summary.get("integrity"):
+        table.add_row("file integrity", str(summary["integrity"]))
     Console().print(table)
     bad = summary["unreachable_targets"]
     if bad:
