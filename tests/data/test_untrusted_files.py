@@ -424,3 +424,35 @@ def test_a_header_only_csv_says_so_not_unreachable(tmp_path):
             _write(tmp_path, COLUMNS, rows), ["alpha", "beta"], ["L1", "L2", "L3"],
             drop_invalid=True,
         )  # fmt: skip
+
+
+_X = np.random.default_rng(0).uniform(-40, 40, (20, 2))
+_Y = np.zeros((20, 3))
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda ds: Dataset.from_arrays("abc", _Y), "X and Y must be arrays of numbers"),
+        (lambda ds: Dataset.from_arrays([["a", "b"]] * 20, _Y), "arrays of numbers"),
+        (lambda ds: Dataset.from_arrays([[1, 2], [3]], _Y), "arrays of numbers"),
+        (lambda ds: Dataset.from_arrays(None, None), "X must have shape"),
+        (lambda ds: Dataset.from_arrays(_X, _Y, inputs="ab"), "list of column names"),
+        (lambda ds: Dataset(ds.frame, meta="x"), "meta must be a dict"),
+        (lambda ds: Dataset(ds.frame, inputs=None), "list of column names"),
+        (lambda ds: Dataset(ds.frame, inputs=5), "list of column names"),
+        (lambda ds: Dataset(ds.frame, outputs=["L1", None]), "list of column names"),
+        (lambda ds: Dataset(None), "frame must be a pandas DataFrame"),
+        (lambda ds: ds.with_groups(None), "groups must be a column name"),
+        (lambda ds: ds.with_order(None), "order must be a list of column names"),
+        (lambda ds: ds.with_order([]), "--order needs at least one column"),
+        (lambda ds: ds.with_units(5), "takes units as text"),
+        (lambda ds: ds.with_units([1, 2]), "takes units as text"),
+        (lambda ds: ds.save(None), "must be a file path"),
+        (lambda ds: ds.to_csv(3), "must be a file path"),
+        (lambda ds: Dataset.from_csv("d.csv", groups=3), "groups must be a column name"),
+    ],
+)
+def test_python_api_misuse_is_a_dataset_error(call, match):
+    with pytest.raises(DatasetError, match=match):
+        call(Dataset.from_arrays(_X, _Y))

@@ -4,9 +4,13 @@ Every problem raises one :class:`~continuumlab.errors.DatasetError` that names
 the file, the line as the user sees it in an editor (the header is line 1 when
 nothing precedes it) and the column: empty or binary file, rows with another
 number of fields than the header, unnamed, duplicated or missing columns, text
-in a number column, NaN or infinite values, fractions in whole-number columns,
-flags that are not true/false. Nothing is dropped or coerced silently;
-``drop_invalid=True`` drops the bad rows and says which.
+in a number column (only ASCII decimal numbers count: not ``1_000``, not other
+scripts' digits; :mod:`~continuumlab.data.numbers`), NaN, infinite or too large
+values, fractions or values beyond int64 in whole-number columns, flags that
+are not true/false. A value is quoted at most 40 characters long. UTF-8 (with
+or without BOM) and UTF-16 (with a BOM, or ASCII-range text without) are read.
+Nothing is dropped or coerced silently; ``drop_invalid=True`` drops the bad
+rows and says which.
 """
 
 from __future__ import annotations

@@ -51,6 +51,9 @@ from continuumlab.data.columns import (
     INPUTS,
     INT_COLUMNS,
     OUTPUTS,
+    check_model_columns,
+    column_map,
+    column_names,
     few,
 )
 from continuumlab.data.csvfile import read_columns
@@ -115,8 +118,10 @@ class Dataset:
         inputs: Sequence[str] = INPUTS,
         outputs: Sequence[str] = OUTPUTS,
     ) -> None:
-        self.inputs = tuple(inputs)
-        self.outputs = tuple(outputs)
+        self.inputs = column_names(inputs, "inputs")
+        self.outputs = column_names(outputs, "outputs")
+        if meta is not None and not isinstance(meta, Mapping):
+            raise DatasetError(f"meta must be a dict, got {type(meta).__name__}")
         self.meta: dict[str, Any] = dict(meta or {})
         self.frame, grouping = _normalise_frame(frame, self.inputs, self.outputs)
         if grouping is not None:
@@ -179,6 +184,8 @@ class Dataset:
 
     def with_groups(self, column: str) -> Dataset:
         """The same rows grouped into targets by ``column`` (numbers or labels)."""
+        if not isinstance(column, str) or not column:
+            raise DatasetError(f"groups must be a column name, got {shorten(column)}")
         f = self.frame.copy()
         f["target_id"] = group_ids(f, column, str(self.meta.get("source", "data")))
         f["repeat"] = f.groupby("target_id", sort=False).cumcount()
@@ -193,6 +200,7 @@ class Dataset:
         timestamp), any before it name the recording
         (:func:`continuumlab.data.grouping.order_columns`).
         """
+        columns = list(column_names([columns] if isinstance(columns, str) else columns, "order"))
         f = self.frame.copy()
         traj, step = order_columns(f, columns, str(self.meta.get("source", "data")))
         f["trajectory"], f["step"] = traj, step
@@ -336,8 +344,11 @@ class Dataset:
         target_id, repeat, trajectory, step : array_like of shape (n,), optional
             Bookkeeping; filled as described in :class:`Dataset` when omitted.
         """
-        X = np.asarray(X, dtype=float)
-        Y = np.asarray(Y, dtype=float)
+        try:
+            X = np.asarray(X, dtype=float)
+            Y = np.asarray(Y, dtype=float)
+        except (ValueError, TypeError) as exc:
+            raise DatasetError(f"X and Y must be arrays of numbers ({exc})") from None
         if X.ndim != 2 or X.shape[1] != len(inputs):
             raise DatasetError(f"X must have shape (n, {len(inputs)}), got {X.shape}")
         if Y.ndim != 2 or Y.shape[1] != len(outputs) or len(Y) != len(X):
@@ -463,8 +474,8 @@ class Dataset:
             columns, ragged rows, non-numeric values, NaN/inf, too few rows.
         """
         p = _path_of(path, "path")
-        in_map = _column_map(inputs, INPUTS, "inputs")
-        out_map = _column_map(outputs, OUTPUTS, "outputs")
+        in_map = column_map(inputs, INPUTS, "inputs")
+        out_map = column_map(outputs, OUTPUTS, "outputs")
         try:
             check_model_columns(tuple(in_map.values()), tuple(out_map.values()))
         except DatasetError as exc:
@@ -543,55 +554,6 @@ def _normalise_frame(
         f[c] = _as_flags(f[c], c) if c in f.columns else True
     known = [*inputs, *outputs, *INT_COLUMNS, *BOOL_COLUMNS]
     return f[known + [c for c in f.columns if c not in known]], grouping
-
-
-def check_model_columns(inputs: Sequence[str], outputs: Sequence[str]) -> None:
-    """The model's columns: names, none twice, none both, none of the bookkeeping columns.
-
-    Raises
-    ------
-    DatasetError
-        Empty or repeated names, a column that is input and output, or
-        ``target_id``/``repeat``/``trajectory``/``step``/``converged``/``reachable``.
-    """
-    names = (*inputs, *outputs)
-    if not inputs or not outputs or not all(isinstance(c, str) and c for c in names):
-        raise DatasetError(
-            f"inputs {list(inputs)} and outputs {list(outputs)} must be non-empty column names"
-        )
-    if len(set(inputs)) != len(inputs) or len(set(outputs)) != len(outputs):
-        raise DatasetError(f"inputs {list(inputs)} and outputs {list(outputs)} name a column twice")
-    if set(inputs) & set(outputs):
-        raise DatasetError(f"columns {sorted(set(inputs) & set(outputs))} are inputs and outputs")
-    bookkeeping = [c for c in names if c in (*INT_COLUMNS, *BOOL_COLUMNS)]
-    if bookkeeping:
-        raise DatasetError(
-            f"column(s) {', '.join(map(repr, bookkeeping))} cannot be model inputs or outputs: "
-            "they are bookkeeping (which target, repeat or path; whether it settled); "
-            "choose measured columns"
-        )
-
-
-def _column_map(
-    spec: Sequence[str] | Mapping[str, str] | None, default: tuple[str, ...], option: str
-) -> dict[str, str]:
-    """File column -> dataset column name."""
-    if spec is None:
-        return {c: c for c in default}
-    if isinstance(spec, str):
-        spec = [s.strip() for s in spec.split(",") if s.strip()]
-    if isinstance(spec, Mapping):
-        out = {str(k): str(v) for k, v in spec.items()}
-    elif isinstance(spec, Sequence) and all(isinstance(c, str) for c in spec):
-        out = {str(c): str(c) for c in spec}
-    else:
-        raise DatasetError(f"{option} must be column names, got {shorten(spec)}")
-    names = list(spec.values()) if isinstance(spec, Mapping) else list(spec)
-    if not out or any(not str(c).strip() for c in names):
-        raise DatasetError(f"{option} must name at least one column, got {shorten(spec)}")
-    if len(out) != len(names) or len(set(out.values())) != len(out):
-        raise DatasetError(f"{option} names a column twice: {shorten(spec)}")
-    return out
 
 
 def _path_of(path: Any, name: str) -> Path:

@@ -41,6 +41,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from continuumlab.data.numbers import shorten
 from continuumlab.errors import DatasetError
 
 #: Neighbours per row whose distances are pooled to find the gap between repeats and poses.
@@ -383,8 +384,8 @@ def group_ids(frame: pd.DataFrame, column: str, source: str = "data") -> NDArray
     """Target ids from a user's grouping column (numbers or labels), first appearance order."""
     if column not in frame.columns:
         raise DatasetError(
-            f"{source}: --groups column {column!r} is not in the file; "
-            f"it has {', '.join(map(repr, frame.columns))}"
+            f"{source}: --groups column {shorten(column)} is not in the file; "
+            f"it has {', '.join(map(shorten, frame.columns[:12]))}"
         )
     values = frame[column]
     if values.isna().any():
@@ -415,8 +416,8 @@ def order_columns(
     missing = [c for c in order if c not in frame.columns]
     if missing:
         raise DatasetError(
-            f"{source}: --order column(s) {', '.join(map(repr, missing))} not in the file; "
-            f"it has {', '.join(map(repr, frame.columns))}"
+            f"{source}: --order column(s) {', '.join(map(shorten, missing))} not in the file; "
+            f"it has {', '.join(map(shorten, frame.columns[:12]))}"
         )
     *keys, position = order
     if keys:
@@ -432,14 +433,15 @@ def order_columns(
             row = int(np.flatnonzero(pos.isna().to_numpy())[0])
             raise DatasetError(
                 f"{source}: --order column {position!r} row {row}: "
-                f"{frame[position].iat[row]!r} is neither a number nor a date"
+                f"{shorten(frame[position].iat[row])} is neither a number nor a date"
             ) from None
     table = pd.DataFrame({"t": np.asarray(traj), "p": pos.to_numpy()})
     if table.duplicated().any():
         row = int(np.flatnonzero(table.duplicated().to_numpy())[0])
         raise DatasetError(
             f"{source}: rows of one recording share the position {position!r} = "
-            f"{frame[position].iat[row]!r} (row {row}); each position along a path is measured once"
+            f"{shorten(frame[position].iat[row])} (row {row}); each position along a path is "
+            "measured once"
         )
     step = table.groupby("t")["p"].rank(method="first").to_numpy() - 1
     return np.asarray(traj, dtype=np.int64), step.astype(np.int64)

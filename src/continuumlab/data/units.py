@@ -58,6 +58,10 @@ def parse_units(text: str | Sequence[str] | None, columns: Sequence[str], option
     """
     if text is None or (isinstance(text, str) and not text.strip()):
         return {}
+    if not isinstance(text, str | Sequence) or not all(isinstance(u, str) for u in text):
+        raise DatasetError(
+            f"{option} takes units as text, e.g. 'mm' or 'mm,mm,deg'; got {text!r:.40}"
+        )
     parts = [p.strip() for p in text.split(",")] if isinstance(text, str) else list(text)
     if len(parts) == 1:
         parts = parts * len(columns)

@@ -262,6 +262,8 @@ def _usable_arrays(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[Any]]:
     """Inputs, outputs and target ids of the usable rows (step 1 of the protocol)."""
     n_rows = len(data)
+    if n_rows == 0:
+        raise DatasetError("too little data: the dataset is empty (0 rows)")
     clean = data.usable()
     n_usable = len(clean)
     if n_usable < n_rows:
