@@ -13,6 +13,15 @@ import pytest
 
 matplotlib.use("Agg")
 
+# Property tests (tests/properties/, Hypothesis): the same examples on every run by
+# default, so the suite's verdict does not depend on the day; HYPOTHESIS_PROFILE=explore
+# draws fresh examples (and keeps failures in .hypothesis/) to hunt for new cases.
+from hypothesis import settings as _hypothesis_settings
+
+_hypothesis_settings.register_profile("repeatable", derandomize=True, database=None)
+_hypothesis_settings.register_profile("explore", derandomize=False)
+_hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
+
 try:  # torch is heavy; cap it only if a test imports it
     import torch
 

@@ -181,11 +181,11 @@ KEYS = st.sampled_from(
 @given(
     info=st.dictionaries(KEYS, JSON | st.dictionaries(KEYS, JSON), max_size=4)
     | JSON
-    | st.binary(max_size=40).map(lambda b: b.decode("latin-1"))
+    | st.binary(max_size=40)
 )
 def test_any_metadata_gives_a_dataset_or_one_dataset_error(info):
     table = pa.table({c: np.arange(12.0) * (k + 1) for k, c in enumerate(COLUMNS)})
-    raw = info.encode("latin-1") if isinstance(info, str) else json.dumps(info).encode()
+    raw = info if isinstance(info, bytes) else json.dumps(info).encode()
     path = Path(tempfile.mkdtemp(prefix="prop-md-")) / "d.parquet"
     pq.write_table(table.replace_schema_metadata({PARQUET_KEY: raw}), path)
     try:
