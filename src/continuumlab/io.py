@@ -100,7 +100,22 @@ def check_output_folder(path: str | os.PathLike[str], *, create: bool = True) ->
             folder.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise OutputError(f"cannot create the folder {folder}: {exc.strerror or exc}") from None
+        existing = folder
+    _check_writable(existing, folder)
     return folder
+
+
+def _check_writable(existing: Path, folder: Path) -> None:
+    """Refuse a folder nothing can be written in (read-only, no permission, /proc).
+
+    Tried for real (an empty folder made and removed at once): permission bits say
+    nothing for root, a read-only mount or a pseudo file system.
+    """
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".continuumlab-probe-", dir=existing))
+    except OSError as exc:
+        where = f"in {folder}" if existing == folder else f"{folder}: {existing}"
+        raise OutputError(f"cannot write {where} is not writable ({exc.strerror or exc})") from None
 
 
 def json_default(o: Any) -> Any:

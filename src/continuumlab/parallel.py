@@ -51,10 +51,45 @@ CONNECT_TIMEOUT_S = 30
 _CLIENT: contextvars.ContextVar[Any] = contextvars.ContextVar("continuumlab_client", default=None)
 
 
-def check_workers(workers: int) -> int:
-    """Validate a worker count: an integer from 1 to 256."""
-    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256:
-        raise ContinuumLabError(f"workers must be an integer from 1 to 256, got {workers!r}")
+#: Most worker processes of any kind (a cluster's size included).
+MAX_WORKERS = 256
+
+
+def max_local_workers() -> int:
+    """Most local worker processes on this machine: 4 per core, at least 8.
+
+    Each process imports the package and builds its own simulator (a few hundred
+    MB); beyond a few per core they only add start-up time and memory, and
+    hundreds of them can exhaust a laptop's memory before the first result.
+    """
+    return max(8, 4 * (os.cpu_count() or 1))
+
+
+def check_workers(workers: int, *, name: str = "workers", local: bool = True) -> int:
+    """Validate a worker count: an integer from 1 to :data:`MAX_WORKERS`, and for
+    processes on this machine (``local``) at most :func:`max_local_workers`.
+
+    Raises
+    ------
+    ContinuumLabError
+        Not an integer (booleans are not counts) or out of range; the message
+        starts with ``name`` (``"--workers"`` from the command line).
+
+    Examples
+    --------
+    >>> check_workers(2)
+    2
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+        shown = repr(workers) if len(repr(workers)) <= 40 else repr(workers)[:39] + "…"
+        raise ContinuumLabError(f"{name} must be an integer from 1 to {MAX_WORKERS}, got {shown}")
+    most = max_local_workers()
+    if local and workers > most:
+        raise ContinuumLabError(
+            f"{name} {workers}: this machine has {os.cpu_count()} cores; use at most {most} "
+            "local processes (more only cost start-up time and memory), or a Dask cluster "
+            "(--scheduler tcp://HOST:PORT)"
+        )
     return workers
 
 
@@ -207,7 +242,7 @@ def backend(scheduler: str | None = None, workers: int = 1) -> Iterator[Backend]
     ContinuumLabError
         A bad worker count or address, or Dask not installed (naming the extra).
     """
-    check_workers(workers)
+    check_workers(workers, local=scheduler in (None, "", "local"))
     if scheduler is None or scheduler == "":
         yield Backend(workers)
         return

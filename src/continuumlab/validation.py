@@ -102,3 +102,32 @@ def check_count(name: str, value: Any, *, low: int = 1, high: int | None = None)
     if high is None:
         raise ContinuumLabError(f"{name} must be an integer >= {low}, got {value!r}")
     raise ContinuumLabError(f"{name} must be an integer from {low} to {high}, got {value!r}")
+
+
+#: Largest seed accepted: scikit-learn takes seeds from 0 to 2**32 - 1, and the stages
+#: derive seeds from the user's by small offsets (``seed + 1`` for the search's folds,
+#: ``seed + k`` for the k-th output of the GPR), so half that range keeps every derived
+#: seed valid; numpy's SeedSequence and torch accept all of it.
+SEED_MAX = 2**31 - 1
+
+
+def check_seed(value: Any, name: str = "seed") -> int:
+    """A seed: a whole number from 0 to :data:`SEED_MAX` (booleans and floats are not seeds).
+
+    Raises
+    ------
+    ContinuumLabError
+        Not an integer, negative, or above :data:`SEED_MAX` (named by ``name``).
+
+    Examples
+    --------
+    >>> check_seed(7)
+    7
+    """
+    ok = not isinstance(value, bool) and isinstance(value, int | np.integer)
+    if ok and 0 <= value <= SEED_MAX:
+        return int(value)
+    shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:39] + "…"
+    raise ContinuumLabError(
+        f"{name}: must be an integer from 0 to {SEED_MAX} (2**31 - 1), got {shown}"
+    )

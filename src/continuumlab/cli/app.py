@@ -1,16 +1,66 @@
-"""The Typer app of the ``continuumlab`` command and what its commands share."""
+"""The Typer app of the ``continuumlab`` command and what its commands share.
+
+:func:`main` is the one place that decides what a user sees when a command
+stops early: a user error (:class:`~continuumlab.errors.ContinuumLabError`, or a
+usage error of Click's) is one line ``error: ...`` and exit code 2; Ctrl-C is one
+line (``interrupted; rerun to resume`` for the commands that keep their finished
+work) and exit code 130; anything else is a bug, one line ``internal error: ...``
+with a hint and exit code 1. A traceback is shown only with
+``CONTINUUMLAB_DEBUG=1``.
+"""
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
+import traceback
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
 
 import typer
+from typer.core import TyperGroup
 
 from continuumlab.errors import ContinuumLabError
 
+#: Environment variable that makes :func:`main` print the traceback of any error.
+DEBUG_VAR = "CONTINUUMLAB_DEBUG"
+#: Commands that keep their finished work when interrupted and continue on a rerun
+#: (collect's checkpoint chunks, run's finished stages).
+RESUMABLE = frozenset({"collect", "run"})
+#: Exit codes: a user error, a bug, Ctrl-C (128 + SIGINT, what shells report).
+EXIT_USER, EXIT_BUG, EXIT_INTERRUPTED = 2, 1, 130
+#: Longest message printed: a bad value can be megabytes long; the line stays readable.
+MAX_MESSAGE = 2000
+#: OSErrors that come from the machine (full disk, read-only folder), not from a bug.
+_ENVIRONMENT_ERRNOS = frozenset(
+    {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.ENAMETOOLONG}
+)
+
+
+class Interrupted(Exception):
+    """Ctrl-C inside the command ``command`` (raised past Click, which would print
+    a blank line and "Aborted!")."""
+
+    def __init__(self, command: str) -> None:
+        super().__init__(command)
+        self.command = command
+
+
+class _Group(TyperGroup):
+    """The app's group: a Ctrl-C inside a command leaves as :class:`Interrupted`."""
+
+    def invoke(self, ctx: Any) -> Any:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise Interrupted(ctx.invoked_subcommand or "") from None
+
+
 app = typer.Typer(
     name="continuumlab",
+    cls=_Group,
     help="Tendon-driven continuum robots: simulate, validate, collect, learn.",
     no_args_is_help=True,
     add_completion=False,
@@ -25,21 +75,118 @@ def _root() -> None:
     """Tendon-driven continuum robots: simulate, validate, collect, learn."""
 
 
+def one_line(message: object) -> str:
+    """``message`` on one line (newlines folded), cut to :data:`MAX_MESSAGE` characters.
+
+    Examples
+    --------
+    >>> one_line("bad value\\n  in row 3")
+    'bad value in row 3'
+    """
+    text = " ".join(str(message).split())
+    if len(text) > MAX_MESSAGE:
+        text = text[: MAX_MESSAGE - 30] + f"… ({len(text):,} characters)"
+    return text
+
+
 def fail(message: str) -> typer.Exit:
     """Print one line on stderr and return the exit-2 exception to raise."""
-    typer.echo(f"error: {message}", err=True)
-    return typer.Exit(code=2)
+    typer.echo(f"error: {one_line(message)}", err=True)
+    return typer.Exit(code=EXIT_USER)
 
 
-def main() -> None:
-    """Entry point of the ``continuumlab`` script."""
+def run_cli(argv: Sequence[str] | None = None) -> int:
+    """Run the command line ``argv`` (default ``sys.argv[1:]``); its exit code.
+
+    Every way out of a command is decided here (see the module's docstring);
+    what a user sees on stderr is at most one line, unless ``CONTINUUMLAB_DEBUG``
+    is set, which adds the traceback.
+    """
+    debug = os.environ.get(DEBUG_VAR, "").strip().lower() not in ("", "0", "false", "no")
+    try:
+        code = app(args=None if argv is None else list(argv), prog_name="continuumlab",
+                   standalone_mode=False)  # fmt: skip
+        return code if isinstance(code, int) else 0
+    except ContinuumLabError as exc:
+        _debug(debug)
+        _say(f"error: {one_line(exc)}")
+        return EXIT_USER
+    except (Interrupted, KeyboardInterrupt, typer.Abort) as exc:
+        _debug(debug)
+        command = exc.command if isinstance(exc, Interrupted) else ""
+        _say("interrupted; rerun to resume" if command in RESUMABLE else "interrupted")
+        return EXIT_INTERRUPTED
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except BrokenPipeError:
+        # `continuumlab --help | head`: the reader left; nothing more to say to it.
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), sys.stdout.fileno())
+        return EXIT_BUG
+    except OSError as exc:
+        _debug(debug)
+        if exc.errno not in _ENVIRONMENT_ERRNOS:
+            return _internal(exc)
+        where = f"{exc.filename}: " if exc.filename else ""
+        _say(f"error: {one_line(where + (exc.strerror or str(exc)))}")
+        return EXIT_USER
+    except Exception as exc:
+        _debug(debug)
+        if _is_usage_error(exc):
+            return _usage_error(exc)
+        return _internal(exc)
+
+
+def main(argv: Sequence[str] | None = None) -> NoReturn:
+    """Entry point of the ``continuumlab`` script: :func:`run_cli`, then exit with its code."""
     # Figures are files: no window, unless the user chose a backend.
     os.environ.setdefault("MPLBACKEND", "Agg")
     try:
-        app()
-    except ContinuumLabError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        sys.exit(2)
+        code = run_cli(argv)
+    except KeyboardInterrupt:  # a second Ctrl-C while the first one was being handled
+        code = EXIT_INTERRUPTED
+    sys.exit(code)
+
+
+def _say(line: str) -> None:
+    typer.echo(line, err=True)
+
+
+def _debug(debug: bool) -> None:
+    """With CONTINUUMLAB_DEBUG set: the traceback of the error being handled, on stderr."""
+    if debug:
+        traceback.print_exc(file=sys.stderr)
+
+
+def _is_usage_error(exc: BaseException) -> bool:
+    """Click's own errors (a bad option value, an unknown option, a missing argument).
+
+    Typer ships its own copy of Click whose exception classes are not public; what
+    they share, and nothing else raised here has, is ``format_message`` and an
+    integer ``exit_code``.
+    """
+    return callable(getattr(exc, "format_message", None)) and isinstance(
+        getattr(exc, "exit_code", None), int
+    )
+
+
+def _usage_error(exc: Any) -> int:
+    """One line for a usage error, with the command whose --help explains it."""
+    if type(exc).__name__ == "NoArgsIsHelpError":  # `continuumlab` alone: the help
+        exc.show()
+        return int(exc.exit_code)
+    ctx = getattr(exc, "ctx", None)
+    path = getattr(ctx, "command_path", "") or "continuumlab"
+    _say(f"error: {one_line(exc.format_message())} (see '{path} --help')")
+    return EXIT_USER
+
+
+def _internal(exc: BaseException) -> int:
+    _say(
+        f"internal error: {type(exc).__name__}: {one_line(exc)} — this is a bug; rerun with "
+        f"{DEBUG_VAR}=1 for the traceback and report it"
+    )
+    return EXIT_BUG
 
 
 ROBOT_HELP = (
@@ -87,3 +234,35 @@ def column_list(option: str, text: str, example: str = "alpha,beta") -> list[str
     if len(set(names)) != len(names):
         raise fail(f"{option} names a column twice: {text!r}")
     return names
+
+
+def check_shared_options(
+    *, seed: int | None = None, workers: int | None = None, scheduler: str | None = ""
+) -> None:
+    """The options many commands share, checked before any work: --seed and --workers.
+
+    Raises
+    ------
+    ContinuumLabError
+        A seed outside 0..2**31 - 1, or a worker count outside what this machine
+        can run (local processes) or any cluster (with ``--scheduler ADDRESS``).
+    """
+    from continuumlab.parallel import check_workers
+    from continuumlab.validation import check_seed
+
+    if seed is not None:
+        check_seed(seed, "--seed")
+    if workers is not None:
+        check_workers(workers, name="--workers", local=scheduler in (None, "", "local"))
+
+
+def refuse_existing(path: Path, force: bool, option: str = "-o") -> None:
+    """Refuse to replace an existing file at ``path`` unless ``--force`` was given.
+
+    Raises
+    ------
+    ContinuumLabError
+        ``path`` exists and ``force`` is false (the message says to pass --force).
+    """
+    if not force and (path.exists() or path.is_symlink()):
+        raise ContinuumLabError(f"{option} {path}: the file exists; pass --force to overwrite it")

@@ -17,8 +17,10 @@ from continuumlab.cli.app import (
     SEGMENTS_HELP,
     UNITS_HELP,
     app,
+    check_shared_options,
     column_list,
     fail,
+    refuse_existing,
     robot_design,
 )
 from continuumlab.errors import ContinuumLabError
@@ -61,6 +63,7 @@ def collect_command(
         "", "--figures", help="Also write the data-collection figures into this folder."
     ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
+    force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
 ) -> None:
     """Collect a dataset: reach every target, measure it REPEATS times, save Parquet.
 
@@ -78,6 +81,7 @@ def collect_command(
     from continuumlab.data.noise import Noise
     from continuumlab.robot.simulator import Simulator
 
+    check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
     box = (-limit, limit)
     makers: dict[str, Callable[[], TargetDesign]] = {
         "grid": lambda: GridDesign(step, box, box, seed),
@@ -103,6 +107,7 @@ def collect_command(
         return
     if out_path.suffix.lower() not in (".parquet", ".pq"):
         raise fail(f"--out {out}: the dataset is written as Parquet; use a .parquet name")
+    refuse_existing(out_path, force, "--out")
     check_output_file(out_path, create=False)
     if figures:
         check_output_folder(figures, create=False)

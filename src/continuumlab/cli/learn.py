@@ -15,6 +15,7 @@ from continuumlab.cli.app import (
     SEGMENTS_HELP,
     UNITS_HELP,
     app,
+    check_shared_options,
     column_list,
     fail,
     robot_design,
@@ -85,6 +86,7 @@ def benchmark_command(
     from continuumlab.models.zoo import MODEL_NAMES, available_models, default_zoo
     from continuumlab.report.tables import save_leaderboard
 
+    check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
     in_cols, out_cols = columns_for(direction, inputs, outputs)
     names = column_list("--models", models, "GB,GPR") if models.strip() else list(MODEL_NAMES)
     # Resolved through the zoo's registry (case-insensitive), so that models added with
@@ -97,12 +99,12 @@ def benchmark_command(
         raise fail(f"--models: unknown model(s) {', '.join(unknown)}; known: {', '.join(known)}")
     if on_leak not in LEAK_ACTIONS:
         raise fail(f"--on-leak must be one of {', '.join(LEAK_ACTIONS)}; got {on_leak!r}")
-    if not 0.0 < test_size < 1.0:
-        raise fail(f"--test-size must be a share of the targets in (0, 1); got {test_size}")
-    limits = (("--folds", folds, 2), ("--trials", trials, 1), ("--workers", workers, 1))
-    for option, value, low in limits:
-        if value < low:
-            raise fail(f"{option} must be at least {low}; got {value}")
+    from continuumlab.pipeline.config import check_option
+
+    # the same rules as run --config's [benchmark] section
+    check_option("benchmark", "test_size", test_size, "--test-size")
+    check_option("benchmark", "folds", folds, "--folds")
+    check_option("benchmark", "trials", trials, "--trials")
     check_output_folder(out, create=False)
     from continuumlab.data.variants import is_variant_set, load_variant_set
     from continuumlab.parallel import backend
@@ -200,15 +202,18 @@ def identify_command(
     (split settings read from the leaderboard.json beside the models folder).
     """
     from continuumlab.data.dataset import Dataset
+    from continuumlab.pipeline.config import check_option
 
+    check_shared_options(seed=seed)
     if degree.strip().lower() == "cv":
         deg: int | str = "cv"
-    elif degree.strip().isdigit() and int(degree) >= 1:
-        deg = int(degree)
+    elif degree.strip().isdecimal() and degree.strip().isascii() and len(degree.strip()) < 4:
+        deg = check_option("identify", "degree", int(degree), "--degree")
     else:
-        raise fail(f"--degree takes a whole number >= 1 or 'cv'; got {degree!r}")
-    if not grid_step > 0:
-        raise fail(f"--grid-step must be > 0 deg; got {grid_step}")
+        raise fail(f"--degree takes a whole number from 1 to 8 or 'cv'; got {degree[:40]!r}")
+    check_option("identify", "grid_step_deg", grid_step, "--grid-step")
+    if not models.is_dir():
+        raise fail(f"--models {models}: no such folder (the benchmark's OUT/models)")
     if not data.is_file():
         raise fail(f"--data {data}: no such file")
     check_output_folder(out, create=False)
@@ -298,12 +303,18 @@ def validate_command(
     OUT/reference.csv, OUT/backbones.npz and OUT/figures/ (with --variants:
     OUT/<slug>/ per variant and OUT/summary.csv).
     """
-    if refine < 0:
-        raise fail(f"--refine must be >= 0; got {refine}")
-    if random_targets < 0:
-        raise fail(f"--random must be >= 0; got {random_targets}")
-    if threads < 1:
-        raise fail(f"--threads must be at least 1; got {threads}")
+    check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
+    from continuumlab.pipeline.config import check_option
+
+    # the same rules as run --config's [closed_loop] section
+    check_option("closed_loop", "refine", refine, "--refine")
+    check_option("closed_loop", "random_targets", random_targets, "--random")
+    if not 1 <= threads <= 256:
+        raise fail(f"--threads must be from 1 to 256; got {threads}")
+    if variants is None and not Path(tf).exists():
+        raise fail(f"--tf {tf}: no such file or folder (identify's transfer_functions.json)")
+    if variants is None and models is not None:
+        _model_files(models)
     check_output_folder(out, create=False)
     from continuumlab.parallel import backend
 

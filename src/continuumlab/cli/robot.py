@@ -11,6 +11,7 @@ from continuumlab.cli.app import (
     SEGMENTS_HELP,
     app,
     fail,
+    refuse_existing,
     robot_design,
 )
 from continuumlab.io import check_output_file, check_output_folder
@@ -24,12 +25,14 @@ def design_command(
     output: Path = typer.Option(..., "-o", "--output", help="JSON file to write."),
     preset: str = typer.Option("tensegrity-spine", help="Preset to start from."),
     segments: int | None = typer.Option(None, "--segments", "-n", help=SEGMENTS_HELP),
+    force: bool = typer.Option(False, "--force", help="Overwrite OUTPUT if it exists."),
 ) -> None:
     """Write a robot's design parameters as JSON, to edit and pass back with --robot.
 
     Every parameter carries its unit in its name (mm, g, N, N/m, deg); a file may
     also hold only the parameters that differ from the default robot.
     """
+    refuse_existing(output, force)
     design = robot_design(preset, "", segments)
     check_output_file(output, create=False)
     design.save(output)

@@ -11,8 +11,10 @@ from continuumlab.cli.app import (
     SCHEDULER_HELP,
     SEGMENTS_HELP,
     app,
+    check_shared_options,
     column_list,
     fail,
+    robot_design,
 )
 from continuumlab.io import check_output_folder
 
@@ -111,19 +113,22 @@ def run_command(
     }
     check_output_folder(out, create=False)
     cfg = resolve(quick=quick, file=config, overrides=overrides)
+    # Everything a stage would refuse late is checked now, before the first stage.
+    run = cfg["run"]
+    check_shared_options(seed=run["seed"], workers=run["workers"], scheduler=run["scheduler"])
+    if cfg.measured:
+        if not Path(cfg.get("data", "path")).is_file():
+            raise fail(f"[data] path {cfg.get('data', 'path')}: no such file")
+    else:
+        rob = cfg["robot"]
+        robot_design(rob["preset"], rob["design_file"], rob["segments"])
     console = Console()
     from continuumlab.parallel import backend
 
-    try:
-        # every stage maps its work through continuumlab.parallel: on Dask inside this block
-        with backend(cfg.get("run", "scheduler") or None, cfg.get("run", "workers")):
-            summary = run_pipeline(cfg, out, force=force, console=console, show_progress=progress)
-    except KeyboardInterrupt:
-        typer.echo(
-            f"interrupted; run the same command again to continue where it stopped ({out})",
-            err=True,
-        )
-        raise typer.Exit(code=130) from None
+    # every stage maps its work through continuumlab.parallel: on Dask inside this block
+    # (Ctrl-C: main() says "interrupted; rerun to resume", the finished stages are kept)
+    with backend(cfg.get("run", "scheduler") or None, cfg.get("run", "workers")):
+        summary = run_pipeline(cfg, out, force=force, console=console, show_progress=progress)
     print_summary(summary, console)
 
 

@@ -15,13 +15,14 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from continuumlab.errors import ContinuumLabError
 from continuumlab.pipeline.schema import QUICK, SCHEMA, Section, Setting
+from continuumlab.validation import check_seed
 
 
 class ConfigError(ContinuumLabError, ValueError):
@@ -29,7 +30,16 @@ class ConfigError(ContinuumLabError, ValueError):
     and the values that would be accepted."""
 
 
-__all__ = ["QUICK", "SCHEMA", "ConfigError", "RunConfig", "Section", "Setting", "resolve"]
+__all__ = [
+    "QUICK",
+    "SCHEMA",
+    "ConfigError",
+    "RunConfig",
+    "Section",
+    "Setting",
+    "check_option",
+    "resolve",
+]
 
 
 def section(name: str) -> Section:
@@ -118,37 +128,118 @@ def update(
     for name, keys in changes.items():
         known = [s.name for s in SCHEMA]
         if name not in known:
-            raise ConfigError(f"{where}unknown section [{name}]; allowed: {', '.join(known)}")
+            raise ConfigError(
+                f"{where}unknown section [{_show(name)[1:-1]}]; allowed: {', '.join(known)}"
+            )
         if not isinstance(keys, Mapping):
-            raise ConfigError(f"{where}[{name}] must be a table of settings, got {keys!r}")
+            raise ConfigError(f"{where}[{name}] must be a table of settings, got {_show(keys)}")
         sec = section(name)
         for key, value in keys.items():
             setting = sec.setting(key)
             if setting is None:
                 allowed = ", ".join(s.key for s in sec.settings)
-                raise ConfigError(f"{where}[{name}] unknown key {key!r}; allowed: {allowed}")
+                raise ConfigError(f"{where}[{name}] unknown key {_show(key)}; allowed: {allowed}")
             if value is None:
                 continue
-            values[name][key] = _check(setting, value, f"{where}[{name}] {key}")
+            values[name][key] = _checked(setting, name, value, f"{where}[{name}] {key}")
     _check_together(values, where)
     return RunConfig(values, [*config.sources, source])
 
 
+def check_option(name: str, key: str, value: Any, option: str) -> Any:
+    """A command-line value checked by the rule of ``[name] key``: the same type and range.
+
+    For the commands that take a stage's setting as an option (``benchmark --folds``
+    is ``[benchmark] folds``), so that a value ``run --config`` refuses is refused
+    by the command too, before any work.
+
+    Raises
+    ------
+    ConfigError
+        The value is of the wrong type or out of range; the message starts with ``option``.
+
+    Examples
+    --------
+    >>> check_option("benchmark", "folds", 3, "--folds")
+    3
+    """
+    setting = section(name).setting(key)
+    if setting is None:
+        raise ConfigError(f"[{name}] has no key {key!r}")
+    return _checked(setting, name, value, option)
+
+
 def load_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a TOML file; ConfigError (with line and column) if it is not valid TOML."""
+    """Read a TOML file; ConfigError (one line, with line and column) if it cannot be used.
+
+    UTF-8 with or without a byte-order mark is read; UTF-16, a folder, a device or
+    pipe (which could block for ever), TOML nested past :data:`MAX_DEPTH` and integers
+    of more than :data:`MAX_DIGITS` digits are refused with a message that says so.
+    """
     p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{p}: is a folder; give a .toml file")
+    if p.exists() and not p.is_file():
+        raise ConfigError(f"{p}: not a regular file; give a .toml file")
     try:
-        text = p.read_text(encoding="utf-8")
+        raw = p.read_bytes()
     except FileNotFoundError:
         raise ConfigError(f"{p}: no such configuration file") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{p}: is a folder; give a .toml file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read the configuration ({exc})") from None
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the configuration ({exc.strerror or exc})") from None
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise ConfigError(f"{p}: the file is UTF-16; save it as UTF-8")
+    try:
+        text = raw.decode("utf-8-sig")  # a byte-order mark, as Windows editors write, is fine
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{p}: not UTF-8 text (byte {exc.start}); save the configuration as UTF-8"
+        ) from None
+    depth = _nesting(text)
+    if depth > MAX_DEPTH:
+        raise ConfigError(
+            f"{p}: nested {depth} levels deep; a configuration has {MAX_DEPTH} at most"
+        )
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+    except (ValueError, RecursionError) as exc:
+        # Python refuses to convert integers of more than 4,300 digits (ValueError)
+        raise ConfigError(f"{p}: not a usable configuration: {str(exc)[:200]}") from None
+
+
+#: Deepest nesting of brackets and braces read: a configuration's values are at most
+#: lists (depth 2 with the table header); deeper input is hostile or a mistake, and
+#: Python's TOML reader recurses once per level.
+MAX_DEPTH = 32
+
+
+def _nesting(text: str) -> int:
+    """Deepest nesting of ``[``/``{`` outside strings and comments (an upper bound is enough)."""
+    depth = deepest = 0
+    quote = ""
+    comment = escaped = False
+    for ch in text:
+        if comment:
+            comment = ch != "\n"
+        elif quote:
+            if escaped:
+                escaped = False
+            elif ch == "\\" and quote == '"':
+                escaped = True
+            elif ch == quote or ch == "\n":
+                quote = ""
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "#":
+            comment = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth = max(depth - 1, 0)
+    return deepest
 
 
 def resolve(
@@ -181,12 +272,24 @@ def resolve(
 # ---------------------------------------------------------------------------
 
 
+def _checked(setting: Setting, name: str, value: Any, where: str) -> Any:
+    """The schema's check of ``value``, then the key's own rule of :data:`_RULES`."""
+    value = _check(setting, value, where)
+    rule = _RULES.get((name, setting.key))
+    if rule is not None:
+        try:
+            rule(value, where)
+        except ContinuumLabError as exc:
+            raise ConfigError(str(exc)) from None
+    return value
+
+
 def _check(setting: Setting, value: Any, where: str) -> Any:
     """The value, converted (int -> float where a number is wanted), or ConfigError."""
     kind = setting.kind
     if kind.startswith("list["):
         if isinstance(value, str) or not isinstance(value, Sequence):
-            raise ConfigError(f"{where}: must be {setting.describe()}, got {value!r}")
+            raise ConfigError(f"{where}: must be {setting.describe()}, got {_show(value)}")
         if not value:
             raise ConfigError(f"{where}: must not be empty; allowed: {setting.describe()}")
         inner = Setting(
@@ -201,14 +304,14 @@ def _check(setting: Setting, value: Any, where: str) -> Any:
         )
         items = [_check_one(inner, v, where, setting) for v in value]
         if len(set(map(str, items))) != len(items):
-            raise ConfigError(f"{where}: names a value twice: {value!r}")
+            raise ConfigError(f"{where}: names a value twice: {_show(value)}")
         return items
     return _check_one(setting, value, where, setting)
 
 
 def _check_one(setting: Setting, value: Any, where: str, outer: Setting) -> Any:
     kind = setting.kind
-    bad = ConfigError(f"{where}: must be {outer.describe()}, got {value!r}")
+    bad = ConfigError(f"{where}: must be {outer.describe()}, got {_show(value)}")
     if kind == "bool":
         if not isinstance(value, bool):
             raise bad
@@ -239,6 +342,11 @@ def _check_one(setting: Setting, value: Any, where: str, outer: Setting) -> Any:
     if high is not None and value > high:
         raise bad
     return value
+
+
+#: Rules of single keys beyond the schema's type and range, shared with the command line
+#: (the same function checks ``--seed``).
+_RULES: dict[tuple[str, str], Callable[[Any, str], Any]] = {("run", "seed"): check_seed}
 
 
 def _check_together(values: dict[str, dict[str, Any]], where: str) -> None:
@@ -295,6 +403,12 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+
+
+def _show(value: Any, limit: int = 80) -> str:
+    """``repr(value)``, cut to ``limit`` characters: a bad value may be megabytes long."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def _num(x: float) -> str:
