@@ -28,7 +28,9 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import logging
 import os
+import signal
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -255,18 +257,24 @@ def backend(scheduler: str | None = None, workers: int = 1) -> Iterator[Backend]
 
     with contextlib.ExitStack() as stack:
         if scheduler == "local":
-            cluster = dist.LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                # the scheduler's HTTP endpoint (dashboard, health) on a free loopback port:
-                # never another interface, and no clash with a cluster already on 8787
-                dashboard_address="127.0.0.1:0",
-                protocol="tcp",
-            )
-            stack.callback(cluster.close)
-            client = dist.Client(cluster)
+            # Its processes leave Ctrl-C to this one (as local workers do): they start
+            # with SIGINT blocked, and close with the cluster.
+            with sigint_blocked():
+                cluster = dist.LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    # the scheduler's HTTP endpoint (dashboard, health) on a free loopback
+                    # port: never another interface, no clash with a cluster on 8787
+                    dashboard_address="127.0.0.1:0",
+                    protocol="tcp",
+                    # its workers' warnings on our stderr only for errors: cancelling
+                    # the rest of the work (Ctrl-C, an error) logs a warning per task
+                    silence_logs=logging.ERROR,
+                )
+                stack.callback(cluster.close)
+                client = dist.Client(cluster)
         else:
             address = scheduler if "://" in scheduler else f"tcp://{scheduler}"
             client = dask_client(address)
@@ -397,11 +405,44 @@ def _imap_processes(
         )
     # loky: spawn-like workers that never re-run the caller's script; the thread
     # variables are set in them before any library loads (inner_max_num_threads).
-    config = parallel_config(backend="loky", inner_max_num_threads=1, initializer=limit_threads)
+    config = parallel_config(backend="loky", inner_max_num_threads=1, initializer=_worker_start)
     with config:
         run = Parallel(n_jobs=workers, return_as="generator_unordered")
+        # Workers started inside this block inherit a blocked SIGINT: the terminal's Ctrl-C
+        # reaches the whole process group, and a worker still importing would print its
+        # own KeyboardInterrupt traceback. This process takes it (the signal waits the
+        # few milliseconds of the start) and stops the workers.
+        with sigint_blocked():
+            results = run(delayed(_indexed)(fn, i, item) for i, item in enumerate(items))
         # Closing this generator (the caller stops, or Ctrl-C) cancels what has not started.
-        yield from run(delayed(_indexed)(fn, i, item) for i, item in enumerate(items))
+        yield from results
+
+
+@contextlib.contextmanager
+def sigint_blocked() -> Iterator[None]:
+    """Block SIGINT in this thread for a block: processes and threads started inside keep
+    it blocked (loky starts its resource tracker the same way); a Ctrl-C meanwhile
+    is delivered when the block ends. A no-op where signal masks do not exist."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    # Python's own resource tracker unblocks SIGINT when it starts (3.11's
+    # multiprocessing.resource_tracker): started first, it leaves the mask alone.
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _worker_start() -> None:
+    """Initialiser of a local worker process: one thread per library, and Ctrl-C left to
+    the main process (which stops the workers), so a worker never prints a traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    limit_threads()
 
 
 def _indexed(fn: Callable[[T], R], i: int, item: T) -> tuple[int, R]:
