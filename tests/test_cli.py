@@ -470,7 +470,7 @@ def test_benchmark_models_come_from_the_zoo_registry(benchmark_dataset, tmp_path
 @pytest.mark.parametrize(
     ("args", "needles"),
     [
-        (["--folds", "1"], ["--folds", "at least 2", "1"]),
+        (["--folds", "1"], ["--folds", ">= 2", "1"]),
         (["--test-size", "1.5"], ["--test-size", "1.5"]),
         (["--inputs", "yaw,pitch"], ["'yaw'", "'pitch'"]),
         (["--inputs", "alpha,alpha"], ["--inputs", "twice"]),
