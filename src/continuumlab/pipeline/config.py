@@ -333,7 +333,10 @@ def _check_one(setting: Setting, value: Any, where: str, outer: Setting) -> Any:
             raise bad
         value = int(value)
     else:
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # an integer beyond any float
+            raise bad from None
         if not math.isfinite(value):
             raise bad
     low, high = setting.low, setting.high
@@ -349,10 +352,20 @@ def _check_one(setting: Setting, value: Any, where: str, outer: Setting) -> Any:
 _RULES: dict[tuple[str, str], Callable[[Any, str], Any]] = {("run", "seed"): check_seed}
 
 
+#: Most steps of the sweep from -limit_deg to +limit_deg (0.1 deg at the full +-90 deg).
+MAX_SWEEP_STEPS = 1800
+
+
 def _check_together(values: dict[str, dict[str, Any]], where: str) -> None:
     """Rules that involve two keys."""
     sw = values["sweep"]
-    n = round(2 * sw["limit_deg"] / sw["step_deg"])
+    steps = 2 * sw["limit_deg"] / sw["step_deg"]
+    if not steps <= MAX_SWEEP_STEPS:  # also inf, from a step of 1e-320
+        raise ConfigError(
+            f"{where}[sweep] step_deg ({_num(sw['step_deg'])}) is too fine for limit_deg "
+            f"({_num(sw['limit_deg'])}): at most {MAX_SWEEP_STEPS} steps from -limit to +limit"
+        )
+    n = round(steps)
     if not math.isclose(n * sw["step_deg"], 2 * sw["limit_deg"]):
         raise ConfigError(
             f"{where}[sweep] limit_deg ({_num(sw['limit_deg'])}) must be a multiple of "
