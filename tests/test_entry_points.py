@@ -369,9 +369,13 @@ def test_script_user_error_and_usage_error_are_one_line_exit_2(workdir):
         assert needle in done.stderr
 
 
-def _interrupt_collect(folder: Path, *extra: str) -> subprocess.CompletedProcess:
+def _interrupt_collect(
+    folder: Path, *extra: str, after: str = "*.npz"
+) -> subprocess.CompletedProcess:
     """Start a 2-worker collection, press Ctrl-C (SIGINT to its process group, as a
-    terminal does) once the workers have written a first chunk; its outcome."""
+    terminal does) once a file matching ``after`` is in its checkpoint (``*.npz``: the
+    workers finished a first chunk; ``manifest.json``: the collection has just
+    started, its workers are starting); its outcome."""
     args = ["collect", "--segments", "2", "--step", "10", "--repeats", "2", "--workers", "2"]
     proc = subprocess.Popen(
         [*SCRIPT, *args, *extra, "--no-progress", "-o", "d.parquet"],
@@ -384,7 +388,7 @@ def _interrupt_collect(folder: Path, *extra: str) -> subprocess.CompletedProcess
     partial = folder / "d.parquet.partial"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if partial.is_dir() and any(partial.glob("*.npz")):
+        if partial.is_dir() and any(partial.glob(after)):
             break
         time.sleep(0.05)
     assert proc.poll() is None, "the collection ended before it could be interrupted"
@@ -413,7 +417,9 @@ def test_ctrl_c_with_local_workers_is_one_line_130_and_a_rerun_resumes(tmp_path)
 @pytest.mark.slow
 def test_ctrl_c_on_a_local_dask_cluster_is_one_line_130(tmp_path):
     pytest.importorskip("distributed")
-    done = _interrupt_collect(tmp_path, "--scheduler", "local")
+    # the cluster is up when the checkpoint's manifest is written: its workers are busy
+    # importing and starting the first tasks, where a worker's traceback would show
+    done = _interrupt_collect(tmp_path, "--scheduler", "local", after="manifest.json")
     assert done.returncode == EXIT_INTERRUPTED, done.stderr
     assert done.stderr == "interrupted; rerun to resume\n"
 

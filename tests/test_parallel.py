@@ -168,3 +168,59 @@ def test_a_bad_or_silent_scheduler_is_one_clear_error(address, monkeypatch):
     with pytest.raises(ContinuumLabError, match=r"--scheduler .*(not a scheduler|no Dask)"):
         with parallel.backend(address, 1):
             pass
+
+
+# ---------------------------------------------------------------------------
+# misuse of the Python API: the project's own error, one line, before any work
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        ((None, 0), "workers"),
+        ((None, -2), "workers"),
+        ((None, 2.0), "workers"),
+        ((None, "2"), "workers"),
+        ((None, None), "workers"),
+        ((None, False), "workers"),
+        ((None, 10**100), "workers"),
+        ((None, parallel.max_local_workers() + 1), "cores"),  # more than this machine runs
+        (("local", parallel.max_local_workers() + 1), "cores"),  # a LocalCluster is local too
+        (("tcp://host:8786", 0), "workers"),
+        (("tcp://host:8786", parallel.MAX_WORKERS + 1), "workers"),
+        ((3, 1), "--scheduler"),
+        ((["tcp://host:8786"], 1), "--scheduler"),
+        (("tcp://host 8786", 1), "--scheduler"),
+        (("local\n", 1), "--scheduler"),
+    ],
+)
+def test_backend_bad_arguments_are_one_line_errors_before_any_work(args, needle):
+    with pytest.raises(ContinuumLabError, match=needle) as info:
+        with backend(*args):
+            raise AssertionError("the block must not run")
+    assert "\n" not in str(info.value) and len(str(info.value)) < 300
+
+
+def test_more_workers_than_this_machine_sensibly_runs_name_the_cores():
+    most = parallel.max_local_workers()
+    assert most >= 8 and check_workers(most) == most
+    with pytest.raises(ContinuumLabError, match=f"at most {most}"):
+        check_workers(most + 1, name="--workers")
+    # an existing cluster's size is its own: only the absolute limit applies
+    assert check_workers(most + 1, local=False) == most + 1
+
+
+def test_workers_start_with_ctrl_c_blocked():
+    """The terminal's Ctrl-C goes to the whole process group: the workers leave it to
+    the main process (which stops them), so none prints a KeyboardInterrupt. Blocked,
+    not only ignored: a task may install its own handler (asyncio.run does)."""
+    import signal
+
+    def sigint_blocked_here(_):
+        import signal as s
+
+        return s.SIGINT in s.pthread_sigmask(s.SIG_BLOCK, [])
+
+    assert set(pmap(sigint_blocked_here, [0, 1, 2, 3], workers=2)) == {True}
+    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])  # ours unblocked

@@ -130,3 +130,98 @@ def test_main_turns_a_config_error_into_one_line_and_exit_2(tmp_path):
         f"error: {path}: [collect] unknown key 'repeat'; allowed: design, step_deg, limit_deg, "
         "samples, order, repeats, angle_noise_deg, length_noise_mm"
     ]
+
+
+# ---------------------------------------------------------------------------
+# hostile or careless files: one ConfigError line, never another exception
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("data", "needle"),
+    [
+        ("\ufeff[collect]\nrepeats = 4\n".encode(), None),  # a BOM is read like UTF-8
+        ("[collect]\nrepeats = 4\n".encode("utf-16"), "UTF-16"),
+        (b"[collect]\nrepeats = \xff\n", "UTF-8"),
+        (b"[run]\nseed = " + b"[" * 100_000 + b"]" * 100_000 + b"\n", "nested"),
+        (b"[run]\nseed = " + b"{a = " * 50 + b"1" + b"}" * 50 + b"\n", "nested"),
+        (b"[" + b"a." * 3000 + b"b]\n", None),  # a deep table header: an unknown section
+        (b"[run]\nseed = " + b"9" * 5000 + b"\n", "4300"),  # beyond Python's int conversion
+        (b"[run]\nseed = " + b"9" * 400 + b"\n", "seed"),
+        (b"[run]\nseed = 4294967296\n", "2147483647"),
+        (b"[run]\nseed = -1\n", "seed"),
+        (b"[run]\nworkers = 100000\n", "workers"),
+        (b"[sweep]\nhold_s = " + b"9" * 400 + b"\n", "hold_s"),  # an int beyond any float
+        (b"[sweep]\nstep_deg = 5e-324\n", "too fine"),
+        (b"[sweep]\nstep_deg = nan\n", "step_deg"),
+        (b"[collect]\nrepeats = 1e400\n", "repeats"),
+        (b'[collect]\nrepeats = "5"\n', "repeats"),
+        (b"[collect]\nrepeats = true\n", "repeats"),
+        (b"[collect]\nrepeats = [5]\n", "repeats"),
+        (b"[collect]\nrepeats = {n = 5}\n", "repeats"),
+        (b"[collect]\nrepeats = 1979-05-27\n", "repeats"),
+        (b"[benchmark]\nmodels = []\n", "empty"),
+        (b'[benchmark]\nmodels = "GPR"\n', "models"),
+        (b'[benchmark]\nmodels = ["GPR", ["RF"]]\n', "models"),
+        (b"collect = 5\n", "table"),
+        (b'[run]\nscheduler = "' + b"x" * 200_000 + b'"\n[run.x]\n', "not valid TOML"),
+        (b'[data]\ninputs = ["' + b"a" * 100_000 + b'"]\noutputs = 3\n', "outputs"),
+    ],
+)
+def test_hostile_files_are_one_config_error_line(tmp_path, data, needle):
+    path = tmp_path / "run.toml"
+    path.write_bytes(data)
+    if needle is None:
+        try:
+            cfg = resolve(file=path)
+        except ConfigError as exc:
+            assert "\n" not in str(exc) and len(str(exc)) < 1000
+        else:
+            assert cfg.get("collect", "repeats") == 4
+        return
+    with pytest.raises(ConfigError, match=needle) as info:
+        resolve(file=path)
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 1000, message[:2000]
+
+
+def test_a_fifo_or_a_folder_is_refused_without_reading(tmp_path):
+    import os
+
+    fifo = tmp_path / "run.toml"
+    os.mkfifo(fifo)  # reading it would block for ever
+    with pytest.raises(ConfigError, match="not a regular file"):
+        resolve(file=fifo)
+    with pytest.raises(ConfigError, match="folder"):
+        resolve(file=tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "needle"),
+    [
+        ({"nope": {}}, "unknown section"),
+        ({"run": {"nope": 1}}, "unknown key"),
+        ({"run": 5}, "table"),
+        ({"run": {"seed": "7"}}, "seed"),
+        ({"run": {"seed": 2**31}}, "seed"),
+        ({"collect": {"repeats": float("nan")}}, "repeats"),
+        ({"benchmark": {"models": "GPR"}}, "models"),
+    ],
+)
+def test_python_api_misuse_of_resolve_is_a_config_error(overrides, needle):
+    with pytest.raises(ConfigError, match=needle):
+        resolve(overrides=overrides)
+
+
+def test_check_option_shares_the_schema_rule_with_the_command_line():
+    from continuumlab.pipeline.config import check_option
+
+    assert check_option("benchmark", "folds", 3, "--folds") == 3
+    with pytest.raises(ConfigError, match=r"^--folds: .*>= 2"):
+        check_option("benchmark", "folds", 1, "--folds")
+    with pytest.raises(ConfigError, match=r"^--seed: .*2147483647"):
+        check_option("run", "seed", 2**40, "--seed")
+    with pytest.raises(ConfigError, match="no key"):
+        check_option("benchmark", "nope", 1, "--nope")
+    with pytest.raises(ConfigError, match="unknown section"):
+        check_option("nope", "folds", 1, "--folds")
