@@ -22,6 +22,11 @@ processes, or serial) and makes its client the *current* one, so every
 settles) runs there without passing it down. Dask retries a task whose worker
 died on another worker; :func:`imap` also retries a task that raised
 (``DASK_RETRIES`` times) before giving up.
+
+Ctrl-C: a terminal sends SIGINT to every process of the job, workers included. Local
+workers and a local cluster's processes start with it blocked (:func:`sigint_blocked`),
+so only the main process sees it: it stops the workers and the command line prints one
+line, never a worker's traceback.
 """
 
 from __future__ import annotations

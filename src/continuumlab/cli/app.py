@@ -120,8 +120,11 @@ def run_cli(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except BrokenPipeError:
         # `continuumlab --help | head`: the reader left; nothing more to say to it.
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), sys.stdout.fileno())
+        try:
+            with open(os.devnull, "w") as devnull:
+                os.dup2(devnull.fileno(), sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout is not a file (captured): nothing to quiet
+            pass
         return EXIT_BUG
     except OSError as exc:
         _debug(debug)
