@@ -222,5 +222,6 @@ def test_workers_start_with_ctrl_c_blocked():
 
         return s.SIGINT in s.pthread_sigmask(s.SIG_BLOCK, [])
 
-    assert set(pmap(sigint_blocked_here, [0, 1, 2, 3], workers=2)) == {True}
+    with using(None):  # local processes, whatever an earlier test left current
+        assert set(pmap(sigint_blocked_here, [0, 1, 2, 3], workers=2)) == {True}
     assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])  # ours unblocked

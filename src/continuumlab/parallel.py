@@ -274,9 +274,10 @@ def backend(scheduler: str | None = None, workers: int = 1) -> Iterator[Backend]
                     # port: never another interface, no clash with a cluster on 8787
                     dashboard_address="127.0.0.1:0",
                     protocol="tcp",
-                    # its workers' warnings on our stderr only for errors: cancelling
-                    # the rest of the work (Ctrl-C, an error) logs a warning per task
-                    silence_logs=logging.ERROR,
+                    # its workers log nothing on our stderr: cancelling the rest of the
+                    # work (Ctrl-C, an error) logs a warning per task and, the scheduler
+                    # gone first, a heartbeat traceback; task errors reach us as results
+                    silence_logs=logging.CRITICAL,
                 )
                 stack.callback(cluster.close)
                 client = dist.Client(cluster)

@@ -287,8 +287,8 @@ def test_cli_writes_the_leaderboard_and_figures(tmp_path):
         (["--outputs", "L1,L2,L9"], "missing column(s) 'L9'"),
         (["--inputs", "alpha,,beta"], "--inputs takes comma-separated names"),
         (["--folds", "9"], "too little data: 10 distinct targets, need at least 12"),
-        (["--test-size", "1.5"], "--test-size must be a share"),
-        (["--folds", "1"], "--folds must be at least 2; got 1"),
+        (["--test-size", "1.5"], "--test-size: must be a number > 0 and <= 0.9"),
+        (["--folds", "1"], "--folds: must be an integer >= 2 and <= 50, got 1"),
     ],
 )
 def test_cli_errors_are_one_line_and_write_nothing(tmp_path, args, message):

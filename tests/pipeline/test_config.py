@@ -164,7 +164,7 @@ def test_main_turns_a_config_error_into_one_line_and_exit_2(tmp_path):
         (b'[benchmark]\nmodels = "GPR"\n', "models"),
         (b'[benchmark]\nmodels = ["GPR", ["RF"]]\n', "models"),
         (b"collect = 5\n", "table"),
-        (b'[run]\nscheduler = "' + b"x" * 200_000 + b'"\n[run.x]\n', "not valid TOML"),
+        (b'[run]\nscheduler = "' + b"x" * 200_000 + b'"\n[run.x]\n', "unknown key 'x'"),
         (b'[data]\ninputs = ["' + b"a" * 100_000 + b'"]\noutputs = 3\n', "outputs"),
     ],
 )

@@ -11,11 +11,12 @@ with a hint and exit code 1. A traceback is shown only with
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import sys
 import traceback
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -257,6 +258,16 @@ def check_shared_options(
         check_seed(seed, "--seed")
     if workers is not None:
         check_workers(workers, name="--workers", local=scheduler in (None, "", "local"))
+
+
+@contextlib.contextmanager
+def user_errors() -> Iterator[None]:
+    """Inside a command: a ContinuumLabError of the block becomes :func:`fail`'s line and
+    exit code 2 right there (as the command's own checks do), also under ``CliRunner``."""
+    try:
+        yield
+    except ContinuumLabError as exc:
+        raise fail(str(exc)) from None
 
 
 def refuse_existing(path: Path, force: bool, option: str = "-o") -> None:

@@ -19,6 +19,7 @@ from continuumlab.cli.app import (
     column_list,
     fail,
     robot_design,
+    user_errors,
 )
 from continuumlab.cli.data import columns_for, load_dataset
 from continuumlab.errors import ContinuumLabError
@@ -86,7 +87,8 @@ def benchmark_command(
     from continuumlab.models.zoo import MODEL_NAMES, available_models, default_zoo
     from continuumlab.report.tables import save_leaderboard
 
-    check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
+    with user_errors():
+        check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
     in_cols, out_cols = columns_for(direction, inputs, outputs)
     names = column_list("--models", models, "GB,GPR") if models.strip() else list(MODEL_NAMES)
     # Resolved through the zoo's registry (case-insensitive), so that models added with
@@ -101,10 +103,10 @@ def benchmark_command(
         raise fail(f"--on-leak must be one of {', '.join(LEAK_ACTIONS)}; got {on_leak!r}")
     from continuumlab.pipeline.config import check_option
 
-    # the same rules as run --config's [benchmark] section
-    check_option("benchmark", "test_size", test_size, "--test-size")
-    check_option("benchmark", "folds", folds, "--folds")
-    check_option("benchmark", "trials", trials, "--trials")
+    with user_errors():  # the same rules as run --config's [benchmark] section
+        check_option("benchmark", "test_size", test_size, "--test-size")
+        check_option("benchmark", "folds", folds, "--folds")
+        check_option("benchmark", "trials", trials, "--trials")
     check_output_folder(out, create=False)
     from continuumlab.data.variants import is_variant_set, load_variant_set
     from continuumlab.parallel import backend
@@ -204,14 +206,17 @@ def identify_command(
     from continuumlab.data.dataset import Dataset
     from continuumlab.pipeline.config import check_option
 
-    check_shared_options(seed=seed)
+    with user_errors():
+        check_shared_options(seed=seed)
     if degree.strip().lower() == "cv":
         deg: int | str = "cv"
     elif degree.strip().isdecimal() and degree.strip().isascii() and len(degree.strip()) < 4:
-        deg = check_option("identify", "degree", int(degree), "--degree")
+        with user_errors():
+            deg = check_option("identify", "degree", int(degree), "--degree")
     else:
         raise fail(f"--degree takes a whole number from 1 to 8 or 'cv'; got {degree[:40]!r}")
-    check_option("identify", "grid_step_deg", grid_step, "--grid-step")
+    with user_errors():
+        check_option("identify", "grid_step_deg", grid_step, "--grid-step")
     if not models.is_dir():
         raise fail(f"--models {models}: no such folder (the benchmark's OUT/models)")
     if not data.is_file():
@@ -303,12 +308,12 @@ def validate_command(
     OUT/reference.csv, OUT/backbones.npz and OUT/figures/ (with --variants:
     OUT/<slug>/ per variant and OUT/summary.csv).
     """
-    check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
     from continuumlab.pipeline.config import check_option
 
-    # the same rules as run --config's [closed_loop] section
-    check_option("closed_loop", "refine", refine, "--refine")
-    check_option("closed_loop", "random_targets", random_targets, "--random")
+    with user_errors():  # the same rules as run --config's [closed_loop] section
+        check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
+        check_option("closed_loop", "refine", refine, "--refine")
+        check_option("closed_loop", "random_targets", random_targets, "--random")
     if not 1 <= threads <= 256:
         raise fail(f"--threads must be from 1 to 256; got {threads}")
     if variants is None and not Path(tf).exists():

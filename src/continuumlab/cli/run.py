@@ -84,6 +84,7 @@ def run_command(
     from rich.console import Console
 
     from continuumlab.pipeline import print_summary, resolve, run_pipeline
+    from continuumlab.pipeline.config import ConfigError
 
     def names(option: str, text: str | None) -> list[str] | None:
         return None if text is None else column_list(option, text, "GB,GPR")
@@ -118,7 +119,7 @@ def run_command(
     check_shared_options(seed=run["seed"], workers=run["workers"], scheduler=run["scheduler"])
     if cfg.measured:
         if not Path(cfg.get("data", "path")).is_file():
-            raise fail(f"[data] path {cfg.get('data', 'path')}: no such file")
+            raise ConfigError(f"[data] path {cfg.get('data', 'path')}: no such file")
     else:
         rob = cfg["robot"]
         robot_design(rob["preset"], rob["design_file"], rob["segments"])
