@@ -302,7 +302,24 @@ def check_output_folder(path: str | os.PathLike[str], *, create: bool = True) ->
         except OSError as exc:
             cause = _WRITE_ERRNOS.get(exc.errno or 0) or exc.strerror or str(exc)
             raise OutputError(f"cannot create the folder {folder}: {cause}") from None
+        existing = folder
+    if existing.is_dir():
+        _check_writable(existing, folder)
     return folder
+
+
+def _check_writable(existing: Path, folder: Path) -> None:
+    """Refuse a folder nothing can be written in (read-only, no permission, /proc).
+
+    Tried for real (an empty folder made and removed at once): permission bits say
+    nothing for root, a read-only mount or a pseudo file system.
+    """
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".continuumlab-probe-", dir=existing))
+    except OSError as exc:
+        cause = _WRITE_ERRNOS.get(exc.errno or 0) or exc.strerror or str(exc)
+        where = "" if existing == folder else f": {existing} is not writable"
+        raise OutputError(f"cannot write in the folder {folder}{where} ({cause})") from None
 
 
 def check_result_folder(

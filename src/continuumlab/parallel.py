@@ -22,13 +22,20 @@ processes, or serial) and makes its client the *current* one, so every
 settles) runs there without passing it down. Dask retries a task whose worker
 died on another worker; :func:`imap` also retries a task that raised
 (``DASK_RETRIES`` times) before giving up.
+
+Ctrl-C: a terminal sends SIGINT to every process of the job, workers included. Local
+workers and a local cluster's processes start with it blocked (:func:`sigint_blocked`),
+so only the main process sees it: it stops the workers and the command line prints one
+line, never a worker's traceback.
 """
 
 from __future__ import annotations
 
 import contextlib
 import contextvars
+import logging
 import os
+import signal
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -51,10 +58,45 @@ CONNECT_TIMEOUT_S = 30
 _CLIENT: contextvars.ContextVar[Any] = contextvars.ContextVar("continuumlab_client", default=None)
 
 
-def check_workers(workers: int) -> int:
-    """Validate a worker count: an integer from 1 to 256."""
-    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256:
-        raise ContinuumLabError(f"workers must be an integer from 1 to 256, got {workers!r}")
+#: Most worker processes of any kind (a cluster's size included).
+MAX_WORKERS = 256
+
+
+def max_local_workers() -> int:
+    """Most local worker processes on this machine: 4 per core, at least 8.
+
+    Each process imports the package and builds its own simulator (a few hundred
+    MB); beyond a few per core they only add start-up time and memory, and
+    hundreds of them can exhaust a laptop's memory before the first result.
+    """
+    return max(8, 4 * (os.cpu_count() or 1))
+
+
+def check_workers(workers: int, *, name: str = "workers", local: bool = True) -> int:
+    """Validate a worker count: an integer from 1 to :data:`MAX_WORKERS`, and for
+    processes on this machine (``local``) at most :func:`max_local_workers`.
+
+    Raises
+    ------
+    ContinuumLabError
+        Not an integer (booleans are not counts) or out of range; the message
+        starts with ``name`` (``"--workers"`` from the command line).
+
+    Examples
+    --------
+    >>> check_workers(2)
+    2
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+        shown = repr(workers) if len(repr(workers)) <= 40 else repr(workers)[:39] + "…"
+        raise ContinuumLabError(f"{name} must be an integer from 1 to {MAX_WORKERS}, got {shown}")
+    most = max_local_workers()
+    if local and workers > most:
+        raise ContinuumLabError(
+            f"{name} {workers}: this machine has {os.cpu_count()} cores; use at most {most} "
+            "local processes (more only cost start-up time and memory), or a Dask cluster "
+            "(--scheduler tcp://HOST:PORT)"
+        )
     return workers
 
 
@@ -207,7 +249,7 @@ def backend(scheduler: str | None = None, workers: int = 1) -> Iterator[Backend]
     ContinuumLabError
         A bad worker count or address, or Dask not installed (naming the extra).
     """
-    check_workers(workers)
+    check_workers(workers, local=scheduler in (None, "", "local"))
     if scheduler is None or scheduler == "":
         yield Backend(workers)
         return
@@ -220,18 +262,25 @@ def backend(scheduler: str | None = None, workers: int = 1) -> Iterator[Backend]
 
     with contextlib.ExitStack() as stack:
         if scheduler == "local":
-            cluster = dist.LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                # the scheduler's HTTP endpoint (dashboard, health) on a free loopback port:
-                # never another interface, and no clash with a cluster already on 8787
-                dashboard_address="127.0.0.1:0",
-                protocol="tcp",
-            )
-            stack.callback(cluster.close)
-            client = dist.Client(cluster)
+            # Its processes leave Ctrl-C to this one (as local workers do): they start
+            # with SIGINT blocked, and close with the cluster.
+            with sigint_blocked():
+                cluster = dist.LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    # the scheduler's HTTP endpoint (dashboard, health) on a free loopback
+                    # port: never another interface, no clash with a cluster on 8787
+                    dashboard_address="127.0.0.1:0",
+                    protocol="tcp",
+                    # its workers log nothing on our stderr: cancelling the rest of the
+                    # work (Ctrl-C, an error) logs a warning per task and, the scheduler
+                    # gone first, a heartbeat traceback; task errors reach us as results
+                    silence_logs=logging.CRITICAL,
+                )
+                stack.callback(cluster.close)
+                client = dist.Client(cluster)
         else:
             address = scheduler if "://" in scheduler else f"tcp://{scheduler}"
             client = dask_client(address)
@@ -362,11 +411,44 @@ def _imap_processes(
         )
     # loky: spawn-like workers that never re-run the caller's script; the thread
     # variables are set in them before any library loads (inner_max_num_threads).
-    config = parallel_config(backend="loky", inner_max_num_threads=1, initializer=limit_threads)
+    config = parallel_config(backend="loky", inner_max_num_threads=1, initializer=_worker_start)
     with config:
         run = Parallel(n_jobs=workers, return_as="generator_unordered")
+        # Workers started inside this block inherit a blocked SIGINT: the terminal's Ctrl-C
+        # reaches the whole process group, and a worker still importing would print its
+        # own KeyboardInterrupt traceback. This process takes it (the signal waits the
+        # few milliseconds of the start) and stops the workers.
+        with sigint_blocked():
+            results = run(delayed(_indexed)(fn, i, item) for i, item in enumerate(items))
         # Closing this generator (the caller stops, or Ctrl-C) cancels what has not started.
-        yield from run(delayed(_indexed)(fn, i, item) for i, item in enumerate(items))
+        yield from results
+
+
+@contextlib.contextmanager
+def sigint_blocked() -> Iterator[None]:
+    """Block SIGINT in this thread for a block: processes and threads started inside keep
+    it blocked (loky starts its resource tracker the same way); a Ctrl-C meanwhile
+    is delivered when the block ends. A no-op where signal masks do not exist."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    # Python's own resource tracker unblocks SIGINT when it starts (3.11's
+    # multiprocessing.resource_tracker): started first, it leaves the mask alone.
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _worker_start() -> None:
+    """Initialiser of a local worker process: one thread per library, and Ctrl-C left to
+    the main process (which stops the workers), so a worker never prints a traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    limit_threads()
 
 
 def _indexed(fn: Callable[[T], R], i: int, item: T) -> tuple[int, R]:
