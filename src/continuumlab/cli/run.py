@@ -133,11 +133,16 @@ def run_command(
         rob = cfg["robot"]
         robot_design(rob["preset"], rob["design_file"], rob["segments"])
     console = Console()
+    from continuumlab.cli.robot import warnings_as_lines
     from continuumlab.parallel import backend
 
     # every stage maps its work through continuumlab.parallel: on Dask inside this block
-    # (Ctrl-C: main() says "interrupted; rerun to resume", the finished stages are kept)
-    with backend(cfg.get("run", "scheduler") or None, cfg.get("run", "workers")):
+    # (Ctrl-C: main() says "interrupted; rerun to resume", the finished stages are kept);
+    # a stage's warnings (a sweep's holds flagged not converged) come as one line each
+    with (
+        warnings_as_lines(),
+        backend(cfg.get("run", "scheduler") or None, cfg.get("run", "workers")),
+    ):
         summary = run_pipeline(cfg, out, force=force, console=console, show_progress=progress)
     print_summary(summary, console)
 

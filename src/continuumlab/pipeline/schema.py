@@ -12,6 +12,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from continuumlab.validation import SEED_MAX
+
 
 def _presets() -> tuple[str, ...]:
     from continuumlab.robot.design import RobotDesign
@@ -85,10 +87,15 @@ class Setting:
         else:
             what = base[self.kind]
         if self.low is not None or self.high is not None:
-            lo = "" if self.low is None else f"{'>' if self.open_low else '>='} {self.low:g}"
-            hi = "" if self.high is None else f"<= {self.high:g}"
+            lo = "" if self.low is None else f"{'>' if self.open_low else '>='} {_num(self.low)}"
+            hi = "" if self.high is None else f"<= {_num(self.high)}"
             what += " " + " and ".join(p for p in (lo, hi) if p)
         return what
+
+
+def _num(x: float) -> str:
+    """A bound in words: whole numbers in full (2147483647, not 2.14748e+09)."""
+    return str(int(x)) if float(x).is_integer() else f"{x:g}"
 
 
 @dataclass(frozen=True)
@@ -113,7 +120,14 @@ SCHEMA: tuple[Section, ...] = (
         "run",
         "The whole run.",
         (
-            _s("seed", 0, "seed of the noise, the split, the models and the search", "int", low=0),
+            _s(
+                "seed",
+                0,
+                "seed of the noise, the split, the models and the search",
+                "int",
+                low=0,
+                high=SEED_MAX,
+            ),
             _s(
                 "workers",
                 2,
