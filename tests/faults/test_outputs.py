@@ -389,7 +389,8 @@ def test_a_rerun_with_fewer_models_leaves_no_stale_files(results, tmp_path):
     [
         ["benchmark", "--data", "{data}", "--models", "Ridge", "--out", "{out}"],
         ["identify", "--data", "{data}", "--models", "{tmp}", "--out", "{out}"],
-        ["validate", "--tf", "{tmp}/tf.json", "--out", "{out}"],
+        # --tf exists (any file: the output is checked before the transfer functions are read)
+        ["validate", "--tf", "{data}", "--out", "{out}"],
         ["sweep", "--segments", "1", "--out", "{out}"],
         ["collect", "--vary", "segments=1,2", "--out", "{out}"],
         ["collect", "--out", "{out}.parquet"],

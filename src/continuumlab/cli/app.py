@@ -277,6 +277,12 @@ def refuse_existing(path: Path, force: bool, option: str = "-o") -> None:
     ------
     ContinuumLabError
         ``path`` exists and ``force`` is false (the message says to pass --force).
+    OutputError
+        ``path`` could never be written: a name too long, a folder, a symbolic
+        link, a device, fifo or socket (even with ``--force``).
     """
+    from continuumlab.io import check_output_file
+
+    check_output_file(path, create=False)
     if not force and (path.exists() or path.is_symlink()):
         raise ContinuumLabError(f"{option} {path}: the file exists; pass --force to overwrite it")

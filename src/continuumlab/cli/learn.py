@@ -221,10 +221,10 @@ def identify_command(
         raise fail(f"--degree takes a whole number from 1 to 8 or 'cv'; got {degree[:40]!r}")
     with user_errors():
         check_option("identify", "grid_step_deg", grid_step, "--grid-step")
-    if not models.is_dir():
-        raise fail(f"--models {models}: no such folder (the benchmark's OUT/models)")
     if data.is_dir():
         raise fail(f"--data {data} is a folder; give a .parquet or .csv file")
+    if not models.is_dir():
+        raise fail(f"--models {models}: no such folder (the benchmark's OUT/models)")
     if not data.is_file():
         raise fail(f"--data {data}: no such file")
     check_result_folder(out, inputs=[data, models])
