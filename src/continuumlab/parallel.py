@@ -37,6 +37,7 @@ import logging
 import os
 import signal
 import sys
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -412,6 +413,12 @@ def _imap_processes(
     # loky: spawn-like workers that never re-run the caller's script; the thread
     # variables are set in them before any library loads (inner_max_num_threads).
     config = parallel_config(backend="loky", inner_max_num_threads=1, initializer=_worker_start)
+    # loky replaces a worker whose memory grew (a fitted network, a GP) and says so with
+    # this warning; the replaced worker's tasks are run again, and a worker that really
+    # died raises TerminatedWorkerError: the warning tells a user nothing to act on.
+    warnings.filterwarnings(
+        "ignore", message="A worker stopped while some jobs were given", category=UserWarning
+    )
     with config:
         run = Parallel(n_jobs=workers, return_as="generator_unordered")
         # Workers started inside this block inherit a blocked SIGINT: the terminal's Ctrl-C
