@@ -122,3 +122,20 @@ def test_tuned_cv_is_reported_on_other_folds_than_the_search(monkeypatch):
     # ... which is not what the search reported for its own folds.
     assert cv != pytest.approx(board.info["tuning"]["Quad"]["cv_mse"], rel=1e-6)
     assert "not the search's own optimistic minimum" in board.notes[-1]
+
+
+def test_tuning_on_worker_processes_equals_tuning_in_process():
+    """tune_zoo maps its studies through continuumlab.parallel: the same studies either way."""
+    from continuumlab.evaluate.tuning import tune_zoo
+    from continuumlab.models.zoo import default_zoo
+
+    X, Y, g = data()
+    split = split_by_target(g, folds=3, seed=0)
+    models = default_zoo(seed=0, names=["Ridge", "Lasso"])
+    features = {n: X for n in models}
+    serial = tune_zoo(models, features, Y, g, split, n_trials=4, seed=0, workers=1)
+    parallel = tune_zoo(models, features, Y, g, split, n_trials=4, seed=0, workers=2)
+    assert sorted(serial) == sorted(parallel) == ["Lasso", "Ridge"]
+    for name in serial:
+        assert serial[name].params == parallel[name].params
+        assert serial[name].trial_mse == parallel[name].trial_mse

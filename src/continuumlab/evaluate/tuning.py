@@ -267,14 +267,20 @@ def tune_zoo(
     dict of str to TuningResult
         Only the models that were tuned.
     """
-    from joblib import Parallel, delayed
+    from continuumlab.parallel import pmap
 
     spaces = SEARCH_SPACES if spaces is None else spaces
     names = [n for n in models if n in spaces]
-    jobs = Parallel(n_jobs=max(1, min(workers, len(names))))(
-        delayed(tune_model)(
-            models[n], features[n], Y, groups, split, spaces[n], n_trials=n_trials, seed=seed
-        )
-        for n in names
+    # through the one mapping layer: quiet workers on Ctrl-C, and the run's Dask cluster
+    jobs = pmap(
+        _tune_one,
+        [(models[n], features[n], Y, groups, split, spaces[n], n_trials, seed) for n in names],
+        workers=max(1, min(workers, len(names))),
     )
     return dict(zip(names, jobs, strict=True))
+
+
+def _tune_one(job: tuple[Any, ...]) -> TuningResult:
+    """One model's study (a module-level function: worker processes get it by name)."""
+    model, X, Y, groups, split, space, n_trials, seed = job
+    return tune_model(model, X, Y, groups, split, space, n_trials=n_trials, seed=seed)
