@@ -517,3 +517,40 @@ def test_jsonable_always_gives_strict_json(doc):
     plain = jsonable(doc)
     text = json.dumps(plain, allow_nan=False)  # raises on NaN, inf or a numpy value
     assert json.loads(text) == plain  # plain Python values: they survive the round trip
+
+
+@pytest.mark.parametrize(
+    "text, reason",
+    [
+        ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+        ("[" * 33 + "]" * 33, "nested deeper than 32 levels"),
+        ("1" * 5000, "not valid JSON"),
+        (b"\xff\xfe{}", "not UTF-8 text"),
+        ('{"a": 1,}', "not valid JSON"),
+    ],
+    ids=["recursion", "depth", "5000-digits", "bytes", "syntax"],
+)
+def test_untrusted_json_is_one_reason(text, reason):
+    from continuumlab.io import JSONDocumentError, load_json_text
+
+    with pytest.raises(JSONDocumentError, match=reason) as info:
+        load_json_text(text)
+    assert "\n" not in str(info.value) and len(str(info.value)) < 260
+
+
+def test_untrusted_json_at_the_depth_limit_still_loads():
+    from continuumlab.io import json_depth, load_json_text
+
+    assert json_depth(load_json_text("[" * 32 + "]" * 32)) == 32
+    assert json_depth(1) == 0 and json_depth({"a": [1]}) == 2
+
+
+def test_untrusted_json_passes_the_projects_own_errors_through():
+    from continuumlab.errors import DesignError
+    from continuumlab.io import load_json_text
+
+    def no_ints(text):
+        raise DesignError("no integers here")
+
+    with pytest.raises(DesignError, match="no integers here"):
+        load_json_text('{"a": 1}', parse_int=no_ints)

@@ -594,6 +594,67 @@ def _is_empty_stage(stage: Path) -> bool:
     return True
 
 
+#: Deepest nesting accepted in a JSON document that continuumlab reads back (its own
+#: files are at most five levels deep): deeper is a damaged or hostile file.
+MAX_JSON_DEPTH = 32
+
+
+class JSONDocumentError(ValueError):
+    """A JSON text that :func:`load_json_text` refuses; the message is the reason in
+    words, for the caller to put after the file's name in its own error type."""
+
+
+def load_json_text(
+    text: str | bytes | bytearray, *, max_depth: int = MAX_JSON_DEPTH, **kw: Any
+) -> Any:
+    """Parse JSON from a file continuumlab does not control: every failure is one reason.
+
+    Python's parser raises ``RecursionError`` for arrays nested thousands deep and
+    ``ValueError`` for integers of more than 4,300 digits; both, bad bytes, and
+    nesting deeper than ``max_depth`` that the parser accepts become a
+    :class:`JSONDocumentError`. The project's own errors raised by a hook in ``kw``
+    (``parse_int=``, ``object_hook=``) pass through unchanged.
+
+    Examples
+    --------
+    >>> load_json_text('{"a": [1, 2]}')
+    {'a': [1, 2]}
+    >>> load_json_text("[" * 40 + "]" * 40)
+    Traceback (most recent call last):
+    ...
+    continuumlab.io.JSONDocumentError: nested deeper than 32 levels
+    """
+    try:
+        doc = json.loads(text, **kw)
+    except ContinuumLabError:
+        raise
+    except RecursionError:
+        raise JSONDocumentError("not valid JSON (nested too deeply)") from None
+    except UnicodeDecodeError as exc:
+        raise JSONDocumentError(f"not UTF-8 text (byte {exc.start})") from None
+    except ValueError as exc:  # JSONDecodeError, and integers beyond 4,300 digits
+        text_ = " ".join(str(exc).split())
+        raise JSONDocumentError(f"not valid JSON ({text_[:200]})") from None
+    if json_depth(doc) > max_depth:
+        raise JSONDocumentError(f"nested deeper than {max_depth} levels")
+    return doc
+
+
+def json_depth(value: Any) -> int:
+    """Nesting depth of parsed JSON (a scalar is 0, ``[1]`` is 1), without recursion."""
+    depth, stack = 0, [(value, 0)]
+    while stack:
+        item, level = stack.pop()
+        if isinstance(item, dict):
+            stack.extend((v, level + 1) for v in item.values())
+        elif isinstance(item, list):
+            stack.extend((v, level + 1) for v in item)
+        else:
+            continue
+        depth = max(depth, level + 1)
+    return depth
+
+
 def json_default(o: Any) -> Any:
     """``json.dumps(..., default=json_default)``: numpy scalars and arrays, paths.
 

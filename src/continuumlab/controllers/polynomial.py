@@ -43,6 +43,7 @@ from continuumlab.controllers.terms import (
     term_names,
 )
 from continuumlab.errors import CommandError
+from continuumlab.io import JSONDocumentError, load_json_text
 
 __all__ = [
     "PolynomialTransferFunction",
@@ -510,40 +511,19 @@ class PolynomialTransferFunction:
         return "\n".join(text) + "\n"
 
 
-#: Deepest nesting a transfer-function document may have (the real one: 4 levels).
-MAX_JSON_DEPTH = 32
-
-
 def parse_json(text: Any, where: str) -> Any:
     """Parse the text of a transfer-function file; every failure is one line.
 
-    Python's parser raises ``RecursionError`` for arrays nested thousands deep
-    and ``ValueError`` for integers of more than 4,300 digits; both become a
-    :class:`TransferFunctionError` naming ``where``, and so does nesting deeper
-    than :data:`MAX_JSON_DEPTH` that the parser accepts.
+    Deep nesting, 4,300-digit integers and bad bytes are refused by
+    :func:`continuumlab.io.load_json_text`, as a :class:`TransferFunctionError`
+    naming ``where``.
     """
     if not isinstance(text, str | bytes | bytearray):
         raise TransferFunctionError(f"{where}: expected JSON text, got {type(text).__name__}")
     try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise TransferFunctionError(f"{where}: not valid JSON ({exc})") from None
-    except RecursionError:
-        raise TransferFunctionError(f"{where}: not valid JSON (nested too deeply)") from None
-    except (ValueError, UnicodeDecodeError) as exc:  # > 4,300-digit integers, bad bytes
-        raise TransferFunctionError(f"{where}: not valid JSON ({exc})") from None
-    depth, stack = 0, [(doc, 1)]
-    while stack:  # without recursion: the depth itself is what is being checked
-        item, level = stack.pop()
-        if isinstance(item, dict | list):
-            depth = max(depth, level)
-            values = item.values() if isinstance(item, dict) else item
-            stack.extend((v, level + 1) for v in values)
-    if depth > MAX_JSON_DEPTH:
-        raise TransferFunctionError(
-            f"{where}: nested deeper than {MAX_JSON_DEPTH} levels; not a transfer-function file"
-        )
-    return doc
+        return load_json_text(text)
+    except JSONDocumentError as exc:
+        raise TransferFunctionError(f"{where}: {exc}; not a transfer-function file") from None
 
 
 def _names(value: Any, key: str, where: str) -> tuple[str, ...]:

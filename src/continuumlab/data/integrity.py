@@ -31,6 +31,7 @@ import pandas as pd
 
 from continuumlab.data.numbers import shorten
 from continuumlab.errors import DatasetError
+from continuumlab.io import MAX_JSON_DEPTH, JSONDocumentError, load_json_text
 
 #: Key of the continuumlab metadata inside the Parquet schema metadata.
 PARQUET_KEY = b"continuumlab"
@@ -42,7 +43,7 @@ NOT_VERIFIED = "not verified (written before content hashes)"
 #: Largest continuumlab metadata accepted (bytes): collect's is a few kB.
 MAX_INFO_BYTES = 16 * 2**20
 #: Deepest nesting of the metadata JSON accepted (collect's is 4 levels deep).
-MAX_DEPTH = 32
+MAX_DEPTH = MAX_JSON_DEPTH
 
 
 def content_hash(frame: pd.DataFrame, metadata: dict[bytes, bytes]) -> str:
@@ -166,14 +167,12 @@ def parquet_info(p: Path, raw: bytes | None) -> dict[str, Any]:
     if len(raw) > MAX_INFO_BYTES:
         raise DatasetError(f"{p}: continuumlab metadata of {len(raw)} bytes; not a dataset's")
     try:
-        info = json.loads(raw)
-    except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, digits
+        info = load_json_text(raw, max_depth=MAX_DEPTH)
+    except JSONDocumentError as exc:
         raise DatasetError(
-            f"{p}: damaged continuumlab metadata in the Parquet file ({_one_line(exc)}); "
+            f"{p}: damaged continuumlab metadata in the Parquet file ({exc}); "
             "write it again with 'continuumlab collect' or Dataset.save"
         ) from None
-    if _depth(info) > MAX_DEPTH:
-        raise DatasetError(f"{p}: continuumlab metadata nested deeper than {MAX_DEPTH} levels")
     if not isinstance(info, dict):
         raise DatasetError(f"{p}: continuumlab metadata must be a JSON object")
     for k in ("inputs", "outputs"):
@@ -209,19 +208,6 @@ def parquet_info(p: Path, raw: bytes | None) -> dict[str, Any]:
             f"{p}: continuumlab metadata 'meta.grouping_tolerance' must map columns to numbers"
         )
     return info
-
-
-def _depth(obj: Any) -> int:
-    """Nesting depth of parsed JSON, without recursion."""
-    deepest, stack = 0, [(obj, 1)]
-    while stack:
-        o, d = stack.pop()
-        deepest = max(deepest, d)
-        if isinstance(o, dict):
-            stack.extend((v, d + 1) for v in o.values())
-        elif isinstance(o, list):
-            stack.extend((v, d + 1) for v in o)
-    return deepest
 
 
 def _one_line(exc: BaseException) -> str:

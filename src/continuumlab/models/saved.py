@@ -12,7 +12,6 @@ tampered size is refused with a message naming the field instead of raising
 from __future__ import annotations
 
 import inspect
-import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -21,6 +20,7 @@ from typing import Any
 import torch
 
 from continuumlab.errors import ModelError
+from continuumlab.io import JSONDocumentError, load_json_text
 
 __all__ = [
     "MAX_SIZE",
@@ -35,50 +35,18 @@ __all__ = [
 #: that products of sizes stay small integers.
 MAX_SIZE = 1_000_000
 
-#: Deepest nesting of a model description (the real one is 4 levels deep).
-MAX_JSON_DEPTH = 32
-
 
 def read_json_document(path: Path) -> Any:
-    """Parse a JSON file; any way it can fail is a :class:`ModelError` naming it.
-
-    Python's parser raises ``RecursionError`` for deeply nested arrays and
-    ``ValueError`` for integers of more than 4,300 digits; both are refused here,
-    and so is nesting deeper than :data:`MAX_JSON_DEPTH` that the parser accepts.
-    """
+    """Parse a JSON file; any way it can fail is a :class:`ModelError` naming it
+    (deep nesting and 4,300-digit integers included: :func:`continuumlab.io.load_json_text`)."""
     try:
-        document = json.loads(path.read_text(encoding="utf-8-sig"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelError(f"{path}: not a continuumlab model description ({exc})") from None
-    except RecursionError:
-        raise ModelError(
-            f"{path}: not a continuumlab model description (nested too deeply)"
-        ) from None
-    except ValueError as exc:  # integers beyond Python's 4,300-digit conversion limit
-        raise ModelError(f"{path}: not a continuumlab model description ({exc})") from None
+        raw = path.read_bytes()
     except OSError as exc:
         raise ModelError(f"{path}: cannot be read ({exc.strerror or exc})") from None
-    if json_depth(document) > MAX_JSON_DEPTH:
-        raise ModelError(
-            f"{path}: not a continuumlab model description (nested deeper than "
-            f"{MAX_JSON_DEPTH} levels)"
-        )
-    return document
-
-
-def json_depth(value: Any) -> int:
-    """Nesting depth of parsed JSON (a scalar is 0), without recursion."""
-    depth, stack = 0, [(value, 0)]
-    while stack:
-        item, level = stack.pop()
-        if isinstance(item, dict):
-            stack.extend((v, level + 1) for v in item.values())
-        elif isinstance(item, list):
-            stack.extend((v, level + 1) for v in item)
-        else:
-            continue
-        depth = max(depth, level + 1)
-    return depth
+    try:
+        return load_json_text(raw.removeprefix(b"\xef\xbb\xbf"))
+    except JSONDocumentError as exc:
+        raise ModelError(f"{path}: not a continuumlab model description ({exc})") from None
 
 
 def saved_count(value: Any, field: str, low: int = 1, high: int = MAX_SIZE) -> int:
