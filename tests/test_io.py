@@ -525,7 +525,7 @@ def test_jsonable_always_gives_strict_json(doc):
         ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
         ("[" * 33 + "]" * 33, "nested deeper than 32 levels"),
         ("1" * 5000, "not valid JSON"),
-        (b"{\"a\": \"\xff\"}", "not UTF-8 text"),
+        (b'{"a": "\xff"}', "not UTF-8 text"),
         ('{"a": 1,}', "not valid JSON"),
     ],
     ids=["recursion", "depth", "5000-digits", "bytes", "syntax"],

@@ -112,6 +112,20 @@ def test_a_chunk_that_matches_its_hash_but_does_not_load_is_refused(finished):
     _refused(finished, "BadZipFile")
 
 
+def test_a_chunk_that_matches_its_hash_but_misses_an_array_is_refused(finished):
+    # a valid npz, hashed as listed, without one of the arrays its phase's chunks hold
+    path = _chunks(finished)[0]
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files[1:]}
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    path.write_bytes(buffer.getvalue())
+    doc = json.loads((finished / MANIFEST).read_text())
+    doc["chunks"][path.name] = hashlib.sha256(path.read_bytes()).hexdigest()
+    (finished / MANIFEST).write_text(json.dumps(doc))
+    _refused(finished, "chunks hold different arrays")
+
+
 @pytest.mark.parametrize(
     "manifest, match",
     [

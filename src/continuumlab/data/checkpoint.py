@@ -85,7 +85,8 @@ class Checkpoint:
                 raise DatasetError(f"{self.path}: exists and is not a collection checkpoint")
             self._write_manifest()
 
-    def _damaged(self, what: str) -> DatasetError:
+    def damaged(self, what: str) -> DatasetError:
+        """The one-line error of a damaged checkpoint: names the folder, says to delete it."""
         return DatasetError(
             f"{self.path}: damaged checkpoint ({what}); delete the folder {self.path} "
             "to collect again from the start"
@@ -95,14 +96,14 @@ class Checkpoint:
         try:
             old = json.loads(manifest.read_text(encoding="utf-8"))
         except (OSError, ValueError, RecursionError):
-            raise self._damaged(f"unreadable {MANIFEST}") from None
+            raise self.damaged(f"unreadable {MANIFEST}") from None
         if not isinstance(old, dict):
-            raise self._damaged(f"{MANIFEST} is not a JSON object")
+            raise self.damaged(f"{MANIFEST} is not a JSON object")
         chunks = old.setdefault("chunks", {})
         if not isinstance(chunks, dict) or not all(
             isinstance(k, str) and isinstance(v, str) for k, v in chunks.items()
         ):
-            raise self._damaged(f"{MANIFEST} has malformed chunk hashes")
+            raise self.damaged(f"{MANIFEST} has malformed chunk hashes")
         return old
 
     def _write_manifest(self) -> None:
@@ -134,14 +135,14 @@ class Checkpoint:
         try:
             raw = f.read_bytes()
         except OSError as exc:
-            raise self._damaged(f"{f.name}: {exc.strerror or exc}") from None
+            raise self.damaged(f"{f.name}: {exc.strerror or exc}") from None
         if hashlib.sha256(raw).hexdigest() != expected:
-            raise self._damaged(f"{f.name} was changed: its SHA-256 does not match {MANIFEST}")
+            raise self.damaged(f"{f.name} was changed: its SHA-256 does not match {MANIFEST}")
         try:
             with np.load(io.BytesIO(raw), allow_pickle=False) as z:
                 return {k: z[k] for k in z.files}
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-            raise self._damaged(f"{f.name}: {type(exc).__name__}: {exc}") from None
+            raise self.damaged(f"{f.name}: {type(exc).__name__}: {exc}") from None
 
     def put(self, phase: str, i: int, arrays: dict[str, NDArray[Any]]) -> None:
         """Keep chunk ``i`` of ``phase`` (atomically), then its hash in the manifest."""

@@ -330,7 +330,13 @@ class _Runner:
                 store.put(phase, i, res)
                 results[i] = res
                 self.bar.advance(task_id, tasks[i].size)
-        return [r for r in results if r is not None]
+        done_chunks = [r for r in results if r is not None]
+        # every chunk of a phase holds the same arrays: a kept chunk that does not (its
+        # manifest entry rewritten with it) is damage, not a result to concatenate
+        layouts = {tuple(sorted(r)) for r in done_chunks}
+        if len(layouts) > 1:
+            raise store.damaged(f"{phase} chunks hold different arrays: {sorted(layouts)}")
+        return done_chunks
 
 
 def _solve_all(
