@@ -14,14 +14,12 @@ from hypothesis import strategies as st
 
 from continuumlab.errors import OutputError
 from continuumlab.io import (
-    MARKER,
     atomic_path,
     check_output_file,
     check_output_folder,
-    check_result_folder,
     current_umask,
-    staged_folder,
 )
+from continuumlab.result_folder import MARKER, check_result_folder, staged_folder
 
 
 def test_failed_write_leaves_nothing(tmp_path):
@@ -283,9 +281,9 @@ def test_a_failed_staging_leaves_the_old_folder_untouched(tmp_path, fault):
 
 
 def test_the_two_rename_fallback_gives_the_same_result(tmp_path, monkeypatch):
-    import continuumlab.io as cio
+    import continuumlab.result_folder as crf
 
-    monkeypatch.setattr(cio, "_exchange", lambda a, b: False)  # a system without renameat2
+    monkeypatch.setattr(crf, "_exchange", lambda a, b: False)  # a system without renameat2
     out = tmp_path / "B"
     for text in ("one", "two"):
         with staged_folder(out) as stage:

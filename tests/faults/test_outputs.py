@@ -37,9 +37,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-import continuumlab.io as cio
+import continuumlab.result_folder as crf
 from continuumlab.errors import OutputError
-from continuumlab.io import MARKER, staged_folder
+from continuumlab.result_folder import MARKER, staged_folder
 
 REAL_MKSTEMP = tempfile.mkstemp
 
@@ -220,7 +220,7 @@ def test_a_failing_final_rename_leaves_the_old_folder(tmp_path, monkeypatch, two
             return False
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(b))
 
-    monkeypatch.setattr(cio, "_exchange", exchange)
+    monkeypatch.setattr(crf, "_exchange", exchange)
     monkeypatch.setattr(os, "rename", rename)
     with pytest.raises(OutputError, match="disk full"), staged_folder(out) as stage:
         (stage / "a.csv").write_text("new")
@@ -244,7 +244,8 @@ def test_no_room_for_the_staging_folder(tmp_path, monkeypatch):
 WRITER = """
 import sys
 from pathlib import Path
-from continuumlab.io import atomic_path, staged_folder
+from continuumlab.io import atomic_path
+from continuumlab.result_folder import staged_folder
 out = Path(sys.argv[1])
 gen = 0
 print("ready", flush=True)

@@ -27,12 +27,11 @@ from continuumlab.errors import ContinuumLabError
 from continuumlab.io import (
     check_output_file,
     check_output_folder,
-    check_result_folder,
-    staged_folder,
 )
 from continuumlab.report.console import (
     print_dataset_summary,
 )
+from continuumlab.result_folder import check_result_folder, staged_folder
 
 
 @app.command("collect")

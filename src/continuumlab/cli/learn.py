@@ -23,10 +23,11 @@ from continuumlab.cli.app import (
 )
 from continuumlab.cli.data import columns_for, load_dataset
 from continuumlab.errors import ContinuumLabError
-from continuumlab.io import check_output_folder, check_result_folder, staged_folder
+from continuumlab.io import check_output_folder
 from continuumlab.report.console import (
     print_leaderboard,
 )
+from continuumlab.result_folder import check_result_folder, staged_folder
 
 
 @app.command("benchmark")

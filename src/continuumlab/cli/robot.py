@@ -18,10 +18,11 @@ from continuumlab.cli.app import (
     refuse_existing,
     robot_design,
 )
-from continuumlab.io import check_output_file, check_result_folder, staged_folder
+from continuumlab.io import check_output_file
 from continuumlab.report.console import (
     print_sweep_summary,
 )
+from continuumlab.result_folder import check_result_folder, staged_folder
 
 
 @app.command("design")
