@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import errno
 import os
+import shutil
 import stat
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -123,9 +125,8 @@ def test_a_link_to_a_regular_file_is_refused_not_followed(tmp_path):
     assert mine.read_text() == "keep" and link.is_symlink()
 
 
+@pytest.mark.skipif(os.geteuid() != 0, reason="making a device node needs root")
 def test_a_device_node_is_refused(tmp_path):
-    if os.geteuid() != 0:
-        pytest.skip("making a device node needs root")
     node = tmp_path / "null"
     os.mknod(node, stat.S_IFCHR | 0o666, os.makedev(1, 3))  # a /dev/null of our own
     with pytest.raises(OutputError, match="character device"):
@@ -133,16 +134,19 @@ def test_a_device_node_is_refused(tmp_path):
     assert stat.S_ISCHR(node.lstat().st_mode)
 
 
-def test_a_socket_is_refused(tmp_path):
+def test_a_socket_is_refused():
     import socket
 
-    path = tmp_path / "s.csv"
-    if len(os.fsencode(path)) >= 100:
-        pytest.skip("the temporary folder's path is too long for a unix socket")
-    with socket.socket(socket.AF_UNIX) as s:
-        s.bind(str(path))
-        with pytest.raises(OutputError, match="socket"):
-            check_output_file(path)
+    # a unix socket's path has at most 107 bytes: bind it in a short folder of its own
+    short = Path(tempfile.mkdtemp(prefix="s", dir="/tmp"))
+    path = short / "s.csv"
+    try:
+        with socket.socket(socket.AF_UNIX) as s:
+            s.bind(str(path))
+            with pytest.raises(OutputError, match="socket"):
+                check_output_file(path)
+    finally:
+        shutil.rmtree(short, ignore_errors=True)
 
 
 # --- modes: what a plain open() would give ---------------------------------------------

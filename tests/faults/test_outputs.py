@@ -305,8 +305,6 @@ def small_disk(tmp_path):
     """A 400 KiB tmpfs at tmp_path/disk, or a skip saying why it cannot be mounted."""
     disk = tmp_path / "disk"
     disk.mkdir()
-    if os.geteuid() != 0:
-        pytest.skip("mounting a small tmpfs needs root")
     try:
         done = subprocess.run(
             ["mount", "-t", "tmpfs", "-o", "size=400k", "tmpfs", str(disk)],
@@ -324,6 +322,7 @@ def small_disk(tmp_path):
         subprocess.run(["umount", "-l", str(disk)], capture_output=True, timeout=20)
 
 
+@pytest.mark.skipif(os.geteuid() != 0, reason="mounting a small tmpfs needs root")
 def test_a_real_full_disk(results, small_disk):
     """A benchmark folder (GPR's model is ~240 KiB) fits once in 400 KiB, not twice: the
     rewrite runs out of room while the old folder is still there, and leaves it whole."""
