@@ -226,6 +226,8 @@ DIRECTION_HELP = (
     "learn poses from commands (a model of the robot: L1,L2,L3 -> alpha,beta). Sets the "
     "default --inputs/--outputs; explicit ones win."
 )
+INPUTS_HELP = "Input columns, comma-separated (default by --direction: alpha,beta)."
+OUTPUTS_HELP = "Output columns, comma-separated (default by --direction: L1,L2,L3)."
 UNITS_HELP = "one unit for all columns or one per column, comma-separated (default: from names)"
 DIRECTIONS = {"inverse": ("alpha,beta", "L1,L2,L3"), "forward": ("L1,L2,L3", "alpha,beta")}
 

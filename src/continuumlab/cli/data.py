@@ -11,7 +11,9 @@ from continuumlab.cli.app import (
     DIRECTION_HELP,
     DIRECTIONS,
     GROUPS_HELP,
+    INPUTS_HELP,
     ORDER_HELP,
+    OUTPUTS_HELP,
     ROBOT_HELP,
     SCHEDULER_HELP,
     SEGMENTS_HELP,
@@ -237,12 +239,8 @@ def _collect_variants(base, vary, doe, out: Path, *, scheduler: str, **kw) -> No
 @app.command("inspect")
 def inspect_command(
     file: str = typer.Argument(..., help="A .parquet from 'continuumlab collect' or a .csv."),
-    inputs: str | None = typer.Option(
-        None, help="Input columns, comma-separated (default by --direction: alpha,beta)."
-    ),
-    outputs: str | None = typer.Option(
-        None, help="Output columns, comma-separated (default by --direction: L1,L2,L3)."
-    ),
+    inputs: str | None = typer.Option(None, help=INPUTS_HELP),
+    outputs: str | None = typer.Option(None, help=OUTPUTS_HELP),
     direction: str = typer.Option("inverse", help=DIRECTION_HELP),
     groups: str = typer.Option("", "--groups", help=GROUPS_HELP),
     order: str = typer.Option("", "--order", help=ORDER_HELP),

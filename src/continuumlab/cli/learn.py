@@ -9,7 +9,9 @@ import typer
 from continuumlab.cli.app import (
     DIRECTION_HELP,
     GROUPS_HELP,
+    INPUTS_HELP,
     ORDER_HELP,
+    OUTPUTS_HELP,
     ROBOT_HELP,
     SCHEDULER_HELP,
     SEGMENTS_HELP,
@@ -41,12 +43,8 @@ def benchmark_command(
     out: Path = typer.Option(
         ..., "--out", "-o", help="Output folder: leaderboard.*, models/, figures/."
     ),
-    inputs: str | None = typer.Option(
-        None, help="Input columns, comma-separated (default by --direction: alpha,beta)."
-    ),
-    outputs: str | None = typer.Option(
-        None, help="Output columns, comma-separated (default by --direction: L1,L2,L3)."
-    ),
+    inputs: str | None = typer.Option(None, help=INPUTS_HELP),
+    outputs: str | None = typer.Option(None, help=OUTPUTS_HELP),
     direction: str = typer.Option("inverse", help=DIRECTION_HELP),
     groups: str = typer.Option("", "--groups", help=GROUPS_HELP),
     order: str = typer.Option("", "--order", help=ORDER_HELP),
