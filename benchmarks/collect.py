@@ -36,8 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from continuumlab.data.collect import BASELINE, collect
-    from continuumlab.data.designs import GridDesign
+    from continuumlab.collection.collect import BASELINE, collect
+    from continuumlab.collection.designs import GridDesign
     from continuumlab.io import atomic_path
     from continuumlab.robot.design import RobotDesign
     from continuumlab.robot.simulator import Simulator

@@ -37,8 +37,8 @@ HISTORY_AWARE = ("RNN",)
 
 def run(preset: str, args: argparse.Namespace) -> dict:
     """Collect the trajectory dataset on ``preset`` and benchmark the zoo on it."""
-    from continuumlab.data.collect import collect
-    from continuumlab.data.designs import TrajectoryDesign
+    from continuumlab.collection.collect import collect
+    from continuumlab.collection.designs import TrajectoryDesign
     from continuumlab.evaluate.benchmark import benchmark
     from continuumlab.models.zoo import default_zoo
     from continuumlab.robot import RobotDesign, Simulator

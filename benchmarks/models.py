@@ -6,7 +6,7 @@ Sources, in order of preference:
 
 * ``--data FILE``: a dataset collected before (``continuumlab collect``), the
   honest input and the fastest.
-* default: collect it now with :func:`continuumlab.data.collect.collect` on the
+* default: collect it now with :func:`continuumlab.collection.collect.collect` on the
   default robot (the collection time is reported apart, not in ``total_seconds``);
   ``--save-data FILE`` keeps it for the next run.
 * ``--synthetic``: no simulator at all; the same grid and repeats with the
@@ -55,7 +55,7 @@ def synthetic_dataset(step: float = 10.0, repeats: int = 5, seed: int = 0):
     Lengths are the constant-curvature law (the paper's baseline) bent by a
     gravity-like sag that grows with the bend and a weak coupling of yaw and
     pitch; measured angles carry 0.1 deg noise and lengths 0.02 mm, like
-    :class:`continuumlab.data.noise.Noise`'s defaults. Repeats follow serpentine
+    :class:`continuumlab.collection.noise.Noise`'s defaults. Repeats follow serpentine
     paths through the grid (trajectory = repeat), so the RNN has an order to read.
     """
     from continuumlab.data.dataset import Dataset
@@ -179,8 +179,8 @@ def scaling_table(rows: list[int], workers: int, seed: int, folds: int, console)
 
 def collected_dataset(workers: int, seed: int = 0):
     """The default grid collected on the default robot (tensegrity spine, N = 4)."""
-    from continuumlab.data.collect import collect
-    from continuumlab.data.designs import GridDesign
+    from continuumlab.collection.collect import collect
+    from continuumlab.collection.designs import GridDesign
     from continuumlab.robot.design import RobotDesign
     from continuumlab.robot.simulator import Simulator
 

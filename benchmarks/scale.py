@@ -50,8 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from continuumlab.data.collect import collect
-    from continuumlab.data.designs import GridDesign
+    from continuumlab.collection.collect import collect
+    from continuumlab.collection.designs import GridDesign
     from continuumlab.io import atomic_path
     from continuumlab.parallel import backend
     from continuumlab.robot.design import RobotDesign
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
             )
         )
 
-    from continuumlab.data.collect import BASELINE
+    from continuumlab.collection.collect import BASELINE
 
     def settle_rate(robot, targets):
         """The reference: plain settles of the baseline commands, settles/s on this core."""

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from continuumlab.data.inverse import BASELINE
+from continuumlab.collection.inverse import BASELINE
 
 _PINV = np.linalg.pinv(BASELINE)  # (2, 3): baseline angles of a command
 

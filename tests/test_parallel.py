@@ -125,8 +125,8 @@ def test_benchmark_leaderboard_is_the_same_on_dask(dask_client_2):
     from sklearn.ensemble import RandomForestRegressor
     from sklearn.linear_model import Ridge
 
-    from continuumlab.data.collect import collect
-    from continuumlab.data.designs import GridDesign
+    from continuumlab.collection.collect import collect
+    from continuumlab.collection.designs import GridDesign
     from continuumlab.evaluate.benchmark import benchmark
     from doubles import AffineRobot
 

@@ -53,8 +53,8 @@ def test_bad_targets_raise_command_error(bad, needle):
 
 
 def test_matrix_form_is_the_law_and_the_one_the_collector_solves_with():
+    from continuumlab.collection.inverse import BASELINE
     from continuumlab.controllers.decoupled import COEFFICIENTS
-    from continuumlab.data.inverse import BASELINE
 
     t = np.random.default_rng(3).uniform(-90, 90, (30, 2))
     np.testing.assert_allclose(t @ COEFFICIENTS.T, DecoupledTransferFunction()(t), atol=1e-12)

@@ -10,10 +10,7 @@ from continuumlab.data.dataset import Dataset
 from continuumlab.data.grouping import (
     cluster_within,
     estimate_tolerance,
-    leakage,
-    merge_near_duplicates,
     order_columns,
-    standardise,
 )
 from continuumlab.errors import DatasetError
 from realdata import tracker_repeats
@@ -57,21 +54,6 @@ def test_no_tolerance_without_a_gap_and_clusters_scale():
     ids = cluster_within(X, tol)
     assert len(np.unique(ids)) == 6000
     assert (np.diff(ids.reshape(6000, 5), axis=1) == 0).all()
-
-
-def test_leakage_counts_near_duplicates_and_merging_removes_them():
-    frame, pose = tracker_repeats()
-    xs = standardise(frame[["yaw", "pitch"]].to_numpy())
-    rows = np.arange(len(frame))
-    train, test = rows[rows % 5 != 0], rows[rows % 5 == 0]  # one reading per pose held out
-    tol = estimate_tolerance(xs)
-    leak = leakage(xs, train, test, tol)
-    assert leak.n_leaked == len(test) and leak.leaks
-    merged = merge_near_duplicates(xs, np.arange(len(frame)), tol)
-    assert merged.tolist() == pose.tolist()
-    # split by the merged ids: nothing leaks
-    held = np.isin(merged, np.arange(0, 70, 5))
-    assert leakage(xs, rows[~held], rows[held], tol).n_leaked == 0
 
 
 def test_groups_and_order_columns_from_a_csv(tmp_path):

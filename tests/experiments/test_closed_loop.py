@@ -7,8 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
+from continuumlab.collection import GridDesign, Noise, collect
 from continuumlab.controllers import DecoupledTransferFunction, PolynomialTransferFunction
-from continuumlab.data import GridDesign, Noise, collect
 from continuumlab.experiments.closed_loop import (
     ClosedLoopResult,
     Measurement,

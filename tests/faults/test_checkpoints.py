@@ -16,10 +16,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from continuumlab.data.checkpoint import MANIFEST, Checkpoint
-from continuumlab.data.collect import collect
-from continuumlab.data.designs import GridDesign
-from continuumlab.data.noise import Noise
+from continuumlab.collection.checkpoint import MANIFEST, Checkpoint
+from continuumlab.collection.collect import collect
+from continuumlab.collection.designs import GridDesign
+from continuumlab.collection.noise import Noise
 from continuumlab.errors import DatasetError
 from doubles import AffineRobot
 

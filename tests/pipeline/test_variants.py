@@ -19,7 +19,7 @@ import pytest
 from typer.testing import CliRunner
 
 from continuumlab.cli import app
-from continuumlab.data.collect import collect
+from continuumlab.collection.collect import collect
 from continuumlab.data.dataset import Dataset
 from continuumlab.errors import DesignError
 from continuumlab.pipeline.config import default_toml, resolve

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from continuumlab.data.collect import collect
+from continuumlab.collection.collect import collect
+from continuumlab.collection.designs import TrajectoryDesign
 from continuumlab.data.dataset import Dataset
-from continuumlab.data.designs import TrajectoryDesign
 from continuumlab.report.figures.data import collection_figure, data_figures, workspace_figure
 from doubles import AffineRobot
 

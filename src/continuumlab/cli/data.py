@@ -76,15 +76,15 @@ def collect_command(
     Finished chunks are kept in OUT.partial/; an interrupted run, started again
     with the same arguments, continues where it stopped (on Dask too).
     """
-    from continuumlab.data.collect import collect, remove_checkpoint
-    from continuumlab.data.designs import (
+    from continuumlab.collection.collect import collect, remove_checkpoint
+    from continuumlab.collection.designs import (
         GridDesign,
         LatinHypercubeDesign,
         SobolDesign,
         TargetDesign,
         TrajectoryDesign,
     )
-    from continuumlab.data.noise import Noise
+    from continuumlab.collection.noise import Noise
     from continuumlab.robot.simulator import Simulator
 
     check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
@@ -211,7 +211,7 @@ def _collect_variants(base, vary, doe, out: Path, *, scheduler: str, **kw) -> No
     from rich.table import Table
     from rich.text import Text
 
-    from continuumlab.data.variants import SUMMARY, collect_variants, parse_vary
+    from continuumlab.collection.variants import SUMMARY, collect_variants, parse_vary
     from continuumlab.parallel import backend
 
     variants = parse_vary(vary, base)

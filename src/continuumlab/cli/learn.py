@@ -107,7 +107,7 @@ def benchmark_command(
         check_option("benchmark", "folds", folds, "--folds")
         check_option("benchmark", "trials", trials, "--trials")
     check_result_folder(out, inputs=[data])
-    from continuumlab.data.variants import is_variant_set, load_variant_set
+    from continuumlab.collection.variants import is_variant_set, load_variant_set
     from continuumlab.parallel import backend
 
     try:
@@ -333,7 +333,7 @@ def validate_command(
 
     try:
         if variants is not None:
-            from continuumlab.data.variants import load_variant_set
+            from continuumlab.collection.variants import load_variant_set
 
             todo = [
                 (name, out / slug, _beside(tf, slug), models and _beside(models, slug), design)

@@ -1,88 +1,17 @@
-"""Data collection and the Dataset: targets, repeated measurements, users' own files.
+"""The Dataset: measured (or simulated) rows of inputs and outputs, and its readers.
 
->>> from continuumlab.data import Dataset, GridDesign, Noise, collect
+>>> from continuumlab.data import Dataset
 
-The names are imported on first use: a worker process that unpickles one
-collection task (:mod:`continuumlab.data.tasks`) then loads NumPy and the robot,
-not pandas and scipy.stats, which would double its start-up.
+The table (:mod:`~continuumlab.data.dataset`), its Parquet file with checksums
+(:mod:`~continuumlab.data.integrity`), users' CSV files
+(:mod:`~continuumlab.data.csvfile`, :mod:`~continuumlab.data.reading`), what counts
+as a number (:mod:`~continuumlab.data.numbers`), units and column names, and the
+repeats of one pose (:mod:`~continuumlab.data.grouping`). Collecting data on a robot
+is :mod:`continuumlab.collection`; splitting it is :mod:`continuumlab.evaluate`.
 """
 
 from __future__ import annotations
 
-import importlib
-import sys
-import types
-from typing import TYPE_CHECKING, Any
+from continuumlab.data.dataset import Dataset
 
-if TYPE_CHECKING:
-    from continuumlab.data.collect import InverseSolution, collect, collect_forward, solve_targets
-    from continuumlab.data.dataset import Dataset
-    from continuumlab.data.designs import (
-        ForwardDesign,
-        GridDesign,
-        LatinHypercubeDesign,
-        SobolDesign,
-        TrajectoryDesign,
-        design_from_dict,
-    )
-    from continuumlab.data.noise import Noise
-
-_WHERE = {
-    "Dataset": "dataset",
-    "ForwardDesign": "designs",
-    "GridDesign": "designs",
-    "InverseSolution": "collect",
-    "LatinHypercubeDesign": "designs",
-    "Noise": "noise",
-    "SobolDesign": "designs",
-    "TrajectoryDesign": "designs",
-    "collect": "collect",
-    "collect_forward": "collect",
-    "design_from_dict": "designs",
-    "solve_targets": "collect",
-}
-
-__all__ = [
-    "Dataset",
-    "ForwardDesign",
-    "GridDesign",
-    "InverseSolution",
-    "LatinHypercubeDesign",
-    "Noise",
-    "SobolDesign",
-    "TrajectoryDesign",
-    "collect",
-    "collect_forward",
-    "design_from_dict",
-    "solve_targets",
-]
-
-
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module 'continuumlab.data' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"continuumlab.data.{_WHERE[name]}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_WHERE])
-
-
-class _Package(types.ModuleType):
-    """This package, keeping ``collect`` the function when its submodule is imported.
-
-    Importing ``continuumlab.data.collect`` makes Python set the package's
-    attribute ``collect`` to that submodule; an eager ``from .collect import
-    collect`` used to rebind it to the function, and this keeps it so, whenever
-    the submodule is first imported.
-    """
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if isinstance(value, types.ModuleType) and _WHERE.get(name) == name:
-            value = getattr(value, name)
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
+__all__ = ["Dataset"]

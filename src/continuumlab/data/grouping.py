@@ -52,8 +52,6 @@ MIN_GAP_DECADES = 0.5
 GRID_SHARE = 0.5
 #: Largest within-group share of the input variance for identical outputs to be repeats.
 GRID_SCATTER = 0.01
-#: Share of test rows with a near-duplicate in training above which a split leaks.
-LEAK_SHARE = 0.05
 #: Columns recognised as the recording order (the last one is the position along it).
 ORDER_COLUMNS: tuple[str, ...] = ("trajectory", "step", "timestamp")
 
@@ -207,10 +205,19 @@ def cluster_within(X: ArrayLike, tolerance: float) -> NDArray[np.int64]:
     if n == 0:
         return np.zeros(0, dtype=np.int64)
     pairs = cKDTree(X).query_pairs(max(float(tolerance), 0.0), output_type="ndarray")
-    return _components(n, pairs)
+    return connected_groups(n, pairs)
 
 
-def _components(n: int, pairs: NDArray[np.intp]) -> NDArray[np.int64]:
+def connected_groups(n: int, pairs: NDArray[np.intp]) -> NDArray[np.int64]:
+    """Labels 0, 1, 2, ... (first appearance) of the graph components over ``n`` rows.
+
+    Parameters
+    ----------
+    n : int
+        Number of rows (nodes).
+    pairs : ndarray of shape (m, 2)
+        Row index pairs that belong together (edges).
+    """
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     _, labels = connected_components(graph, directed=False)
@@ -296,85 +303,6 @@ def _shared_share(ids: NDArray[np.int64]) -> float:
         return 0.0
     counts = np.bincount(ids)
     return float(np.sum(counts[ids] >= 2) / len(ids))
-
-
-@dataclass(frozen=True)
-class Leakage:
-    """Near-duplicates across a split.
-
-    Attributes
-    ----------
-    n_test : int
-        Test rows.
-    n_leaked : int
-        Test rows with a training row within ``tolerance`` (standardised inputs).
-    tolerance : float
-        The distance used (0: exact duplicates only).
-    """
-
-    n_test: int
-    n_leaked: int
-    tolerance: float
-
-    @property
-    def share(self) -> float:
-        """Share of test rows with a near-duplicate in training."""
-        return self.n_leaked / self.n_test if self.n_test else 0.0
-
-    @property
-    def leaks(self) -> bool:
-        """True when the share exceeds :data:`LEAK_SHARE`."""
-        return self.share > LEAK_SHARE
-
-
-def leakage(xs: ArrayLike, train: ArrayLike, test: ArrayLike, tolerance: float | None) -> Leakage:
-    """How many test rows have a near-duplicate among the training rows.
-
-    Parameters
-    ----------
-    xs : array_like of shape (n, d)
-        Standardised inputs of all rows.
-    train, test : array_like of int
-        Row indices of the two sides of the split.
-    tolerance : float or None
-        Near-duplicate distance (from :func:`estimate_tolerance`); None counts
-        exact duplicates only.
-
-    Examples
-    --------
-    >>> x = np.array([[0.0], [1e-5], [1.0], [2.0]])
-    >>> leakage(x, [0, 2], [1, 3], 1e-3).n_leaked
-    1
-    """
-    xs = np.asarray(xs, dtype=float)
-    train = np.asarray(train, dtype=np.intp)
-    test = np.asarray(test, dtype=np.intp)
-    tol = 0.0 if tolerance is None else float(tolerance)
-    if not len(train) or not len(test):
-        return Leakage(len(test), 0, tol)
-    d, _ = cKDTree(xs[train]).query(xs[test], k=1)
-    return Leakage(len(test), int(np.sum(np.asarray(d) <= tol)), tol)
-
-
-def merge_near_duplicates(
-    xs: ArrayLike, groups: ArrayLike, tolerance: float | None
-) -> NDArray[np.int64]:
-    """Groups joined wherever two of their rows lie within ``tolerance``.
-
-    The components of the graph whose edges are the given groups (rows of one
-    group chained in order) and the near-duplicate pairs.
-    """
-    xs = np.asarray(xs, dtype=float)
-    groups = np.asarray(groups)
-    n = len(xs)
-    pairs = cKDTree(xs).query_pairs(
-        0.0 if tolerance is None else float(tolerance), output_type="ndarray"
-    )
-    codes = first_appearance(groups)
-    order = np.argsort(codes, kind="stable")
-    same = codes[order][1:] == codes[order][:-1]
-    chain = np.column_stack([order[:-1][same], order[1:][same]])
-    return _components(n, np.concatenate([np.asarray(pairs).reshape(-1, 2), chain]))
 
 
 # -- columns the user names: groups and recording order ---------------------------------

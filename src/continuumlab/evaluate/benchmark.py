@@ -70,12 +70,7 @@ import numpy as np
 from numpy.typing import NDArray
 from sklearn.base import clone
 
-from continuumlab.data.grouping import (
-    estimate_tolerance,
-    leakage,
-    merge_near_duplicates,
-    standardise,
-)
+from continuumlab.data.grouping import estimate_tolerance, standardise
 from continuumlab.errors import DatasetError, ModelError
 from continuumlab.evaluate.diagnostics import diagnose
 from continuumlab.evaluate.fitting import (
@@ -93,6 +88,7 @@ from continuumlab.evaluate.leaderboard import (
     leaderboard_row,
     rank_key,
 )
+from continuumlab.evaluate.leakage import leakage, merge_near_duplicates
 from continuumlab.evaluate.splits import TargetSplit, refold, split_by_target
 from continuumlab.models.rnn import lagged_targets
 from continuumlab.models.scaling import available_memory, for_size, memory_bytes

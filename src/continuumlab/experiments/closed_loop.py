@@ -354,7 +354,7 @@ class MappedPoseSource:
     """
 
     def __init__(self, sim: Any, workers: int = 1) -> None:
-        from continuumlab.data.tasks import SimSpec
+        from continuumlab.collection.tasks import SimSpec
 
         self.spec, self.workers = SimSpec.of(sim), workers
 
@@ -375,7 +375,7 @@ class MappedPoseSource:
 
 def mapped_reference(sim: Any, targets: ArrayLike, workers: int = 1) -> Reference:
     """:func:`reference_poses` in chunks over workers or Dask: the same answers, bit for bit."""
-    from continuumlab.data.tasks import SimSpec
+    from continuumlab.collection.tasks import SimSpec
 
     T = np.asarray(targets, dtype=float).reshape(-1, 2)
     spec = SimSpec.of(sim)
@@ -390,7 +390,7 @@ _REF_FIELDS = ("L", "reached_deg", "tip_mm", "reachable", "error_deg")
 
 
 def _resolve(spec: Any) -> Any:
-    from continuumlab.data.tasks import SimSpec
+    from continuumlab.collection.tasks import SimSpec
 
     return SimSpec.resolve(spec)
 
@@ -399,7 +399,7 @@ def _measure_chunk(part: tuple[Any, FloatArray]) -> Measurement:
     """One chunk of commands settled in a worker (module level: pickled by name)."""
     spec, L = part
     # a fresh copy: an unpickled array may be unaligned, and numpy's small matrix
-    # products then round differently (see continuumlab.data.tasks.run_task)
+    # products then round differently (see continuumlab.collection.tasks.run_task)
     return SimulatorPoseSource(_resolve(spec))(np.array(L, copy=True))
 
 

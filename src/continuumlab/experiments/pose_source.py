@@ -96,7 +96,7 @@ class Reference:
 
 def reference_poses(sim: Any, targets: ArrayLike, *, tol_deg: float = 0.01) -> Reference:
     """Solve every target exactly (:func:`continuumlab.data.solve_targets`) and settle there."""
-    from continuumlab.data.collect import solve_targets
+    from continuumlab.collection.collect import solve_targets
 
     T = np.asarray(targets, dtype=float)
     sol = solve_targets(sim, T, tol_deg=tol_deg, max_iter=20)

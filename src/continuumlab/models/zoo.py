@@ -10,7 +10,7 @@ files and in tables. More models join through :func:`register_model`.
 
 Defaults are tuned for the default dataset: about 1,800 rows (361 targets x 5
 repeats), angles within +-90 deg, smooth outputs of tens of mm, and the default
-noise (:class:`continuumlab.data.noise.Noise`: 0.02 mm on each tendon length plus
+noise (:class:`continuumlab.collection.noise.Noise`: 0.02 mm on each tendon length plus
 0.1 deg on each measured angle, which through the map's slope of about 0.6 mm/deg
 adds up to an effective scatter of about 0.07 mm per length), and a whole benchmark
 (8 models x 6 fits) in under a minute on two cores.

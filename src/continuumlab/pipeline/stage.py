@@ -135,7 +135,7 @@ def fitted_models(out: Path) -> tuple[dict[str, Any], dict[str, Any]]:
 
 def target_design(config: RunConfig) -> Any:
     """The design of experiment of ``[collect]`` (targets in deg), seeded by ``[run] seed``."""
-    from continuumlab.data.designs import (
+    from continuumlab.collection.designs import (
         GridDesign,
         LatinHypercubeDesign,
         SobolDesign,
@@ -155,7 +155,7 @@ def target_design(config: RunConfig) -> Any:
 
 def collection_noise(config: RunConfig) -> Any:
     """The measurement noise of ``[collect]``: motion-capture angles, encoder lengths."""
-    from continuumlab.data.noise import Noise
+    from continuumlab.collection.noise import Noise
 
     cfg = config["collect"]
     return Noise(angle_deg=cfg["angle_noise_deg"], length_mm=cfg["length_noise_mm"])

@@ -142,7 +142,7 @@ def run_data(ctx: StageContext) -> StageOutput:
 
 
 def _collect(ctx: StageContext, data_path: Path) -> Any:
-    from continuumlab.data.collect import collect, remove_checkpoint
+    from continuumlab.collection.collect import collect, remove_checkpoint
     from continuumlab.robot.simulator import Simulator
 
     checkpoint = data_path.with_name(data_path.name + ".partial")

@@ -17,7 +17,7 @@ Files::
     DIR/variants/<slug>/benchmark/                each variant's leaderboard and models
     DIR/variants/figures/variants.{png,svg}       the summary as a figure
 
-Summary columns: those of :func:`continuumlab.data.variants.collect_variants`,
+Summary columns: those of :func:`continuumlab.collection.variants.collect_variants`,
 then ``best_model``, ``best_mse_mm2`` (its test MSE, mm²) and
 ``best_over_floor`` (that MSE over the test targets' noise floor).
 """
@@ -55,14 +55,14 @@ def check_variants(config: RunConfig) -> None:
         A malformed ``vary`` entry, an unknown or repeated parameter, or a
         combination the design rejects (the message names it).
     """
-    from continuumlab.data.variants import parse_vary
+    from continuumlab.collection.variants import parse_vary
 
     parse_vary(_specs(config), StageContext(config=config, out=Path(".")).design())
 
 
 def run_variants(ctx: StageContext) -> StageOutput:
     """Collect and benchmark every variant: ``DIR/variants/``."""
-    from continuumlab.data.variants import SUMMARY, collect_variants, parse_vary
+    from continuumlab.collection.variants import SUMMARY, collect_variants, parse_vary
     from continuumlab.evaluate.benchmark import benchmark
     from continuumlab.models.zoo import default_zoo
     from continuumlab.report.figures.variants import variants_figure

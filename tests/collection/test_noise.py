@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from continuumlab.data.noise import Noise
+from continuumlab.collection.noise import Noise
 from continuumlab.errors import ContinuumLabError
 
 

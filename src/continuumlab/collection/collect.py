@@ -34,9 +34,9 @@ written to the checkpoint folder (atomically), and a rerun with the same
 arguments continues where an interrupted one stopped.
 
 This module is the orchestration; the pieces live beside it: the inverse solve
-in :mod:`~continuumlab.data.inverse`, the work of one chunk in
-:mod:`~continuumlab.data.tasks`, the checkpoint folder in
-:mod:`~continuumlab.data.checkpoint`.
+in :mod:`~continuumlab.collection.inverse`, the work of one chunk in
+:mod:`~continuumlab.collection.tasks`, the checkpoint folder in
+:mod:`~continuumlab.collection.checkpoint`.
 """
 
 from __future__ import annotations
@@ -51,13 +51,12 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from continuumlab import __version__
-from continuumlab.data.checkpoint import Checkpoint, remove_checkpoint
-from continuumlab.data.dataset import Dataset
-from continuumlab.data.designs import ForwardDesign, GridDesign, TargetDesign
-from continuumlab.data.inverse import BASELINE, InverseSolution, check_solver, solve_targets
-from continuumlab.data.noise import Noise
-from continuumlab.data.seeding import near_reached, neighbour_seeds, seeding_levels
-from continuumlab.data.tasks import (
+from continuumlab.collection.checkpoint import Checkpoint, remove_checkpoint
+from continuumlab.collection.designs import ForwardDesign, GridDesign, TargetDesign
+from continuumlab.collection.inverse import BASELINE, InverseSolution, check_solver, solve_targets
+from continuumlab.collection.noise import Noise
+from continuumlab.collection.seeding import near_reached, neighbour_seeds, seeding_levels
+from continuumlab.collection.tasks import (
     Arrays,
     ForwardTask,
     RowsTask,
@@ -68,6 +67,7 @@ from continuumlab.data.tasks import (
     run_task,
     sim_settings,
 )
+from continuumlab.data.dataset import Dataset
 from continuumlab.errors import ContinuumLabError
 from continuumlab.parallel import capped_threads, check_workers, current_client, imap
 from continuumlab.progress import Progress

@@ -8,17 +8,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from continuumlab.data.dataset import Dataset
-from continuumlab.data.designs import GridDesign
-from continuumlab.data.inverse import BASELINE
-from continuumlab.data.noise import Noise
-from continuumlab.data.variants import (
+from continuumlab.collection.designs import GridDesign
+from continuumlab.collection.inverse import BASELINE
+from continuumlab.collection.noise import Noise
+from continuumlab.collection.variants import (
     MANIFEST,
     SUMMARY,
     collect_variants,
     load_variant_set,
     parse_vary,
 )
+from continuumlab.data.dataset import Dataset
 from continuumlab.errors import ContinuumLabError, DesignError
 from continuumlab.robot.design import RobotDesign
 from doubles import AffineRobot

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from continuumlab.data.designs import (
+from continuumlab.collection.designs import (
     ForwardDesign,
     GridDesign,
     LatinHypercubeDesign,

@@ -2,9 +2,9 @@
 
 Target designs (:class:`GridDesign`, :class:`SobolDesign`,
 :class:`LatinHypercubeDesign`, :class:`TrajectoryDesign`) give target tip
-angles (yaw α, pitch β in degrees) for :func:`~continuumlab.data.collect.collect`;
+angles (yaw α, pitch β in degrees) for :func:`~continuumlab.collection.collect.collect`;
 :class:`ForwardDesign` gives tendon commands (mm) for
-:func:`~continuumlab.data.collect.collect_forward`.
+:func:`~continuumlab.collection.collect.collect_forward`.
 
 Every design is a frozen dataclass with a ``seed`` and a ``to_dict()`` for the
 dataset's metadata. A target design's :meth:`paths` says in which order each

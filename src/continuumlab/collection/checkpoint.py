@@ -159,7 +159,7 @@ class Checkpoint:
 
 
 def remove_checkpoint(path: str | os.PathLike[str]) -> None:
-    """Delete a checkpoint folder written by :func:`~continuumlab.data.collect.collect`.
+    """Delete a checkpoint folder written by :func:`~continuumlab.collection.collect.collect`.
 
     Call it after the dataset is saved; a folder without a manifest is left alone.
     """

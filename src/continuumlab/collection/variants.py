@@ -40,12 +40,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from continuumlab.data.checkpoint import remove_checkpoint
-from continuumlab.data.collect import collect
+from continuumlab.collection.checkpoint import remove_checkpoint
+from continuumlab.collection.collect import collect
+from continuumlab.collection.designs import TargetDesign
+from continuumlab.collection.inverse import BASELINE
+from continuumlab.collection.noise import Noise
 from continuumlab.data.dataset import Dataset
-from continuumlab.data.designs import TargetDesign
-from continuumlab.data.inverse import BASELINE
-from continuumlab.data.noise import Noise
 from continuumlab.errors import DatasetError, DesignError
 from continuumlab.io import atomic_path, check_output_folder, json_default
 from continuumlab.robot.design import RobotDesign
@@ -214,7 +214,7 @@ def collect_variants(
 ) -> pd.DataFrame:
     """Collect ``design`` on every variant; write the variant set; return its summary.
 
-    Each variant is collected with :func:`~continuumlab.data.collect.collect`
+    Each variant is collected with :func:`~continuumlab.collection.collect.collect`
     (same targets, repeats, noise and seed), its finished chunks kept in
     ``OUT/<slug>.parquet.partial/`` until its dataset is written: an interrupted
     sweep, started again, skips the variants already written (their files are
@@ -229,7 +229,7 @@ def collect_variants(
     out_dir : path-like
         The folder of the variant set (created).
     repeats, noise, seed, workers, client, progress
-        As for :func:`~continuumlab.data.collect.collect`.
+        As for :func:`~continuumlab.collection.collect.collect`.
     simulator : callable, optional
         RobotDesign -> simulator (default :class:`~continuumlab.robot.simulator.Simulator`).
     on_variant : callable, optional

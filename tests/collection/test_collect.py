@@ -6,14 +6,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from continuumlab.data.collect import (
+from continuumlab.collection.collect import (
     BASELINE,
     collect,
     collect_forward,
     solve_targets,
 )
-from continuumlab.data.designs import ForwardDesign, GridDesign, SobolDesign, TrajectoryDesign
-from continuumlab.data.noise import Noise
+from continuumlab.collection.designs import ForwardDesign, GridDesign, SobolDesign, TrajectoryDesign
+from continuumlab.collection.noise import Noise
 from continuumlab.errors import ContinuumLabError, DatasetError
 from doubles import AffineRobot
 
@@ -230,7 +230,7 @@ def test_real_robot_parallel_equals_serial(ideal_sim):
 
 
 def test_neighbour_seeding_saves_settles_and_changes_no_answer():
-    from continuumlab.data.collect import neighbour_seeds, seeding_levels
+    from continuumlab.collection.collect import neighbour_seeds, seeding_levels
 
     robot = _robot()
     design = GridDesign(step=10)

@@ -23,8 +23,8 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from continuumlab.data.inverse import pose_fields, settle_at, solve_targets
-from continuumlab.data.noise import Noise
+from continuumlab.collection.inverse import pose_fields, settle_at, solve_targets
+from continuumlab.collection.noise import Noise
 
 Arrays = dict[str, NDArray[Any]]
 #: The settled pose's fields a row records beyond (α, β) (see ``pose_fields``).
@@ -288,7 +288,7 @@ def measured_rows(
 ) -> Arrays:
     """A chunk's rows: angles (m, 2) deg and lengths (m, 3) mm with noise, and bookkeeping.
 
-    ``pose`` (:func:`~continuumlab.data.inverse.pose_fields`: twist, tip axis, tip
+    ``pose`` (:func:`~continuumlab.collection.inverse.pose_fields`: twist, tip axis, tip
     position of the settled pose) is recorded as the simulator reports it, without
     noise: the truth a tracker would approximate, never a model input.
     """
