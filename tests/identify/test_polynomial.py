@@ -103,3 +103,22 @@ def test_fidelity_is_near_one_for_a_smooth_model_and_exact_for_a_polynomial_one(
     exact = distill(KNOWN, grid, degree=3)  # a cubic distilled into a cubic
     assert exact.fidelity_r2 == pytest.approx(1.0, abs=1e-12)
     assert exact.fidelity_mse < 1e-18
+
+
+def test_fidelity_r2_is_that_of_the_model_explained_by_the_polynomial():
+    # A straight line distilled from 0, 0, 0, 4 at x = 0..3, by hand: the line is
+    # -0.8 + 1.2 x (fit -0.8, 0.4, 1.6, 2.8), residual sum 4.8, the model's spread
+    # about its mean 12, the line's 7.2. R² of the model's values is 1 - 4.8 / 12
+    # = 0.6; with the arguments swapped it would be 1 - 4.8 / 7.2 = 1/3.
+    grid = np.array([[0.0], [1.0], [2.0], [3.0]])
+    d = distill(
+        None,
+        grid,
+        degree=1,
+        inputs=("x",),
+        outputs=("y",),
+        predictions=[[0.0], [0.0], [0.0], [4.0]],
+    )
+    np.testing.assert_allclose(d.function.coefficients, [[-0.8, 1.2]], atol=1e-12)
+    assert d.fidelity_r2 == pytest.approx(0.6, abs=1e-12)
+    assert d.fidelity_mse == pytest.approx(4.8 / 4, abs=1e-12)
