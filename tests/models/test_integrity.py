@@ -244,3 +244,27 @@ def test_trusted_type_with_a_huge_tree_size_in_the_schema_is_refused(forest_file
     with pytest.raises(ModelError, match=r"not a readable \.skops model file"):
         load_model(f.write(tmp_path / "RF_bad.skops"))
     assert json.loads(f.files["schema.json"])  # the edit was written as valid JSON
+
+
+def test_the_checks_import_no_private_scikit_learn_module():
+    # Loading must survive a scikit-learn upgrade that moves its internals: the
+    # checks go through public classes and attributes only.
+    import ast
+    import importlib
+
+    for name in ("integrity", "tree_structure"):
+        module = importlib.import_module(f"continuumlab.models.{name}")
+        tree = ast.parse(open(module.__file__, encoding="utf-8").read())
+        for node in ast.walk(tree):
+            names = (
+                [node.module or ""]
+                if isinstance(node, ast.ImportFrom)
+                else [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else []
+            )
+            for imported in names:
+                parts = imported.split(".")
+                assert not (parts[0] == "sklearn" and any(p.startswith("_") for p in parts)), (
+                    f"{name}.py imports {imported}"
+                )

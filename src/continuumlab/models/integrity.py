@@ -14,19 +14,28 @@ mis-broadcast later.
 What is checked (everything else a trusted type holds is left to scikit-learn's
 own checks, which raise Python exceptions rather than crash):
 
-* :class:`sklearn.tree._tree.Tree` (random forests, gradient boosting, any tree):
+* every decision tree's ``tree_`` (random forests, gradient boosting, any tree):
   children in ``[1, node_count)`` or both ``-1`` (a leaf), each child numbered
   after its parent and every node but the root with exactly one parent (so the
   tree is acyclic and every node is reached from the root), split features in
   ``[0, n_features)``, finite thresholds and values, ``max_depth`` equal to the
   real depth, value shape ``(node_count, n_outputs, max_n_classes)``;
-* histogram gradient boosting's ``TreePredictor`` node arrays, the same way;
+* histogram gradient boosting's predictors' node arrays, the same way;
 * tree ensembles: members agree with the ensemble's input and output counts,
   gradient boosting's ``(n_estimators_, n_trees_per_iteration_)`` grid;
 * scalers, linear models (``coef_``, ``intercept_``), support vector machines
   (support vectors, dual coefficients, intercepts), Gaussian processes
   (training inputs, ``alpha_``, Cholesky factor, the sparse posterior's factors),
   multi-output wrappers, pipelines and target transformers.
+
+Everything is read through the estimators' public classes and attributes (the
+trees' node arrays through :class:`~sklearn.tree.BaseDecisionTree`'s ``tree_`` and
+its public ``children_left``, ``feature``, ... arrays, see
+:mod:`continuumlab.models.tree_structure`), never through scikit-learn's private
+modules, so that an upgrade that moves them does not break loading; which types a
+file may hold at all is skops' trusted-type list
+(:func:`continuumlab.models.load_model` passes ``trusted=``, and
+``skops.io.get_untrusted_types`` names what a file would need).
 """
 
 from __future__ import annotations
@@ -40,17 +49,20 @@ from typing import Any
 import numpy as np
 from sklearn.base import BaseEstimator
 from sklearn.compose import TransformedTargetRegressor
-from sklearn.ensemble import BaseEnsemble, HistGradientBoostingRegressor
-from sklearn.ensemble._gb import BaseGradientBoosting
-from sklearn.ensemble._hist_gradient_boosting.predictor import TreePredictor
+from sklearn.ensemble import (
+    BaseEnsemble,
+    GradientBoostingClassifier,
+    GradientBoostingRegressor,
+    HistGradientBoostingClassifier,
+    HistGradientBoostingRegressor,
+)
 from sklearn.exceptions import NotFittedError
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.multioutput import MultiOutputRegressor
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
-from sklearn.svm._base import BaseLibSVM
+from sklearn.svm import SVC, SVR, NuSVC, NuSVR, OneClassSVM
 from sklearn.tree import BaseDecisionTree, DecisionTreeRegressor
-from sklearn.tree._tree import Tree
 from sklearn.utils.validation import check_is_fitted
 
 from continuumlab.errors import ModelError
@@ -58,6 +70,11 @@ from continuumlab.models.gpr import IndependentGPRegressor, SparsePosterior
 from continuumlab.models.tree_structure import check_tree, check_tree_predictor
 
 __all__ = ["check_loaded_model", "probe_prediction"]
+
+#: Support vector machines by how libsvm stores them: one machine (regression, one
+#: class) or one per pair of classes (classification).
+_ONE_MACHINE_SVMS = (SVR, NuSVR, OneClassSVM)
+_PAIRWISE_SVMS = (SVC, NuSVC)
 
 #: Most objects the walk visits: far above the zoo's largest model (GB: 1,200
 #: trees), low enough that a file of millions of nested lists is refused quickly.
@@ -125,21 +142,19 @@ def _walk(root: Any, label: str) -> Iterator[tuple[str, Any]]:
 def _check_one(obj: Any, where: str) -> None:
     if isinstance(obj, BaseEstimator) and not _is_fitted(obj):
         return  # a template (RF's estimator_, a wrapper's estimator): predict never runs it
-    if isinstance(obj, Tree):
-        check_tree(obj, where)
-    elif isinstance(obj, TreePredictor):
-        check_tree_predictor(obj, where)
-    elif isinstance(obj, BaseDecisionTree):
+    # Trees are reached through the estimators that run them (a decision tree's
+    # tree_, histogram boosting's predictors): every tree compiled code walks is one.
+    if isinstance(obj, BaseDecisionTree):
         _check_decision_tree(obj, where)
-    elif isinstance(obj, BaseGradientBoosting):
+    elif isinstance(obj, GradientBoostingRegressor | GradientBoostingClassifier):
         _check_gradient_boosting(obj, where)
-    elif isinstance(obj, HistGradientBoostingRegressor):
+    elif isinstance(obj, HistGradientBoostingRegressor | HistGradientBoostingClassifier):
         _check_hist_gradient_boosting(obj, where)
     elif isinstance(obj, BaseEnsemble | MultiOutputRegressor):
         _check_members(obj, where)
     elif isinstance(obj, StandardScaler):
         _check_scaler(obj, where)
-    elif isinstance(obj, BaseLibSVM):
+    elif isinstance(obj, (*_ONE_MACHINE_SVMS, *_PAIRWISE_SVMS)):
         _check_svm(obj, where)
     elif isinstance(obj, GaussianProcessRegressor):
         _check_gaussian_process(obj, where)
@@ -212,6 +227,7 @@ def _check_decision_tree(est: Any, where: str) -> None:
     tree = getattr(est, "tree_", None)
     if tree is None:
         raise ModelError(f"{where}: a fitted decision tree needs tree_")
+    check_tree(tree, f"{where}.tree_")
     n_features = _n_features(est, where)
     if int(tree.n_features) != n_features:
         raise ModelError(
@@ -281,6 +297,7 @@ def _check_hist_gradient_boosting(est: Any, where: str) -> None:
     _array(est, "_baseline_prediction", where, (1, per_stage))
     for i, stage in enumerate(predictors):
         for k, predictor in enumerate(stage):
+            check_tree_predictor(predictor, f"{where}._predictors[{i}][{k}]")
             nodes = predictor.nodes
             split = ~nodes["is_leaf"].astype(bool)
             if split.any() and int(nodes["feature_idx"][split].max()) >= n_features:
@@ -336,7 +353,7 @@ def _check_svm(est: Any, where: str) -> None:
         raise ModelError(f"{where}.support_ indexes rows outside the training set")
     vectors = _array(est, "support_vectors_", where, (m, n))
     n_support = getattr(est, "_n_support", None)
-    if est._impl in ("one_class", "epsilon_svr", "nu_svr"):
+    if isinstance(est, _ONE_MACHINE_SVMS):
         rows, pairs, counts = 1, 1, 2
     else:  # a classifier: one machine per pair of classes, support vectors by class
         k = len(getattr(est, "classes_", ()))

@@ -3,10 +3,12 @@
 A decision tree whose child index points past its last node makes
 ``predict`` read memory it does not own and kill the process (a segfault); a
 child that points back to its parent makes it loop for ever. :func:`check_tree`
-(for :class:`sklearn.tree._tree.Tree`: random forests, gradient boosting, any
-tree) and :func:`check_tree_predictor` (histogram gradient boosting) refuse such
-arrays with a :class:`~continuumlab.errors.ModelError`; the rest of a loaded
-model is :mod:`continuumlab.models.integrity`'s.
+(a fitted tree's ``tree_``: random forests, gradient boosting, any tree) and
+:func:`check_tree_predictor` (histogram gradient boosting's node arrays) refuse
+such arrays with a :class:`~continuumlab.errors.ModelError`; the rest of a loaded
+model is :mod:`continuumlab.models.integrity`'s. Both read public attributes
+only (no private scikit-learn module is imported), so a scikit-learn upgrade that
+moves its internals does not break loading.
 """
 
 from __future__ import annotations
@@ -19,6 +21,19 @@ import numpy as np
 from continuumlab.errors import ModelError
 
 __all__ = ["check_tree", "check_tree_predictor"]
+
+#: Fields of a histogram gradient boosting node array that the checks and ``predict`` read.
+_PREDICTOR_FIELDS = (
+    "value",
+    "feature_idx",
+    "num_threshold",
+    "left",
+    "right",
+    "depth",
+    "is_leaf",
+    "is_categorical",
+    "bitset_idx",
+)
 
 
 def _check_topology(left: np.ndarray, right: np.ndarray, where: str) -> np.ndarray:
@@ -70,28 +85,49 @@ def _levels(left: np.ndarray, right: np.ndarray, split: np.ndarray) -> Iterator[
         frontier = np.concatenate([left[frontier], right[frontier]])
 
 
+def _whole(tree: Any, name: str, where: str) -> int:
+    """A count the tree declares (``node_count``, ``capacity``...): a whole number."""
+    value = getattr(tree, name, None)
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ModelError(f"{where}: {name} must be a whole number, got {value!r:.60}")
+    return int(value)
+
+
 def check_tree(tree: Any, where: str) -> None:
-    """Refuse a :class:`sklearn.tree._tree.Tree` that could crash, hang or mislead ``predict``.
+    """Refuse a fitted tree (a ``tree_``) that could crash, hang or mislead ``predict``.
+
+    Read through the tree's public attributes only (``node_count``, ``capacity``,
+    ``children_left``, ``children_right``, ``feature``, ``threshold``, ``value``,
+    ``max_depth``, ``n_features``, ``n_outputs``, ``n_classes``, ``max_n_classes``).
+    ``node_count`` is compared with ``capacity`` (the rows the loaded node array
+    really holds) before any array is read, since the arrays are views
+    ``node_count`` rows long on memory of ``capacity`` rows (scikit-learn's
+    unpickling clamps it today; the check keeps that promise if it ever stops).
 
     Raises
     ------
     ModelError
-        Out-of-range or repeated children, a cycle, unreachable nodes, a split
-        feature outside ``[0, n_features)``, a non-finite threshold or value, a
-        ``max_depth`` that is not the tree's depth, or a value array of the wrong shape.
+        A ``node_count`` past the node array, out-of-range or repeated children,
+        a cycle, unreachable nodes, a split feature outside ``[0, n_features)``,
+        a non-finite threshold or value, a ``max_depth`` that is not the tree's
+        depth, or a value array of the wrong shape.
     """
-    state = tree.__getstate__()
-    nodes, values = state.get("nodes"), state.get("values")
-    n = int(state.get("node_count", -1))
-    n_features, n_outputs = int(tree.n_features), int(tree.n_outputs)
-    if n < 1 or not isinstance(nodes, np.ndarray) or nodes.shape != (n,):
-        raise ModelError(f"{where}: node_count {n} does not match its node array")
+    n, capacity = _whole(tree, "node_count", where), _whole(tree, "capacity", where)
+    if n < 1 or n > capacity:
+        raise ModelError(f"{where}: node_count {n} does not match its node array ({capacity} rows)")
+    n_features, n_outputs = _whole(tree, "n_features", where), _whole(tree, "n_outputs", where)
     if n_features < 1 or n_outputs < 1:
         raise ModelError(f"{where}: n_features {n_features} and n_outputs {n_outputs} must be >= 1")
-    n_classes = np.asarray(tree.n_classes)
-    max_classes = int(tree.max_n_classes)
-    if n_classes.shape != (n_outputs,) or max_classes < 1 or int(n_classes.max()) > max_classes:
+    n_classes = np.asarray(getattr(tree, "n_classes", None))
+    max_classes = _whole(tree, "max_n_classes", where)
+    if (
+        n_classes.shape != (n_outputs,)
+        or n_classes.dtype.kind not in "iu"
+        or max_classes < 1
+        or int(n_classes.max()) > max_classes
+    ):
         raise ModelError(f"{where}: n_classes {n_classes.tolist()} does not fit n_outputs")
+    values = getattr(tree, "value", None)
     if not isinstance(values, np.ndarray) or values.shape != (n, n_outputs, max_classes):
         got = getattr(values, "shape", None)
         raise ModelError(
@@ -100,26 +136,33 @@ def check_tree(tree: Any, where: str) -> None:
         )
     if not np.isfinite(values).all():
         raise ModelError(f"{where}: value holds NaN or infinite numbers")
-    left, right = nodes["left_child"].astype(np.int64), nodes["right_child"].astype(np.int64)
+    arrays = {}
+    for name in ("children_left", "children_right", "feature", "threshold"):
+        array = getattr(tree, name, None)
+        if not isinstance(array, np.ndarray) or array.shape != (n,):
+            raise ModelError(f"{where}: {name} must be an array of node_count {n} numbers")
+        arrays[name] = array
+    left = arrays["children_left"].astype(np.int64)
+    right = arrays["children_right"].astype(np.int64)
     depth = _check_topology(left, right, where)
     split = left != -1
-    feature = nodes["feature"][split]
+    feature = arrays["feature"][split]
     if feature.size and (feature.min() < 0 or feature.max() >= n_features):
         node = int(
             np.flatnonzero(split)[np.flatnonzero((feature < 0) | (feature >= n_features))[0]]
         )
         raise ModelError(
-            f"{where}: node {node} splits on feature {int(nodes['feature'][node])}, "
+            f"{where}: node {node} splits on feature {int(arrays['feature'][node])}, "
             f"outside [0, {n_features})"
         )
-    threshold = nodes["threshold"][split]
+    threshold = arrays["threshold"][split]
     if not np.isfinite(threshold).all():
         node = int(np.flatnonzero(split)[np.flatnonzero(~np.isfinite(threshold))[0]])
         raise ModelError(f"{where}: node {node} has a non-finite threshold")
-    if int(state.get("max_depth", -1)) != int(depth.max()):
+    max_depth = _whole(tree, "max_depth", where)
+    if max_depth != int(depth.max()):
         raise ModelError(
-            f"{where}: max_depth {state.get('max_depth')!r} is not the tree's depth "
-            f"{int(depth.max())}"
+            f"{where}: max_depth {max_depth} is not the tree's depth {int(depth.max())}"
         )
 
 
@@ -128,6 +171,9 @@ def check_tree_predictor(predictor: Any, where: str) -> None:
     nodes = getattr(predictor, "nodes", None)
     if not isinstance(nodes, np.ndarray) or nodes.ndim != 1 or nodes.size < 1:
         raise ModelError(f"{where}: nodes must be a non-empty node array")
+    missing = sorted(set(_PREDICTOR_FIELDS) - set(nodes.dtype.names or ()))
+    if missing:
+        raise ModelError(f"{where}: the node array lacks the fields {', '.join(missing)}")
     leaf = nodes["is_leaf"].astype(bool)
     left = np.where(leaf, -1, nodes["left"].astype(np.int64))
     right = np.where(leaf, -1, nodes["right"].astype(np.int64))
