@@ -119,5 +119,6 @@ def test_nine_outputs_not_determined_by_three_inputs_raise_a_warning():
     board = benchmark(ds, zoo, folds=2, progress=False)
     assert board.predictions["Ridge"].shape[1] == 9
     text = " ".join(board.notes)
-    assert "explains only R²" in text and "9 outputs and 3 inputs" in text
+    assert "explains only R²" in text and "the other direction is learnable" in text
+    assert "learn L1, L2, L3, L4, L5, L6, L7, L8, L9 -> p0, p1, p2" in text
     assert "not determined by the inputs" in text
