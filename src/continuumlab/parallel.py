@@ -9,8 +9,8 @@ Local processes are joblib's (the library the benchmark's fits use too): by
 default its loky workers, which start fresh, never re-run the user's script (so
 a script without an ``if __name__ == "__main__"`` guard still works) and are
 kept for the next call. Starting them costs the first call a few seconds (each
-worker imports the package and builds its own simulator: about 3 s for two
-workers on the default robot, then about nothing); a job that short is faster
+worker imports the package and builds its own simulator, once; later calls
+reuse them); a job that short is faster
 serially. Their BLAS/OpenMP/torch threads are capped to one, so
 ``workers`` processes use ``workers`` cores, not ``workers`` times all of them.
 Dask distributed is the third way, for work that outgrows one machine:

@@ -10,9 +10,9 @@ iteration costs one settle per unfinished target. The targets are solved in
 levels, coarse to fine (:func:`seeding_levels`): the first from the baseline,
 every later one starting from the correction interpolated between the targets
 already solved (and the nearest one's Jacobian), so the finer the design the
-better the seeds: on the default robot 3.2 settles per target at the coarsest
-level, about 1.05 per reached target at the fine ones (1.5 overall on the 2.5°
-grid, against 2.35 with a single seeded level). Where a seed misses, the
+better the seeds: the fine levels need far fewer settles per target than the
+coarsest (``benchmarks/scale.py`` reports the settles per target of each grid
+step). Where a seed misses, the
 baseline seed is tried too, so no target is lost to it; a target whose solved
 neighbours all missed (deep outside the workspace) is settled once at the
 nearest one's best command instead (:func:`near_reached`). A target whose

@@ -75,9 +75,9 @@ def near_reached(
 
     Where none was (deep outside the workspace: every neighbour missed too) the
     target is settled once at the nearest neighbour's best command and recorded
-    as missed, instead of a Broyden solve and a retry from the baseline: on the
-    default robot's 2.5° grid that retry never rescued such a target, while the
-    two cost eight settles each for 15 % of all targets.
+    as missed, instead of a Broyden solve and a retry from the baseline: that
+    retry does not rescue a target whose neighbours all missed, and the two cost
+    several settles each.
     """
     from scipy.spatial import cKDTree
 

@@ -21,11 +21,18 @@ Real data (issue 9) need three more things:
   leaderboard's notes.
 * **Size.** Conditioning on n rows costs O(n²) memory and O(n³) time. Up to
   ``max_exact_rows`` rows the posterior is exact; above, it is the sparse
-  variational (VFE, Titsias 2009) posterior of Pyro's
-  :class:`pyro.contrib.gp.models.SparseGPRegression` on ``n_inducing``
-  inducing inputs placed by k-means, with the same hyperparameters; the
-  posterior over the inducing values q(u) that Pyro computes is kept, so a
-  prediction costs O(m) per query. ``approximation_`` says which was used.
+  variational posterior of Titsias (2009, "Variational learning of inducing
+  variables in sparse Gaussian processes", the VFE bound's optimal q(u)), in
+  closed form in NumPy (:func:`sparse_posterior`; nothing here imports Pyro or
+  any GP library): ``n_inducing`` inducing inputs fixed at the k-means centres
+  of the standardised inputs (scikit-learn's ``MiniBatchKMeans``, not
+  optimised), the kernel hyperparameters those learned by the exact GP on the
+  ``n_hyper_rows`` subsample (not re-optimised on the bound), a jitter of 1e-6
+  of the signal variance on K_uu. It is the posterior Pyro's
+  ``SparseGPRegression(approx="VFE")`` gives with the same inputs,
+  hyperparameters and jitter (tests/models/test_gpr_scaling.py compares the
+  two), computed without torch. Fitting costs O(n m²), a query O(m²), whatever
+  n. ``approximation_`` says which was used.
 * **Memory.** :meth:`memory_bytes` estimates what a fit needs, so the benchmark
   can skip a model that would not fit in memory, with a reason.
 """
@@ -59,8 +66,7 @@ def default_kernel(n_inputs: int = 2, noise_bounds: tuple[float, float] = (1e-9,
 
     Matérn 5/2 rather than RBF: the robot's map has creases where a joint reaches
     its bend limit or a tendon goes slack, and the RBF's infinite smoothness
-    forces a short length scale everywhere to follow them (measured on the
-    default robot, seed 0: test MSE 1.23× the noise floor with RBF, 1.11× with Matérn).
+    forces a short length scale everywhere to follow them.
 
     Bounds: amplitude^2 in [1e-2, 1e3] (outputs are normalised to unit
     variance), length scales in [1e-2, 1e2] standard deviations of the input,
@@ -196,7 +202,7 @@ class IndependentGPRegressor(RegressorMixin, BaseEstimator):
         if not exact:
             inducing = _inducing_inputs(xs, int(self.n_inducing), self.random_state)
             self.approximation_ = (
-                f"sparse VFE posterior (Pyro SparseGPRegression's), {len(inducing)} inducing "
+                f"sparse VFE posterior (Titsias 2009), {len(inducing)} inducing "
                 f"points (k-means) for {len(xs)} rows, hyperparameters from {n_hyper} rows"
             )
         self.kernels_, self.estimators_, self.convergence_warnings_ = [], [], []
@@ -309,17 +315,17 @@ def _inducing_inputs(xs: np.ndarray, m: int, seed) -> np.ndarray:
 
 @dataclass
 class SparsePosterior:
-    """The sparse variational (VFE) posterior of one output, with its factors cached.
+    """The sparse variational (VFE, Titsias 2009) posterior of one output, factors cached.
 
-    The posterior of Pyro's :class:`pyro.contrib.gp.models.SparseGPRegression`
-    (``approx="VFE"``), computed with the same factorisation as its
-    ``forward`` (the part Pyro marks as cacheable): with L_uu the Cholesky
-    factor of K_uu + jitter, W = L_uu⁻¹ K_uf, L the factor of I + W Wᵀ/σ² and
-    v = L⁻¹ W y/σ², a new input x with w = L_uu⁻¹ k_ux has mean vᵀ L⁻¹ w and
-    variance k_xx − wᵀw + ‖L⁻¹ w‖² (+ σ² for a new measurement). Fitting
-    costs O(n m²) once; a query O(m²), independent of n. A test checks the
-    predictions against Pyro's own ``forward``. Normalised output units inside;
-    ``y_mean`` and ``y_std`` undo the normalisation.
+    Computed here in NumPy, with the factorisation Pyro's
+    ``SparseGPRegression.forward`` uses for ``approx="VFE"``: with L_uu the
+    Cholesky factor of K_uu + jitter, W = L_uu⁻¹ K_uf, L the factor of
+    I + W Wᵀ/σ² and v = L⁻¹ W y/σ², a new input x with w = L_uu⁻¹ k_ux has mean
+    vᵀ L⁻¹ w and variance k_xx − wᵀw + ‖L⁻¹ w‖² (+ σ² for a new measurement).
+    Fitting costs O(n m²) once; a query O(m²), independent of n. A test checks
+    the predictions against Pyro's own ``forward`` (Pyro is not needed to fit
+    or predict). Normalised output units inside; ``y_mean`` and ``y_std`` undo
+    the normalisation.
     """
 
     signal: Any  # the kernel without its noise term (sklearn ConstantKernel * Matern)

@@ -30,9 +30,8 @@ SVR_MAX_ROWS = 5000
 GB_MAX_ROWS = 10_000
 #: Nystroem components of the large-data SVR (an RBF feature map of this rank).
 NYSTROEM_COMPONENTS = 800
-#: Row-epochs of the recurrent network's training (a GRU step over every sequence costs
-#: about 6 µs per row on one core): 4M is about 25 s per fit; the default dataset's
-#: 1,168 training rows x 500 epochs stay far below, unchanged.
+#: Row-epochs of the recurrent network's training (its cost grows with rows x epochs):
+#: the default dataset's 1,168 training rows x 500 epochs stay far below, unchanged.
 RNN_ROW_EPOCHS = 4_000_000
 
 

@@ -13,7 +13,8 @@ repeats), angles within +-90 deg, smooth outputs of tens of mm, and the default
 noise (:class:`continuumlab.collection.noise.Noise`: 0.02 mm on each tendon length plus
 0.1 deg on each measured angle, which through the map's slope of about 0.6 mm/deg
 adds up to an effective scatter of about 0.07 mm per length), and a whole benchmark
-(8 models x 6 fits) in under a minute on two cores.
+(8 models x 6 fits) meant to take under a minute on two cores (timed by
+``benchmarks/models.py``).
 
 Fitted models are stored without pickle (:func:`save_model`, :func:`load_model`):
 

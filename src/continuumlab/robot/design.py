@@ -24,12 +24,14 @@ Presets:
       limits the pull to 250 N, about half the rope's breaking load;
     * bend limit: disk contact, 24° per segment (a cone of 4.8° per vertebra).
 
-    At zero command the 4-segment arm sags 4.1 % of its length (25 mm, S-shaped)
-    and its tip droops 0.13°; with the baseline transfer function N = 1, 2, 3
-    saturate at ±24°, ±48°, ±72°, while N = 4 reaches +86.0°/−87.8° in yaw and
-    +86.5°/−86.8° in pitch (gravity makes pitch asymmetric; the yaw asymmetry is
-    the single tendon against the pair). No tendon comes near its limit on
-    reachable targets (at most 75 N at N = 4).
+    Measured by ``benchmarks/design_figures.py``: at zero command the 4-segment
+    arm sags 4.1 % of its length (24.5 mm, S-shaped) and its tip droops 0.13°;
+    with the baseline transfer function at ±90° targets N = 1, 2, 3 saturate at
+    ±24°, ±48°, ±72° in yaw (0.1–0.2° less in pitch, against gravity), while
+    N = 4 reaches +85.9°/−87.8° in yaw and +86.5°/−86.8° in pitch (gravity makes
+    pitch asymmetric; the yaw asymmetry is the single tendon against the pair).
+    No tendon comes near its limit on reachable targets (at most 82 N at N = 4,
+    over the reachable targets of the default 10° grid).
 ``"tensegrity-spine-friction"``
     The default robot with capstan friction μ = 0.1 between its steel tendons
     and the polymer holes (a low dry steel-on-polymer coefficient), the model of
@@ -38,10 +40,10 @@ Presets:
     Tendon-Driven Continuum Robots", *Micromachines* 16(3):346, 2025,
     doi:10.3390/mi16030346: the tension of a sliding tendon changes by e^(∓μθ)
     across each hole it bends through by θ. On a slow out-and-back yaw sweep to
-    20° per segment the band is 0.06°, 0.16°, 0.27°, 0.36° wide at N = 1..4:
-    the stiff steel tendons fix the shape by their lengths, so friction mostly
-    changes their tension (about 0.3 mm² of scatter in the lengths that hold a
-    target, 60 times the measurement noise).
+    20° per segment (1° steps) the band is at most 0.07°, 0.18°, 0.28°, 0.37°
+    wide at N = 1..4 (``benchmarks/design_figures.py``): the stiff steel tendons
+    fix the shape by their lengths, so friction mostly changes their tension,
+    and the lengths that hold a target scatter with the path taken to it.
 ``"ideal"``
     No gravity, near-inextensible cables, no bend limit, no friction: the case in
     which the constant-curvature law gives the answer.

@@ -5,7 +5,7 @@ two-axis elastic joint: half the yaw, the pitch, the other half of the yaw (thre
 hinges, the two yaw halves tied by an equality constraint). The split makes the
 joint's rotation exp(a·ŷ + b·x̂) up to third order, so the order of the axes no
 longer matters (a yaw-then-pitch Cardan pair twists the disk by a·b/2 per joint,
-which moved the tip axis by up to 1.8° against the pitch-then-yaw order), and no
+which moved the tip axis by degrees against the pitch-then-yaw order), and no
 torsion spring is needed: the tip twists only as the kinematics make it. Each
 half hinge has twice the joint stiffness, so the bending energy is k(a² + b²)/2.
 
@@ -58,10 +58,10 @@ _MOUNT_QUAT = {
 
 #: Bend cones of the real model: close to hard (solimp near 1, a time constant of
 #: 0.5 ms, just above two steps). A cable pulling with its full 250 N against a
-#: segment's cone still pushes each vertebra about 0.5° past it, and the vertebrae
-#: pressed there by a saturated cable keep a small internal vibration (joint speeds
-#: near 1 rad/s, the tip still within 0.01°; such holds end flagged not converged);
-#: the static solver treats the cones as exact.
+#: segment's cone still pushes each vertebra a fraction of a degree past it (below
+#: 0.7°: tests/robot/test_simulator.py), and the vertebrae pressed there by a
+#: saturated cable keep a small internal vibration (the tip nearly still; such holds
+#: end flagged not converged); the static solver treats the cones as exact.
 _LIMIT_SOLIMP = "0.999 0.9999 0.0005 0.5 2"
 _LIMIT_SOLREF = "0.0005 1"
 #: Softer limits for heavily damped settling with a large step (hard ones chatter).

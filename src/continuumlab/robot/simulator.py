@@ -5,8 +5,9 @@
 ``settle(L)`` / ``settle_many(L_array)``
     The static equilibrium (:class:`Pose` / :class:`Poses`) the robot comes to rest
     in under tendon length changes L: the quasi-Newton solve of
-    :mod:`continuumlab.robot.statics` (exact bend cones, 2-11 iterations for
-    N = 1..8, started from the constant-curvature prediction). An equilibrium whose
+    :mod:`continuumlab.robot.statics` (exact bend cones, a few iterations, their
+    mean per N in ``benchmarks/simulator.py``, started from the constant-curvature
+    prediction). An equilibrium whose
     stiffness has a negative direction (e.g. cables saturated at ``max_tension_N``
     compressing a soft chain, or an upright arm longer than its self-weight
     buckling length) is unstable and flagged buckled. With tendon friction the rest
@@ -89,7 +90,7 @@ __all__ = ["Pose", "Poses", "SimulationError", "Simulator", "Trajectory"]
 FloatArray = NDArray[np.float64]
 
 #: ``run`` warns before it starts when it expects to take longer than this, s of wall
-#: time (the default robot's ±90° sweep takes about 10 s at N = 1, 100 s at N = 4).
+#: time (a ±90° sweep's time grows with the number of vertebrae and of holds).
 RUN_WARN_S = 300.0
 #: Steps timed to estimate the cost of one step of the real dynamics.
 PROBE_STEPS = 20
