@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= results
 
-.PHONY: run test lint bench clean install
+.PHONY: run test lint docs bench clean install
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -16,8 +16,9 @@ $(BIN)/python:
 $(STAMP): pyproject.toml constraints.txt | $(BIN)/python
 	# torch first, pinned to the CPU wheel, so nothing later can pull a CUDA build.
 	$(BIN)/pip install --quiet torch==2.13.0
-	# the 'distributed' extra too: the tests run a 2-worker Dask LocalCluster on 127.0.0.1.
-	$(BIN)/pip install --quiet -c constraints.txt -e '.[dev,distributed]'
+	# the 'distributed' extra too: the tests run a 2-worker Dask LocalCluster on 127.0.0.1;
+	# the 'docs' extra for `make docs`.
+	$(BIN)/pip install --quiet -c constraints.txt -e '.[dev,distributed,docs]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -35,6 +36,12 @@ lint: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/mypy
 
+# The documentation site (mkdocs.yml, sources in docs/) into site/; warnings are errors.
+# Its executed examples run the package at build time, so it imports this checkout.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 MPLBACKEND=Agg OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+		$(BIN)/mkdocs build --strict --site-dir site
+
 bench: $(STAMP)
 	mkdir -p $(OUT)/benchmarks
 	$(BIN)/python benchmarks/simulator.py --json $(OUT)/benchmarks/simulator.json
@@ -50,4 +57,4 @@ bench: $(STAMP)
 	else echo "benchmarks/transfer.py skipped: run 'make run' first"; fi
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache
+	rm -rf $(VENV) $(OUT) site .pytest_cache
