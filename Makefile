@@ -41,6 +41,8 @@ lint: $(STAMP)
 docs: $(STAMP)
 	NO_MKDOCS_2_WARNING=1 MPLBACKEND=Agg OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 \
 		$(BIN)/mkdocs build --strict --site-dir site
+	# offline: no page may load a script, style sheet or image from the web
+	! grep -rlE '<(script|img)[^>]+src="https?://|<link[^>]+href="https?://' site --include='*.html'
 
 bench: $(STAMP)
 	mkdir -p $(OUT)/benchmarks

@@ -79,6 +79,9 @@ plugins:
             merge_init_into_class: true
             filters: ["!^_"]
 
+extra:
+  generator: false
+
 validation:
   omitted_files: warn
   absolute_links: warn
