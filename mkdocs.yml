@@ -35,6 +35,7 @@ nav:
       - Benchmarks: benchmarks.md
   - API reference:
       - api/index.md
+      - continuumlab: api/continuumlab.md
       - continuumlab.robot: api/robot.md
       - continuumlab.collection: api/collection.md
       - continuumlab.data: api/data.md

@@ -17,19 +17,25 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 PAGES = sorted([ROOT / "README.md", *DOCS.rglob("*.md")])
-#: The packages the API reference covers, one page each under docs/api/.
-API_PACKAGES = (
-    "robot",
-    "collection",
-    "data",
-    "models",
-    "evaluate",
-    "identify",
-    "experiments",
-    "controllers",
-    "report",
-    "pipeline",
-)
+#: The packages the API reference covers: page under docs/api/ -> package.
+API_PAGES = {
+    "continuumlab": "continuumlab",
+    **{
+        name: f"continuumlab.{name}"
+        for name in (
+            "robot",
+            "collection",
+            "data",
+            "models",
+            "evaluate",
+            "identify",
+            "experiments",
+            "controllers",
+            "report",
+            "pipeline",
+        )
+    },
+}
 
 _FENCE = re.compile(r"^(```|~~~).*?^\1", re.S | re.M)
 _LINK = re.compile(r"!?\[[^\]]*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)")
@@ -86,22 +92,22 @@ def test_relative_links_point_to_existing_files(page: Path):
     assert not broken, f"{page.relative_to(ROOT)}: broken links: {', '.join(broken)}"
 
 
-@pytest.mark.parametrize("name", API_PACKAGES)
-def test_api_reference_covers_every_exported_name(name: str):
+@pytest.mark.parametrize(("page_name", "module"), API_PAGES.items())
+def test_api_reference_covers_every_exported_name(page_name: str, module: str):
     """Every name a package exports is rendered on its page.
 
     mkdocstrings lists a package's ``__all__``, except a function that shares its name
     with a submodule (``collection.collect``, ``evaluate.benchmark``): the listing sees
     the module, so such a function needs its own directive on the page.
     """
-    page = DOCS / "api" / f"{name}.md"
+    page = DOCS / "api" / f"{page_name}.md"
     text = page.read_text(encoding="utf-8")
-    package = importlib.import_module(f"continuumlab.{name}")
-    if f"::: continuumlab.{name}\n" not in text:
+    package = importlib.import_module(module)
+    if f"::: {module}\n" not in text:
         return  # the page renders the package's modules one by one
     for export in getattr(package, "__all__", ()):
-        spec = importlib.util.find_spec(f"continuumlab.{name}.{export}")
+        spec = importlib.util.find_spec(f"{module}.{export}")
         if spec is None or isinstance(getattr(package, export), type(package)):
             continue  # not shadowed by a submodule, or the module itself is exported
-        directive = f"::: continuumlab.{name}.{export}.{export}"
+        directive = f"::: {module}.{export}.{export}"
         assert directive in text, f"{page.relative_to(ROOT)} lacks {directive!r}"
