@@ -80,6 +80,38 @@ def test_jsonable_makes_strict_json_of_numpy_and_paths():
     assert json.dumps({"k": np.float32(0.5)}, default=json_default) == '{"k": 0.5}'
 
 
+def test_jsonable_handles_what_the_other_clean_ups_handled():
+    """The values closed_loop._clean and export._clean cleaned: one clean-up for all."""
+    import json
+
+    import numpy as np
+    import pandas as pd
+
+    from continuumlab.io import jsonable
+
+    doc = {
+        "series": pd.Series([1.5, np.nan]),  # export._clean: anything with tolist
+        "matrix": np.array([[1.0, -np.inf], [np.float32(2.5), 0.0]]),
+        "flag": np.bool_(False),  # closed_loop._clean: numpy scalars
+        "small": np.float32(0.25),
+        "nested": ({"x": (np.int32(3), float("nan"))},),
+        "labels": {"b", "a"},
+        7: None,
+    }
+    out = jsonable(doc)
+    assert out == {
+        "series": [1.5, None],
+        "matrix": [[1.0, None], [2.5, 0.0]],
+        "flag": False,
+        "small": 0.25,
+        "nested": [{"x": [3, None]}],
+        "labels": ["a", "b"],
+        "7": None,
+    }
+    assert type(out["flag"]) is bool and type(out["nested"][0]["x"][0]) is int
+    assert json.loads(json.dumps(out, allow_nan=False)) == out
+
+
 # --- what may be replaced: only a regular file (issue 13) --------------------------------
 
 

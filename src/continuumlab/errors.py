@@ -35,3 +35,8 @@ class ModelError(ContinuumLabError, ValueError):
 class OutputError(ContinuumLabError, OSError):
     """An output path cannot be written (a folder where a file should go, a file in
     the way of a folder, no permission)."""
+
+
+class ResultFileError(ContinuumLabError, ValueError):
+    """A saved result file (``data/summary.json``, ``robot_poses.json``, ...) is missing,
+    damaged, edited into something else, or of another schema version."""

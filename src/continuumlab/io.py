@@ -401,21 +401,40 @@ def json_default(o: Any) -> Any:
 
 
 def jsonable(obj: Any) -> Any:
-    """Values that strict JSON can hold: NaN and inf become null, numpy and paths plain.
+    """Values that strict JSON can hold: the one JSON clean-up of continuumlab.
+
+    The rules: NaN and ±inf become ``null`` (strict JSON has no such number; a
+    reader sees a missing value, never a silently wrong one); numpy scalars
+    become Python numbers and booleans; numpy arrays and anything else with a
+    ``tolist`` (pandas Series and Index) become lists, cleaned in turn; tuples
+    become lists and sets sorted lists; mapping keys become strings; paths
+    become strings. Anything else is returned as it is (``json.dumps`` refuses
+    what it cannot write).
 
     Examples
     --------
     >>> jsonable({"a": np.float64("nan"), "b": (np.int64(2), 3.5)})
     {'a': None, 'b': [2, 3.5]}
+    >>> jsonable({1: np.array([1.0, np.inf]), "s": {3, 1}, "ok": np.bool_(True)})
+    {'1': [1.0, None], 's': [1, 3], 'ok': True}
     """
+    if isinstance(obj, str | bool | int | type(None)):
+        return obj
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
     if isinstance(obj, Mapping):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
         return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray | np.generic | Path):
-        obj = json_default(obj)
-        if isinstance(obj, list):
-            return jsonable(obj)
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
+    if isinstance(obj, set | frozenset):
+        items = [jsonable(v) for v in obj]
+        with contextlib.suppress(TypeError):
+            items.sort()
+        return items
+    if isinstance(obj, np.generic):
+        return jsonable(obj.item())
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if hasattr(obj, "tolist"):
+        return jsonable(obj.tolist())
     return obj

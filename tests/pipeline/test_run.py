@@ -19,6 +19,7 @@ import pytest
 from typer.testing import CliRunner
 
 from continuumlab.cli import app
+from continuumlab.data.summary import DatasetSummary
 from continuumlab.pipeline.config import resolve
 from continuumlab.pipeline.runner import run_pipeline
 from continuumlab.pipeline.stages import default_stages
@@ -94,6 +95,7 @@ def test_every_artifact_is_there(quick_run):
         "environment.json",
         "run.json",
         "robot.json",
+        "robot_poses.json",
         "sweep/sweep.csv",
         "sweep/deviations.csv",
         "sweep/deviations.png",
@@ -161,12 +163,10 @@ def test_report_agrees_with_the_other_artifacts(quick_run):
     dev = pd.read_csv(quick_run / "sweep" / "deviations.csv")
     table = page.tables["deviations"][1:]
     assert [float(r[2]) for r in table] == pytest.approx(dev["rms_deg"].tolist(), abs=0.006)
-    summary = json.loads((quick_run / "data" / "summary.json").read_text())
+    summary = DatasetSummary.load(quick_run / "data" / "summary.json")
     rows = dict(page.tables["data-summary"][1:])
     assert (
-        rows["rows"]
-        == str(summary["rows"])
-        == str(len(pd.read_parquet(quick_run / "data.parquet")))
+        rows["rows"] == str(summary.rows) == str(len(pd.read_parquet(quick_run / "data.parquet")))
     )
     stages = [r[0] for r in page.tables["stages"][1:]]
     assert stages == [s.title for s in default_stages()]

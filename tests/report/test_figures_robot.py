@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import json
 import math
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
+from continuumlab.experiments.robot_pictures import picture_poses
 from continuumlab.report.animation import write_sweep_animation
 from continuumlab.report.figures.robot import disk_frames, robot_figure, robot_geometry
 from continuumlab.report.surfaces import FittedModelCommand, model_surfaces
 from continuumlab.robot.design import RobotDesign
+from continuumlab.robot.poses import RobotPoses
 
 
 def arc(radius_mm: float, angle_rad: float, n: int) -> np.ndarray:
@@ -55,10 +59,87 @@ def test_tendon_paths_follow_the_constant_curvature_law():
     )
 
 
-def test_robot_figure_is_written(tmp_path):
-    path = robot_figure(RobotDesign.preset(segments=1), tmp_path / "robot.png")
+@pytest.fixture(scope="module")
+def robot_run(tmp_path_factory):
+    """A run folder as the data stage leaves it for the robot: the design and its poses."""
+    root = tmp_path_factory.mktemp("run")
+    design = RobotDesign.preset(segments=1)
+    design.save(root / "robot.json")
+    picture_poses(design).save(root / "robot_poses.json")
+    return root
+
+
+def test_robot_figure_is_written(robot_run, tmp_path):
+    design = RobotDesign.load(robot_run / "robot.json")
+    path = robot_figure(design, tmp_path / "robot.png", RobotPoses.load(robot_run))
     with Image.open(path) as im:
         assert im.width > 800 and im.height > 300
+
+
+def test_the_report_draws_the_robot_without_the_simulator(robot_run, tmp_path, monkeypatch):
+    """The report draws the saved poses: with the simulator blocked, the same page and figure."""
+    import shutil
+    import sys
+
+    import continuumlab.robot.simulator as simulator
+    from continuumlab.report.html import write_report
+
+    first = tmp_path / "first"
+    shutil.copytree(robot_run, first)
+    write_report(first)
+    blocked = tmp_path / "blocked"
+    shutil.copytree(robot_run, blocked)
+
+    def no_simulator(*args, **kwargs):
+        raise AssertionError("the report built a simulator")
+
+    monkeypatch.setattr(simulator, "Simulator", no_simulator)
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # `import mujoco` now fails
+    write_report(blocked)
+    png = Path("report") / "figures" / "robot.png"
+    with Image.open(first / png) as a, Image.open(blocked / png) as b:
+        assert a.size == b.size
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+    page = (blocked / "report.html").read_text(encoding="utf-8")
+    assert 'id="plot-robot"' in page
+    # the 3D view's menu names each saved pose with the angles its tip reached
+    for pose in RobotPoses.load(robot_run).poses:
+        a, b = (round(v, 1) + 0.0 for v in (pose.alpha, pose.beta))
+        title = f"{pose.label}: reached α = {a:.1f}°, β = {b:.1f}°"
+        assert json.dumps(title)[1:-1] in page  # as the plot's JSON writes it
+
+
+def test_the_report_module_never_names_the_simulator():
+    """A figure-maker never runs the simulator (issue 23): nothing under report/ builds one."""
+    import continuumlab.report as report
+
+    folder = Path(report.__file__).parent
+    offenders = [
+        str(p.relative_to(folder))
+        for p in folder.rglob("*.py")
+        if "Simulator" in p.read_text(encoding="utf-8")
+    ]
+    assert offenders == []
+
+
+def test_a_run_without_saved_poses_shows_the_design_without_a_picture(robot_run, tmp_path):
+    from continuumlab.report.sections import robot_section
+
+    (tmp_path / "robot.json").write_bytes((robot_run / "robot.json").read_bytes())
+    files: list[Path] = []
+    section = robot_section(tmp_path, files)
+    assert section["present"] and section["figure"] is None and section["rows"]
+    assert not (tmp_path / "report" / "figures" / "robot.png").exists()
+
+
+def test_poses_of_another_robot_are_an_error_naming_the_file(robot_run, tmp_path):
+    from continuumlab.errors import ResultFileError
+    from continuumlab.report.sections import robot_section
+
+    RobotDesign.preset(segments=2).save(tmp_path / "robot.json")
+    (tmp_path / "robot_poses.json").write_bytes((robot_run / "robot_poses.json").read_bytes())
+    with pytest.raises(ResultFileError, match=r"robot_poses.json: solved for a robot of"):
+        robot_section(tmp_path, [])
 
 
 def fake_run(n_frames: int, bend_deg: float):

@@ -68,7 +68,6 @@ from continuumlab.data.numbers import float_column, shorten, whole_column
 from continuumlab.data.units import parse_units, units_of
 from continuumlab.errors import DatasetError
 from continuumlab.io import atomic_path
-from continuumlab.stats import noise_floor
 from continuumlab.validation import parse_flag
 
 log = logging.getLogger(__name__)
@@ -276,47 +275,12 @@ class Dataset:
             repeats of usable rows; None without repeats), ``integrity`` (of
             the Parquet file it was loaded from: content hash verified, or not
             verified for files older than the hash; None when not loaded from
-            Parquet).
+            Parquet). The same as a saved result:
+            :class:`~continuumlab.data.summary.DatasetSummary` (``DatasetSummary.of(ds)``).
         """
-        f = self.frame
-        by_target = f.groupby("target_id", sort=True)
-        reach = by_target["reachable"].all()
-        n_targets = len(reach)
-        unreachable = reach.index[~reach.to_numpy()]
-        tcols = (
-            ["target_alpha", "target_beta"]
-            if {"target_alpha", "target_beta"} <= set(f.columns)
-            else list(self.inputs)
-        )
-        first = by_target[tcols].first()
-        good = self.usable()
-        ranges = {
-            c: [float(good.frame[c].min()), float(good.frame[c].max())] if len(good) else None
-            for c in (*self.inputs, *self.outputs)
-        }
-        floor = None
-        if len(good):
-            nf = noise_floor(good.X, good.Y, good.groups)
-            if nf is not None:
-                floor = {
-                    "per_output_mse": {
-                        o: float(v) for o, v in zip(self.outputs, nf.per_output_mse, strict=True)
-                    },
-                    "mean_mse": float(nf.mse),
-                    "targets_with_repeats": int(nf.n_targets),
-                }
-        return {
-            "rows": len(f),
-            "targets": n_targets,
-            "reachable_targets": int(reach.sum()),
-            "reachable_share": float(reach.mean()) if n_targets else 0.0,
-            "unreachable_targets": first.loc[unreachable].to_numpy().round(6).tolist(),
-            "converged_share": float(f["converged"].mean()) if len(f) else 0.0,
-            "ranges": ranges,
-            "has_order": self.has_order,
-            "noise_floor": floor,
-            "integrity": self.meta.get("integrity"),
-        }
+        from continuumlab.data.summary import DatasetSummary
+
+        return DatasetSummary.of(self).to_dict()
 
     # ------------------------------------------------------------ constructors
     @classmethod

@@ -44,7 +44,6 @@ from continuumlab.pipeline.stage import (
     fitted_models,
     target_design,
     write_csv,
-    write_json,
 )
 from continuumlab.pipeline.variants import check_variants, run_variants, vary_enabled
 
@@ -115,6 +114,7 @@ def _save_trajectories(result: Any, path: Path) -> Path:
 
 def run_data(ctx: StageContext) -> StageOutput:
     """The dataset: ``DIR/data.parquet``, its figures and summary in ``DIR/data/``."""
+    from continuumlab.data.summary import DatasetSummary
     from continuumlab.report.figures.data import data_figures
 
     data_path = ctx.out / "data.parquet"
@@ -128,16 +128,19 @@ def run_data(ctx: StageContext) -> StageOutput:
     ctx.progress(1, 1, "figures")
     if tuple(ds.inputs) == ("alpha", "beta"):
         files += data_figures(ds, ctx.out / "data")
-    summary = ds.summary()
-    files.append(write_json(summary, ctx.out / "data" / "summary.json"))
+    summary = DatasetSummary.of(ds)
+    files.append(summary.save(ctx.out / "data" / "summary.json"))
     design = ds.meta.get("design")
     if isinstance(design, dict):
+        from continuumlab.experiments.robot_pictures import picture_poses
         from continuumlab.robot.design import RobotDesign
 
-        files.append(RobotDesign.from_dict(design).save(ctx.out / "robot.json"))
-    nf = summary["noise_floor"]
-    if nf is not None:
-        headline["noise floor"] = f"{nf['mean_mse']:.3g} mm²"
+        robot = RobotDesign.from_dict(design)
+        files.append(robot.save(ctx.out / "robot.json"))
+        # the poses the report draws: solved here, by the stage that owns the robot
+        files.append(picture_poses(robot).save(ctx.out / "robot_poses.json"))
+    if summary.noise_floor is not None:
+        headline["noise floor"] = f"{summary.noise_floor.mean_mse:.3g} mm²"
     return StageOutput(files, headline)
 
 
@@ -371,7 +374,7 @@ def default_stages() -> list[Stage]:
             "Data",
             sections=("run", "robot", "collect", "data"),
             needs=(),
-            outputs=("data.parquet", "data", "robot.json"),
+            outputs=("data.parquet", "data", "robot.json", "robot_poses.json"),
             run=run_data,
             estimate_s=lambda config: 3.0,
             input_files=_data_files,

@@ -23,6 +23,8 @@ from continuumlab.io import atomic_path
 
 #: Latency of one command a 1 kHz control loop can afford, µs.
 LOOP_BUDGET_US = 1000.0
+#: An empty plotly figure: the robot's 3D view of a run without saved poses.
+_NO_PLOT = '{"data": [], "layout": {}}'
 
 
 def run_record(root: Path) -> dict[str, Any]:
@@ -34,14 +36,10 @@ def robot_section(root: Path, files: list[Path]) -> dict[str, Any]:
     path = root / "robot.json"
     if not path.is_file():
         return {"present": False}
-    from continuumlab.report.figures.robot import (
-        PICTURE_TARGETS,
-        robot_figure,
-        robot_geometry,
-        robot_poses,
-    )
+    from continuumlab.report.figures.robot import pose_views, robot_figure
     from continuumlab.report.interactive import robot_json
     from continuumlab.robot.design import RobotDesign
+    from continuumlab.robot.poses import RobotPoses
 
     design = RobotDesign.load(path)
     rows = [[k, _fmt_value(v), _unit(k)] for k, v in design.to_dict().items()]
@@ -56,22 +54,21 @@ def robot_section(root: Path, files: list[Path]) -> dict[str, Any]:
     ]
     files.append(_write_table(root, "robot_parameters", ["parameter", "value", "unit"], rows))
     png = root / "report" / "figures" / "robot.png"
-    poses = robot_poses(design, list(PICTURE_TARGETS))
-    files += _both(lambda p: robot_figure(design, p, poses), png)
-    views = [
-        (
-            ("at rest" if a == b == 0 else f"baseline command for α = {a:g}°, β = {b:g}°")
-            + f": reached α = {pose.alpha:.1f}°, β = {pose.beta:.1f}°",
-            robot_geometry(design, pose.backbone_mm),
-        )
-        for (a, b), pose in zip(PICTURE_TARGETS, poses, strict=True)
-    ]
+    # the poses were solved by the data stage (robot_poses.json): drawn, never simulated
+    poses_file = root / RobotPoses.FILE
+    poses = (
+        RobotPoses.load(poses_file).check_robot(design.n_vertebrae, str(poses_file))
+        if poses_file.is_file()
+        else None
+    )
+    if poses is not None:
+        files += _both(lambda p: robot_figure(design, p, poses), png)
     return {
         "present": True,
         "rows": rows,
         "csv": "tables/robot_parameters.csv",
-        "figure": _img(root, png, "The robot at rest and bent by the baseline"),
-        "plot": script_safe(robot_json(views)),
+        "figure": _img(root, png, "The robot at rest and bent by the baseline") if poses else None,
+        "plot": script_safe(robot_json(pose_views(design, poses))) if poses else _NO_PLOT,
         "segments": design.segments,
     }
 
@@ -127,22 +124,25 @@ def validation_section(root: Path, files: list[Path]) -> dict[str, Any]:
 
 
 def data_section(root: Path, files: list[Path]) -> dict[str, Any]:
-    summary = _read_json(root / "data" / "summary.json")
-    if summary is None:
+    from continuumlab.data.summary import DatasetSummary
+
+    path = root / "data" / DatasetSummary.FILE
+    if not path.is_file():
         return {"present": False}
+    summary = DatasetSummary.load(path)
     rows = [
-        ["rows", str(summary["rows"])],
-        ["targets", str(summary["targets"])],
-        ["reachable targets", f"{summary['reachable_targets']} ({summary['reachable_share']:.1%})"],
-        ["converged rows", f"{summary['converged_share']:.1%}"],
-        ["collection order known", "yes" if summary["has_order"] else "no"],
+        ["rows", str(summary.rows)],
+        ["targets", str(summary.targets)],
+        ["reachable targets", f"{summary.reachable_targets} ({summary.reachable_share:.1%})"],
+        ["converged rows", f"{summary.converged_share:.1%}"],
+        ["collection order known", "yes" if summary.has_order else "no"],
     ]
-    for col, rng in summary["ranges"].items():
+    for col, rng in summary.ranges.items():
         rows.append([f"range of {col}", "n/a" if rng is None else f"{rng[0]:.3f} … {rng[1]:.3f}"])
-    nf = summary.get("noise_floor")
+    nf = summary.noise_floor
     if nf:
-        per = ", ".join(f"{k} {v:.3g}" for k, v in nf["per_output_mse"].items())
-        rows.append(["noise floor MSE [mm²]", f"{nf['mean_mse']:.3g} ({per})"])
+        per = ", ".join(f"{k} {v:.3g}" for k, v in nf.per_output_mse.items())
+        rows.append(["noise floor MSE [mm²]", f"{nf.mean_mse:.3g} ({per})"])
     files.append(_write_table(root, "data_summary", ["what", "value"], rows))
     figs = [
         _img(root, root / "data" / "data_collection.png", "Inputs and outputs in collection order"),

@@ -12,6 +12,8 @@ exactly as before.
 :class:`Pose` holds one rest state; :class:`Poses` the same fields for a batch,
 each with a leading batch axis (the fields are listed once in each class; every
 conversion between them is generic over the dataclass fields).
+:class:`RobotPoses` is a few solved poses as a saved result (``DIR/robot_poses.json``):
+what the report draws, so that drawing the robot never runs the simulator.
 
 Examples
 --------
@@ -29,12 +31,18 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
-from typing import Any, overload
+from typing import TYPE_CHECKING, Annotated, Any, Protocol, Self, overload
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["Pose", "Poses", "Trajectory", "swing_twist"]
+from continuumlab.results import SavedResult
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["Pose", "Poses", "RobotPoses", "SolvedPose", "Trajectory", "swing_twist"]
 
 FloatArray = NDArray[np.float64]
 
@@ -248,3 +256,184 @@ class Trajectory:
     def angles(self) -> FloatArray:
         """(alpha, beta) in degrees, shape (k, 2)."""
         return np.column_stack([self.alpha, self.beta])
+
+
+# ---------------------------------------------------------------------------
+# a few solved poses as a saved result (what the report's robot picture draws)
+# ---------------------------------------------------------------------------
+
+#: A point or vector in the base frame, mm.
+Point = Annotated[list[float], Field(min_length=3, max_length=3)]
+
+
+class _Settles(Protocol):
+    def settle(self, command: Any) -> Pose: ...
+
+
+class SolvedPose(BaseModel):
+    """One static equilibrium, as much of it as a picture needs.
+
+    Attributes
+    ----------
+    label : str
+        What the pose is ("at rest", "baseline command for α = 60°, β = 30°").
+    target_deg : [alpha, beta] or None
+        The target the command was made for, degrees (None: no target).
+    command_mm : list of float
+        Tendon length changes L1, L2, L3 that were held, mm.
+    alpha, beta : float
+        Where the tip points at equilibrium (as :class:`Pose`), degrees.
+    tip_mm : [x, y, z]
+        Tip disk centre in the base frame, mm.
+    backbone_mm : list of [x, y, z]
+        Base disk and every vertebra centre in the base frame, mm.
+    converged : bool
+        The solve met its tolerance.
+    """
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+
+    label: str
+    target_deg: Annotated[list[float], Field(min_length=2, max_length=2)] | None
+    command_mm: Annotated[list[float], Field(min_length=1, max_length=16)]
+    alpha: float
+    beta: float
+    tip_mm: Point
+    backbone_mm: Annotated[list[Point], Field(min_length=2)]
+    converged: bool
+
+    @property
+    def backbone(self) -> FloatArray:
+        """Backbone points, ndarray of shape (n_vertebrae + 1, 3), mm."""
+        return np.asarray(self.backbone_mm, dtype=float)
+
+    @property
+    def tip(self) -> FloatArray:
+        """Tip disk centre, ndarray of shape (3,), mm."""
+        return np.asarray(self.tip_mm, dtype=float)
+
+
+class RobotPoses(SavedResult):
+    """A few static equilibria of one robot, saved: ``DIR/robot_poses.json``.
+
+    Solved by the stage that owns the robot (the data stage, beside
+    ``robot.json``); the report draws them and never simulates. Unknown keys
+    are refused; a file without ``schema_version`` is refused (this result is
+    versioned since it exists).
+
+    Attributes
+    ----------
+    n_vertebrae : int
+        Vertebrae of the robot they were solved for: every backbone has
+        ``n_vertebrae + 1`` points (a reader checks this against its design).
+    poses : list of SolvedPose
+
+    Examples
+    --------
+    >>> from continuumlab.robot.design import RobotDesign
+    >>> from continuumlab.robot.simulator import Simulator
+    >>> design = RobotDesign.preset(segments=1, vertebrae_per_segment=4)
+    >>> poses = RobotPoses.settle(Simulator(design), [[0, 0, 0]], labels=["at rest"])
+    >>> poses.n_vertebrae, len(poses.poses[0].backbone_mm), poses.poses[0].label
+    (4, 5, 'at rest')
+    >>> round(float(poses.poses[0].tip[2]), 3) == round(design.length_mm, 3)
+    True
+    """
+
+    VERSION = 1
+    FILE = "robot_poses.json"
+    WHAT = "robot-poses file"
+
+    n_vertebrae: Annotated[int, Field(ge=1)]
+    poses: Annotated[list[SolvedPose], Field(min_length=1)]
+
+    @model_validator(mode="after")
+    def _one_robot(self) -> Self:
+        for k, pose in enumerate(self.poses):
+            if len(pose.backbone_mm) != self.n_vertebrae + 1:
+                raise ValueError(
+                    f"pose {k} has {len(pose.backbone_mm)} backbone points; "
+                    f"a robot of {self.n_vertebrae} vertebrae has {self.n_vertebrae + 1}"
+                )
+        return self
+
+    def check_robot(self, n_vertebrae: int, where: str) -> RobotPoses:
+        """These poses, if solved for a robot of ``n_vertebrae``; else a ResultFileError.
+
+        A ``robot_poses.json`` beside another run's ``robot.json`` (copied,
+        edited) would draw one robot's shape with another's disks.
+        """
+        if n_vertebrae != self.n_vertebrae:
+            raise self.ERROR(
+                f"{where}: solved for a robot of {self.n_vertebrae} vertebrae, but the design "
+                f"has {n_vertebrae} (rerun the data stage)"
+            )
+        return self
+
+    @classmethod
+    def settle(
+        cls,
+        sim: _Settles,
+        commands_mm: ArrayLike,
+        *,
+        targets_deg: ArrayLike | None = None,
+        labels: Sequence[str] | None = None,
+    ) -> RobotPoses:
+        """Solve the static equilibrium under each held command and keep it.
+
+        Parameters
+        ----------
+        sim : Simulator
+            The robot (anything with ``settle(command) -> Pose``).
+        commands_mm : array-like of shape (n, 3)
+            Tendon length changes L1, L2, L3, mm.
+        targets_deg : array-like of shape (n, 2), optional
+            The target each command was made for, degrees.
+        labels : sequence of str, optional
+            What each pose is; ``"pose k"`` when not given.
+        """
+        commands = np.atleast_2d(np.asarray(commands_mm, dtype=float))
+        targets = None if targets_deg is None else np.atleast_2d(np.asarray(targets_deg, float))
+        names = list(labels) if labels is not None else [f"pose {k}" for k in range(len(commands))]
+        if len(names) != len(commands) or (targets is not None and len(targets) != len(commands)):
+            raise ValueError("one label and one target per command")
+        poses = []
+        for k, command in enumerate(commands):
+            p = sim.settle(command)
+            poses.append(
+                SolvedPose(
+                    label=names[k],
+                    target_deg=None if targets is None else [float(v) for v in targets[k]],
+                    command_mm=[float(v) for v in command],
+                    alpha=float(p.alpha),
+                    beta=float(p.beta),
+                    tip_mm=np.asarray(p.tip_mm, dtype=float).tolist(),
+                    backbone_mm=np.asarray(p.backbone_mm, dtype=float).tolist(),
+                    converged=bool(p.converged),
+                )
+            )
+        return cls(n_vertebrae=len(poses[0].backbone_mm) - 1, poses=poses)
+
+    def to_frame(self) -> pd.DataFrame:
+        """Tidy backbones: one row per pose and backbone point (``point`` 0 is the base).
+
+        Columns: ``pose`` (its index), ``label``, ``alpha``, ``beta`` (reached, deg),
+        ``point``, ``x_mm``, ``y_mm``, ``z_mm``.
+        """
+        import pandas as pd
+
+        rows = [
+            {
+                "pose": k,
+                "label": pose.label,
+                "alpha": pose.alpha,
+                "beta": pose.beta,
+                "point": i,
+                "x_mm": x,
+                "y_mm": y,
+                "z_mm": z,
+            }
+            for k, pose in enumerate(self.poses)
+            for i, (x, y, z) in enumerate(pose.backbone_mm)
+        ]
+        return pd.DataFrame(rows)

@@ -1,9 +1,12 @@
 """A picture of the robot: its disks, backbone and tendons, at rest and bent.
 
 The shapes are static equilibria solved by the simulator (so gravity's droop is
-the real one); disks are drawn with the design's disk radius, perpendicular to
-the backbone, and the three tendons through their holes at the tendon radius
-(tendon 1 at 180°, 2 at +60°, 3 at −60° in each disk's frame).
+the real one) and saved by the stage that owns the robot
+(:class:`~continuumlab.robot.poses.RobotPoses`, see
+:mod:`continuumlab.experiments.robot_pictures`): this module only draws them.
+Disks are drawn with the design's disk radius, perpendicular to the backbone,
+and the three tendons through their holes at the tendon radius (tendon 1 at
+180°, 2 at +60°, 3 at −60° in each disk's frame).
 """
 
 from __future__ import annotations
@@ -11,12 +14,15 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from continuumlab.report.figures.style import COLORS, save
+
+if TYPE_CHECKING:
+    from continuumlab.robot.poses import RobotPoses
 
 #: Angle of each tendon's hole in a disk's frame, degrees (the project's convention).
 TENDON_ANGLES_DEG = (180.0, 60.0, -60.0)
@@ -102,47 +108,47 @@ def robot_geometry(design: Any, backbone_mm: NDArray[np.float64]) -> dict[str, N
     return {"disks": disks, "tendons": np.array(tendons), "backbone": b}
 
 
-def robot_poses(design: Any, targets_deg: list[tuple[float, float]]) -> list[Any]:
-    """Static equilibria of the robot under the paper's baseline at each target (deg)."""
-    from continuumlab.controllers.decoupled import DecoupledTransferFunction
-    from continuumlab.robot.simulator import Simulator
-
-    sim = Simulator(design)
-    commands = DecoupledTransferFunction()(np.asarray(targets_deg, dtype=float))
-    return [sim.settle(c) for c in commands]
+def _reached(pose: Any) -> str:
+    """Where the tip went, to 0.1° (a rounded −0.04° is written 0.0°, not −0.0°)."""
+    a, b = (round(v, 1) + 0.0 for v in (pose.alpha, pose.beta))
+    return f"reached α = {a:.1f}°, β = {b:.1f}°"
 
 
-#: Poses drawn: at rest, and bent by the baseline toward a yaw-pitch target (deg).
-PICTURE_TARGETS = ((0.0, 0.0), (60.0, 30.0))
+def pose_views(design: Any, poses: RobotPoses) -> list[tuple[str, dict[str, NDArray[np.float64]]]]:
+    """Each saved pose's title (what it is, where the tip went) and geometry, mm."""
+    return [
+        (
+            f"{pose.label}: {_reached(pose)}",
+            robot_geometry(design, pose.backbone),
+        )
+        for pose in poses.poses
+    ]
 
 
-def robot_figure(design: Any, path: str | os.PathLike[str], poses: list[Any] | None = None) -> Path:
-    """Write the picture of the robot (at rest and bent) to ``path``.
+def robot_figure(design: Any, path: str | os.PathLike[str], poses: RobotPoses) -> Path:
+    """Write the picture of the robot in its saved poses (side by side) to ``path``.
 
     Parameters
     ----------
     design : RobotDesign
+        The robot the poses were solved for (disk and tendon radii, the title).
     path : path-like
         Image file; the format follows the suffix.
-    poses : list of Pose, optional
-        The two poses of :data:`PICTURE_TARGETS` (solved here when not given).
+    poses : RobotPoses
+        The saved equilibria (``DIR/robot_poses.json``): drawn, never solved here.
     """
     import matplotlib.pyplot as plt
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
-    poses = poses if poses is not None else robot_poses(design, list(PICTURE_TARGETS))
-    fig = plt.figure(figsize=(11, 5.0), layout="constrained")
-    shapes = [robot_geometry(design, p.backbone_mm) for p in poses]
+    n = len(poses.poses)
+    fig = plt.figure(figsize=(5.5 * n, 5.0), layout="constrained")
+    shapes = [robot_geometry(design, p.backbone) for p in poses.poses]
     pts = np.concatenate([s["disks"].reshape(-1, 3) for s in shapes])
     span = float(np.max(np.ptp(pts, axis=0))) or 1.0
     centre = (pts.max(axis=0) + pts.min(axis=0)) / 2
-    titles = [
-        "(a) at rest: L1 = L2 = L3 = 0",
-        f"(b) baseline command for α = {PICTURE_TARGETS[1][0]:.0f}°, "
-        f"β = {PICTURE_TARGETS[1][1]:.0f}°",
-    ]
-    for j, (geo, pose) in enumerate(zip(shapes, poses, strict=True)):
-        ax = fig.add_subplot(1, 2, j + 1, projection="3d")
+    titles = [f"({chr(ord('a') + j)}) {p.label}" for j, p in enumerate(poses.poses)]
+    for j, (geo, pose) in enumerate(zip(shapes, poses.poses, strict=True)):
+        ax = fig.add_subplot(1, n, j + 1, projection="3d")
         disks = Poly3DCollection(
             list(geo["disks"]), facecolor="#c8d6e5", edgecolor="#576574", lw=0.4, alpha=0.55
         )
@@ -159,8 +165,7 @@ def robot_figure(design: Any, path: str | os.PathLike[str], poses: list[Any] | N
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
         ax.set_zlabel("z [mm]")
-        reached = f"reached α = {pose.alpha:.1f}°, β = {pose.beta:.1f}°"
-        ax.set_title(f"{titles[j]}\n{reached}", fontsize=10)
+        ax.set_title(f"{titles[j]}\n{_reached(pose)}", fontsize=10)
         if j == 0:
             ax.legend(loc="upper left", fontsize=8)
     fig.suptitle(

@@ -1,0 +1,205 @@
+"""One versioned schema per saved result: the one way a result file is written and read.
+
+Every JSON result that continuumlab reads back (``data/summary.json``,
+``robot_poses.json``, ``variants/summary.csv``'s rows, ...) is a subclass of
+:class:`SavedResult`: a pydantic model whose fields *are* the file's schema,
+with a :attr:`~SavedResult.VERSION`, a :meth:`~SavedResult.save` and a
+:meth:`~SavedResult.load`. Readers (the report, the pipeline, the CLI, tests) go
+through ``load``; nothing parses these files with hard-coded keys.
+
+The rules, the same for every result:
+
+* **Version.** A file carries ``"schema_version"``. A file of another version is
+  refused with one line naming both versions (no silent guess at an old or a
+  newer layout). A result that existed before versions were written declares
+  ``UNVERSIONED_IS = 1``: a file without the key is read as version 1 (the same
+  layout); for a newer result a missing version is an error.
+* **Types.** Strict: a number where text belongs, text where a number belongs, a
+  boolean for a number, are errors (nothing is coerced). Integers are accepted
+  for floats.
+* **Not-a-number.** Written as ``null`` (:func:`continuumlab.io.jsonable`), read
+  back as ``None``; a field that may be missing a value is typed ``float | None``.
+  A ``NaN`` or ``Infinity`` token in a file is an error (strict JSON has none).
+* **Extra keys.** Refused (``extra="forbid"``), so that a misspelt key edited
+  into a file is an error, not a silently ignored setting; a schema that keeps
+  free-form extras says so in its own docstring.
+* **Errors.** Every failure (missing, unreadable, not UTF-8, not JSON, nested too
+  deeply, wrong type, missing key, extra key, other version) is one
+  :class:`~continuumlab.errors.ResultFileError` line (or the result's own
+  :attr:`~SavedResult.ERROR` type) that names the file and what is wrong.
+* **Writing.** Atomic (:func:`continuumlab.io.atomic_path`): an interrupted save
+  leaves the old file or none.
+
+Examples
+--------
+>>> import tempfile, pathlib
+>>> class Reach(SavedResult):
+...     VERSION = 1
+...     FILE = "reach.json"
+...     reach_deg: float
+>>> d = pathlib.Path(tempfile.mkdtemp())
+>>> Reach(reach_deg=75.0).save(d).name
+'reach.json'
+>>> Reach.load(d).reach_deg
+75.0
+>>> _ = (d / "reach.json").write_text('{"schema_version": 1, "reach_deg": "far"}')
+>>> Reach.load(d)
+Traceback (most recent call last):
+...
+continuumlab.errors.ResultFileError: .../reach.json: reach_deg: Input should be a valid number
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, ClassVar, Self
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from continuumlab.errors import ContinuumLabError, ResultFileError
+from continuumlab.io import JSONDocumentError, atomic_path, jsonable, load_json_text
+
+__all__ = ["SavedResult", "read_result_text", "validation_line"]
+
+#: The key every versioned result file carries.
+VERSION_KEY = "schema_version"
+
+
+class SavedResult(BaseModel):
+    """Base of every saved result: its fields are the file's schema (see the module).
+
+    Subclasses set :attr:`VERSION` (raise it whenever the layout changes) and
+    :attr:`FILE` (the file name inside a result folder), and may set
+    :attr:`ERROR` (the project error type raised for a bad file) and
+    :attr:`UNVERSIONED_IS` (the version a file without ``schema_version`` is).
+    """
+
+    model_config = ConfigDict(
+        extra="forbid", strict=True, frozen=True, allow_inf_nan=False, validate_default=True
+    )
+
+    #: Version of the layout this class reads and writes.
+    VERSION: ClassVar[int] = 1
+    #: File name in a result folder (``save``/``load`` accept the folder or the file).
+    FILE: ClassVar[str] = "result.json"
+    #: What the file is, in words, for error messages.
+    WHAT: ClassVar[str] = "result file"
+    #: Project error type for a bad file.
+    ERROR: ClassVar[type[ContinuumLabError]] = ResultFileError
+    #: Version a file without ``schema_version`` is read as; None: such a file is refused.
+    UNVERSIONED_IS: ClassVar[int | None] = None
+
+    # ------------------------------------------------------------------ writing
+    def to_document(self) -> dict[str, Any]:
+        """The JSON document: ``schema_version`` first, then the fields (NaN as null)."""
+        body = jsonable(self.model_dump(mode="python"))
+        return {VERSION_KEY: self.VERSION, **body}
+
+    def to_json(self) -> str:
+        """The file's text (strict JSON, two-space indent, a final newline)."""
+        return json.dumps(self.to_document(), indent=2, allow_nan=False) + "\n"
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the result atomically to ``path`` (a file, or a folder: ``path / FILE``).
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
+        target = self._file(path, must_exist=False)
+        with atomic_path(target) as tmp:
+            tmp.write_text(self.to_json(), encoding="utf-8")
+        return target
+
+    # ------------------------------------------------------------------ reading
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Self:
+        """Read a file written by :meth:`save` (``path``: the file or its folder).
+
+        Raises
+        ------
+        ResultFileError
+            (or the class's :attr:`ERROR`) One line naming the file and what is
+            wrong: missing, unreadable, not JSON, another schema version, a wrong
+            type, a missing or an unknown key.
+        """
+        target = cls._file(path, must_exist=True)
+        return cls.from_json(read_result_text(target, cls.ERROR), where=str(target))
+
+    @classmethod
+    def from_json(cls, text: str | bytes, *, where: str | None = None) -> Self:
+        """Parse :meth:`to_json`'s text (through :func:`continuumlab.io.load_json_text`)."""
+        where = where or cls.WHAT
+        try:
+            doc = load_json_text(text)
+        except JSONDocumentError as exc:
+            raise cls.ERROR(f"{where}: {exc}; not a {cls.WHAT}") from None
+        return cls.from_document(doc, where=where)
+
+    @classmethod
+    def from_document(cls, doc: Any, *, where: str | None = None) -> Self:
+        """Check a parsed document against the schema and build the result."""
+        where = where or cls.WHAT
+        if not isinstance(doc, dict):
+            raise cls.ERROR(f"{where}: expected a JSON object, got {_json_type(doc)}")
+        body = dict(doc)
+        version = body.pop(VERSION_KEY, cls.UNVERSIONED_IS)
+        if version is None:
+            raise cls.ERROR(
+                f"{where}: no {VERSION_KEY!r}; not a {cls.WHAT} of this continuumlab "
+                f"(version {cls.VERSION})"
+            )
+        if type(version) is not int or version != cls.VERSION:
+            shown = str(version) if type(version) is int else repr(version)
+            raise cls.ERROR(
+                f"{where}: {cls.WHAT} of schema version {shown[:20]}; this continuumlab "
+                f"reads version {cls.VERSION} (rerun the stage that writes it)"
+            )
+        try:
+            return cls.model_validate(body)
+        except ValidationError as exc:
+            raise cls.ERROR(f"{where}: {validation_line(exc)}") from None
+
+    @classmethod
+    def _file(cls, path: str | os.PathLike[str], *, must_exist: bool) -> Path:
+        p = Path(path)
+        if p.is_dir() or (not p.suffix and not must_exist and not p.exists()):
+            return p / cls.FILE
+        return p
+
+
+def read_result_text(path: Path, error: type[ContinuumLabError] = ResultFileError) -> str:
+    """A result file's text; a missing, unreadable or non-UTF-8 file is one ``error`` line."""
+    try:
+        return path.read_text(encoding="utf-8-sig")  # a byte-order mark is no error
+    except FileNotFoundError:
+        raise error(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise error(f"{path}: is a folder, not a file") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot be read ({exc.strerror or exc})") from None
+
+
+def validation_line(exc: ValidationError) -> str:
+    """The first problem pydantic found, as ``where: what`` (and how many more)."""
+    errors = exc.errors(include_url=False, include_input=False)
+    first = errors[0]
+    loc = ".".join(str(part) for part in first["loc"]) or "the document"
+    kind, msg = first["type"], first["msg"]
+    if kind == "extra_forbidden":
+        msg = "unknown key (not in this schema; a typo?)"
+    elif kind == "missing":
+        msg = "missing key"
+    more = f" (and {len(errors) - 1} more problems)" if len(errors) > 1 else ""
+    return f"{loc}: {msg}{more}"
+
+
+def _json_type(value: Any) -> str:
+    return {list: "an array", str: "a string", bool: "a boolean", type(None): "null"}.get(
+        type(value), "a number"
+    )
