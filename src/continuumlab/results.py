@@ -143,6 +143,20 @@ class SavedResult(BaseModel):
     def from_document(cls, doc: Any, *, where: str | None = None) -> Self:
         """Check a parsed document against the schema and build the result."""
         where = where or cls.WHAT
+        body = cls.check_version(doc, where=where)
+        try:
+            return cls.model_validate(body)
+        except ValidationError as exc:
+            raise cls.ERROR(f"{where}: {validation_line(exc)}") from None
+
+    @classmethod
+    def check_version(cls, doc: Any, *, where: str | None = None) -> dict[str, Any]:
+        """The document without its ``schema_version``, if it is an object of this version.
+
+        Readers with checks of their own (the transfer functions) call this first,
+        so that a file of another version is named as such, not as a wrong key.
+        """
+        where = where or cls.WHAT
         if not isinstance(doc, dict):
             raise cls.ERROR(f"{where}: expected a JSON object, got {_json_type(doc)}")
         body = dict(doc)
@@ -158,10 +172,7 @@ class SavedResult(BaseModel):
                 f"{where}: {cls.WHAT} of schema version {shown[:20]}; this continuumlab "
                 f"reads version {cls.VERSION} (rerun the stage that writes it)"
             )
-        try:
-            return cls.model_validate(body)
-        except ValidationError as exc:
-            raise cls.ERROR(f"{where}: {validation_line(exc)}") from None
+        return body
 
     @classmethod
     def _file(cls, path: str | os.PathLike[str], *, must_exist: bool) -> Path:

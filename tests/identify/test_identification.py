@@ -169,11 +169,23 @@ def test_deep_or_huge_json_is_one_line(tmp_path, text, needle):
 @pytest.mark.parametrize(
     ("edit", "needle"),
     [
-        (lambda d: d.update(noise_floor_mse="low"), "noise_floor_mse must be a number"),
-        (lambda d: d.update(noise_floor_mse=10**400), "noise_floor_mse is too large"),
-        (lambda d: d["functions"]["KNN"].update(test_mse="x"), "'KNN': test_mse must be"),
+        (
+            lambda d: d.update(noise_floor_mse="low"),
+            "noise_floor_mse: Input should be a valid number",
+        ),
+        (
+            lambda d: d.update(noise_floor_mse=10**400),
+            "noise_floor_mse: Input should be a valid number",
+        ),
+        (
+            lambda d: d["functions"]["KNN"].update(test_mse="x"),
+            "functions.KNN.test_mse: Input should be a valid number",
+        ),
         (lambda d: d["functions"]["KNN"].update(test_mse_per_output=[1]), "test_mse_per_output"),
-        (lambda d: d["functions"]["KNN"].update(kind=3), "kind must be a string"),
+        (
+            lambda d: d["functions"]["KNN"].update(kind=3),
+            "functions.KNN.kind: Input should be a valid string",
+        ),
         (lambda d: d["functions"]["KNN"].update(name={"a": 1}), "'name' must be a string"),
     ],
 )

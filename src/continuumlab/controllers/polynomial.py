@@ -26,7 +26,6 @@ array([ 60., -30., -30.])
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -42,6 +41,7 @@ from continuumlab.controllers.terms import (
     parse_terms,
     term_names,
 )
+from continuumlab.controllers.transfer_function_files import TransferFunctionFile
 from continuumlab.errors import CommandError
 from continuumlab.io import JSONDocumentError, load_json_text
 
@@ -323,8 +323,10 @@ class PolynomialTransferFunction:
         }
 
     def to_json(self) -> str:
-        """JSON text of :meth:`to_dict` (floats written exactly: loads back identical)."""
-        return json.dumps(self.to_dict(), indent=2) + "\n"
+        """JSON text of :meth:`to_dict` with its schema version (floats written exactly:
+        loads back identical); the schema is
+        :class:`~continuumlab.controllers.transfer_function_files.TransferFunctionFile`."""
+        return TransferFunctionFile.model_validate(self.to_dict()).to_json()
 
     @classmethod
     def from_dict(
@@ -410,9 +412,15 @@ class PolynomialTransferFunction:
         ------
         TransferFunctionError
             Not JSON (also: nested too deeply, an integer of thousands of digits),
-            or not a transfer function (see :meth:`from_dict`).
+            of another schema version, not a transfer function (see
+            :meth:`from_dict`), or with a key the schema does not know.
         """
-        return cls.from_dict(parse_json(text, "transfer function"))
+        where = "transfer function"
+        doc = parse_json(text, where)
+        TransferFunctionFile.check_version(doc, where=where)
+        tf = cls.from_dict(doc, where=where)
+        TransferFunctionFile.from_document(doc, where=where)  # types and unknown keys
+        return tf
 
     # ------------------------------------------------------------------ code exports
     def identifier(self) -> str:

@@ -26,6 +26,7 @@ from continuumlab.controllers.polynomial import (
     TransferFunctionError,
     parse_json,
 )
+from continuumlab.controllers.transfer_function_files import TransferFunctionsFile
 from continuumlab.io import atomic_path
 
 __all__ = [
@@ -60,6 +61,7 @@ def transfer_functions_document(
     first = next(iter(functions.values()))
     shared = list(first.terms)
     doc: dict[str, Any] = {
+        "schema_version": TransferFunctionsFile.VERSION,
         "terms": shared,
         "inputs": list(first.inputs),
         "outputs": list(first.outputs),
@@ -134,12 +136,15 @@ def read_transfer_functions(
 def load_transfer_functions(
     path: str | os.PathLike[str],
 ) -> tuple[dict[str, PolynomialTransferFunction], dict[str, Any]]:
-    """Read ``transfer_functions.json``: the functions by key, and the whole document.
+    """Read ``transfer_functions.json``: the functions by key, and the whole document
+    (without its ``schema_version``), checked against
+    :class:`~continuumlab.controllers.transfer_function_files.TransferFunctionsFile`.
 
     Raises
     ------
     TransferFunctionError
-        The file is missing, not JSON, or malformed (see :func:`read_transfer_functions`).
+        The file is missing, not JSON, of another schema version, or malformed
+        (see :func:`read_transfer_functions`).
     """
     p = Path(path)
     if p.is_dir():
@@ -153,7 +158,12 @@ def load_transfer_functions(
     except OSError as exc:
         raise TransferFunctionError(f"{p}: cannot be read ({exc.strerror or exc})") from None
     doc = parse_json(text, str(p))
-    return read_transfer_functions(doc, where=str(p)), doc
+    # the version first (a newer layout is named as such), the schema after the
+    # functions' own checks (their messages name the term or the output)
+    body = TransferFunctionsFile.check_version(doc, where=str(p))
+    functions = read_transfer_functions(doc, where=str(p))
+    TransferFunctionsFile.from_document(doc, where=str(p))
+    return functions, body
 
 
 def equations_markdown(

@@ -235,27 +235,29 @@ def surfaces_section(root: Path, board: Any, points: int, files: list[Path]) -> 
 
 
 def equations_section(root: Path, files: list[Path]) -> dict[str, Any]:
-    doc = _read_json(root / "identify" / "transfer_functions.json")
-    if doc is None:
+    from continuumlab.identify.identification import Identification
+
+    path = root / "identify" / "transfer_functions.json"
+    if not path.is_file():
         return {"present": False}
-    terms = list(doc["terms"])
+    ident = Identification.load(path)
+    terms = list(next(iter(ident.functions.values())).terms)
     functions = []
     rows = []
-    for key, fn in doc["functions"].items():
+    for key, tf in ident.functions.items():
         # a function may carry its own terms (a compact one of higher degree)
-        own = list(fn.get("terms", terms))
-        name = str(fn.get("name", key))
+        own, rep = list(tf.terms), ident.reports[key]
         equations = []
-        for out, coefs in fn["coefficients"].items():
+        for out, coefs in zip(tf.outputs, tf.coefficients.tolist(), strict=True):
             equations.append(f"{out} = {_polynomial(own, coefs)}")
-            rows += [[name, out, t, f"{c:.9g}"] for t, c in zip(own, coefs, strict=True)]
+            rows += [[tf.name, out, t, f"{c:.9g}"] for t, c in zip(own, coefs, strict=True)]
         functions.append(
             {
-                "name": name,
+                "name": tf.name,
                 "equations": equations,
-                "fidelity_r2": _fmt_num(fn.get("fidelity_r2"), 5),
-                "test_mse": _fmt_num(fn.get("test_mse"), 4),
-                "ratio": _fmt_num(fn.get("mse_ratio_to_noise_floor"), 3),
+                "fidelity_r2": _fmt_num(rep.fidelity_r2, 5),
+                "test_mse": _fmt_num(rep.test_mse, 4),
+                "ratio": _fmt_num(rep.mse_ratio_to_noise_floor, 3),
             }
         )
     header = ["function", "output", "term", "coefficient"]

@@ -1,0 +1,153 @@
+"""The saved forms of polynomial transfer functions, as versioned schemas.
+
+Two files, each a :class:`~continuumlab.results.SavedResult` (the rules of
+:mod:`continuumlab.results`: a version, strict types, one-line errors), raising
+:class:`~continuumlab.controllers.terms.TransferFunctionError`:
+
+* :class:`TransferFunctionFile`: one function, ``PolynomialTransferFunction.to_json``
+  (``continuumlab export``'s JSON, a target correction). Unknown keys are refused.
+* :class:`TransferFunctionsFile`: every function of an identification,
+  ``DIR/identify/transfer_functions.json`` (written by
+  :func:`continuumlab.identify.export.transfer_functions_document`, read by
+  :func:`~continuumlab.identify.export.load_transfer_functions` and
+  :meth:`Identification.load <continuumlab.identify.identification.Identification.load>`).
+  Unknown keys are refused in a function's entry; at the top level they are
+  kept, since an identification records free-form facts about how it was made
+  (``split``, ``grid``, ``compact_rule``, ...: ``Identification.info``).
+
+Both existed before versions were written: a file without ``schema_version`` is
+version 1. What the schema cannot say (a term's name parses, one coefficient per
+term) :meth:`PolynomialTransferFunction.from_dict
+<continuumlab.controllers.polynomial.PolynomialTransferFunction.from_dict>` checks.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, JsonValue
+
+from continuumlab.controllers.terms import TransferFunctionError
+from continuumlab.results import SavedResult
+
+__all__ = ["FunctionEntry", "TransferFunctionFile", "TransferFunctionsFile"]
+
+Name = Annotated[str, Field(max_length=200)]
+Coefficients = Annotated[dict[str, list[float]], Field(min_length=1)]
+
+
+class Units(BaseModel):
+    """Units of a function's inputs and outputs (default: degrees in, mm out)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    inputs: Annotated[str, Field(max_length=40)] = "deg"
+    outputs: Annotated[str, Field(max_length=40)] = "mm"
+
+
+class TransferFunctionFile(SavedResult):
+    """One polynomial transfer function (``PolynomialTransferFunction.to_json``).
+
+    Attributes
+    ----------
+    type : "PolynomialTransferFunction"
+    name : str
+    inputs, outputs : list of str
+        Input names (``alpha``, ``beta``), output names (``L1`` …).
+    units : Units
+    terms : list of str
+        Term names (``"1"``, ``"alpha"``, ``"alpha*beta"``, ``"beta^2"``, ...).
+    coefficients : dict of str to list of float
+        Per output, one coefficient per term, in ``terms`` order.
+    """
+
+    VERSION = 1
+    UNVERSIONED_IS = 1
+    FILE = "transfer_function.json"
+    WHAT = "transfer-function file"
+    ERROR = TransferFunctionError
+
+    type: Literal["PolynomialTransferFunction"] = "PolynomialTransferFunction"
+    name: Name = "polynomial"
+    inputs: list[str] = Field(default_factory=lambda: ["alpha", "beta"])
+    outputs: list[str] | None = None
+    units: Units = Units()
+    terms: list[str]
+    coefficients: Coefficients
+
+
+class FunctionEntry(BaseModel):
+    """One function of ``transfer_functions.json`` and how it does (all figures optional).
+
+    Attributes
+    ----------
+    coefficients : dict of str to list of float
+        Per output, in the order of the file's ``terms`` (or the entry's own).
+    terms : list of str, optional
+        The entry's own terms (a compact or a sparse function).
+    name : str, optional
+        The function's name as users see it (``"poly2:GPR"``).
+    degree : int, optional
+    kind, source : str, optional
+        ``direct`` / ``distilled`` / ``compact``; the model it was distilled from.
+    fidelity_r2, fidelity_mse, test_mse, mse_ratio_to_noise_floor, model_test_mse : float or None
+        The figures of :class:`~continuumlab.identify.identification.FunctionReport`
+        (mm² for the MSEs; None where there is none).
+    test_mse_per_output : dict of str to float or None, optional
+    """
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+
+    coefficients: Coefficients
+    terms: list[str] | None = None
+    name: Name | None = None
+    degree: Annotated[int, Field(ge=0, le=32)] | None = None
+    inputs: list[str] | None = None
+    outputs: list[str] | None = None
+    kind: str | None = None
+    source: str | None = None
+    fidelity_r2: float | None = None
+    fidelity_mse: float | None = None
+    test_mse: float | None = None
+    test_mse_per_output: dict[str, float | None] | None = None
+    mse_ratio_to_noise_floor: float | None = None
+    model_test_mse: float | None = None
+
+
+class TransferFunctionsFile(SavedResult):
+    """Every function of an identification: ``DIR/identify/transfer_functions.json``.
+
+    Attributes
+    ----------
+    terms : list of str, optional
+        The terms every function uses unless its entry has its own.
+    inputs, outputs : list of str
+    functions : dict of str to FunctionEntry
+        By key (``"direct"``, a model's name, ``"compact"``).
+    noise_floor_mse : float or None
+        Noise floor of the held-out rows, mm².
+    best, compact : str or None
+        Keys of the best and the compact function (``Identification.load`` falls
+        back to the first function for anything else, so any JSON value passes here).
+    reachable_hull_deg : list of [alpha, beta], optional
+        Corners of the reachable domain (the closed loop draws its targets inside).
+    """
+
+    model_config = ConfigDict(extra="allow")
+
+    VERSION = 1
+    UNVERSIONED_IS = 1
+    FILE = "transfer_functions.json"
+    WHAT = "transfer-functions file"
+    ERROR = TransferFunctionError
+
+    terms: list[str] | None = None
+    inputs: list[str] = Field(default_factory=lambda: ["alpha", "beta"])
+    outputs: list[str] = Field(default_factory=lambda: ["L1", "L2", "L3"])
+    functions: Annotated[dict[str, FunctionEntry], Field(min_length=1, max_length=10_000)]
+    noise_floor_mse: float | None = None
+    best: JsonValue = None
+    compact: JsonValue = None
+    reachable_hull_deg: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None = (
+        None
+    )

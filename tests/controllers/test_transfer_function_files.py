@@ -1,0 +1,115 @@
+"""The saved forms of transfer functions: one function's JSON and ``transfer_functions.json``."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from continuumlab.controllers.polynomial import PolynomialTransferFunction
+from continuumlab.controllers.terms import TransferFunctionError
+from continuumlab.controllers.transfer_function_files import (
+    TransferFunctionFile,
+    TransferFunctionsFile,
+)
+from continuumlab.identify.export import load_transfer_functions, transfer_functions_document
+
+TF = PolynomialTransferFunction.from_degree(2, np.arange(18.0).reshape(3, 6) / 7, name="poly2:KNN")
+
+
+def test_one_function_round_trips_with_its_version():
+    doc = json.loads(TF.to_json())
+    assert doc["schema_version"] == TransferFunctionFile.VERSION == 1
+    back = PolynomialTransferFunction.from_json(TF.to_json())
+    assert back == TF and back.name == "poly2:KNN"
+    np.testing.assert_array_equal(back.coefficients, TF.coefficients)  # every bit back
+    schema = TransferFunctionFile.from_json(TF.to_json())
+    assert (
+        schema.terms == list(TF.terms) and schema.coefficients["L3"] == TF.coefficients[2].tolist()
+    )
+
+
+def test_a_function_file_written_before_versions_still_reads():
+    doc = json.loads(TF.to_json())
+    del doc["schema_version"]
+    assert PolynomialTransferFunction.from_json(json.dumps(doc)) == TF
+
+
+@pytest.mark.parametrize(
+    "edit, needle",
+    [
+        (
+            lambda d: d.update(schema_version=2),
+            "schema version 2; this continuumlab reads version 1",
+        ),
+        (lambda d: d.update(offset_mm=1.0), "offset_mm: unknown key"),
+        (lambda d: d.update(type="Spline"), "type: Input should be 'PolynomialTransferFunction'"),
+        (lambda d: d.pop("coefficients"), "coefficients"),
+        (lambda d: d["units"].update(angle="rad"), "units.angle: unknown key"),
+    ],
+)
+def test_a_damaged_function_file_is_one_line(edit, needle):
+    doc = json.loads(TF.to_json())
+    edit(doc)
+    with pytest.raises(TransferFunctionError) as err:
+        PolynomialTransferFunction.from_json(json.dumps(doc))
+    assert str(err.value).startswith("transfer function: ") and needle in str(err.value)
+
+
+@pytest.fixture()
+def saved(tmp_path):
+    """A transfer_functions.json of two functions, one with terms of its own."""
+    compact = PolynomialTransferFunction.from_degree(1, np.ones((3, 3)), name="compact:KNN")
+    reports = {"KNN": {"kind": "distilled", "source": "KNN", "test_mse": float("nan")}}
+    doc = transfer_functions_document(
+        {"KNN": TF, "compact": compact},
+        reports,
+        {"best": "KNN", "noise_floor_mse": 0.01, "reachable_hull_deg": [[0, 0], [1, 0], [0, 1]]},
+    )
+    path = tmp_path / "transfer_functions.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_the_set_round_trips_with_its_version(saved):
+    raw = json.loads(saved.read_text())
+    assert raw["schema_version"] == 1 and raw["functions"]["KNN"]["test_mse"] is None
+    functions, doc = load_transfer_functions(saved)
+    assert functions["KNN"] == TF and functions["compact"].degree == 1
+    assert "schema_version" not in doc  # the content; its version was checked
+    schema = TransferFunctionsFile.load(saved)
+    assert schema.functions["compact"].terms == ["1", "alpha", "beta"]
+    assert schema.functions["KNN"].test_mse is None  # NaN was written as null
+    assert schema.reachable_hull_deg == [[0, 0], [1, 0], [0, 1]]
+
+
+@pytest.mark.parametrize(
+    "edit, needle",
+    [
+        (lambda d: d.update(schema_version=7), "transfer-functions file of schema version 7"),
+        (lambda d: d["functions"]["KNN"].update(colour="red"), "functions.KNN.colour: unknown key"),
+        (lambda d: d["functions"]["KNN"].update(fidelity_r2="high"), "functions.KNN.fidelity_r2"),
+        (lambda d: d.update(reachable_hull_deg=[[0, 0, 0]]), "reachable_hull_deg.0"),
+        (lambda d: d.update(noise_floor_mse=[1]), "noise_floor_mse: Input should be a valid"),
+        (lambda d: d.update(functions=[]), "'functions'"),
+    ],
+)
+def test_a_damaged_set_is_one_line(saved, edit, needle):
+    doc = json.loads(saved.read_text())
+    edit(doc)
+    saved.write_text(json.dumps(doc))
+    with pytest.raises(TransferFunctionError) as err:
+        load_transfer_functions(saved)
+    line = str(err.value)
+    assert line.startswith(f"{saved}: ") and "\n" not in line and needle in line
+
+
+def test_extra_top_level_facts_are_kept_and_an_old_file_reads(saved):
+    """Policy: an identification's free-form facts (split, grid, ...) are kept, not refused."""
+    doc = json.loads(saved.read_text())
+    doc["grid"] = {"step_deg": 5.0, "points": 100}
+    del doc["schema_version"]  # written before versions: read as version 1
+    saved.write_text(json.dumps(doc))
+    _, back = load_transfer_functions(saved)
+    assert back["grid"] == {"step_deg": 5.0, "points": 100}
