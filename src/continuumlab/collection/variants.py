@@ -8,8 +8,10 @@ The folder it writes is a *variant set*::
 
     OUT/variants.json          the manifest: base design, the --vary axes, and per
                                variant its name, parameters, dataset file, robot
+                               (schema: collection.variant_files.VariantManifest)
     OUT/<slug>.parquet         one dataset per variant (slug: segments-2_tendon_radius_mm-30)
     OUT/summary.csv            per variant: reach, baseline error, noise floor
+                               (schema: collection.variant_files.VariantSummary)
 
 ``benchmark`` and ``validate`` accept the folder (or its manifest) and run once
 per variant (:func:`load_variant_set`).
@@ -45,9 +47,17 @@ from continuumlab.collection.collect import collect
 from continuumlab.collection.designs import TargetDesign
 from continuumlab.collection.inverse import BASELINE
 from continuumlab.collection.noise import Noise
+from continuumlab.collection.variant_files import VariantManifest, VariantSummary
 from continuumlab.data.dataset import Dataset
 from continuumlab.errors import DatasetError, DesignError
-from continuumlab.io import atomic_path, check_output_folder, json_default
+from continuumlab.io import (
+    JSONDocumentError,
+    check_output_folder,
+    json_default,
+    jsonable,
+    load_json_text,
+)
+from continuumlab.results import read_result_text
 from continuumlab.robot.design import RobotDesign
 
 __all__ = [
@@ -292,17 +302,16 @@ def collect_variants(
         entry["seconds"] = seconds
         manifest["variants"].append(entry)
         # the manifest after every variant: an interrupted sweep keeps what it finished
-        _write_json(out / MANIFEST, {**manifest, "complete": False})
+        _write_manifest(out / MANIFEST, {**manifest, "complete": False})
         if on_variant is not None:
             on_variant(v, ds)
         rows.append(
             {"variant": v.name, "file": file, **dict(v.changes), **variant_summary(ds)}
             | {"seconds": seconds}
         )
-    _write_json(out / MANIFEST, {**manifest, "complete": True})
+    _write_manifest(out / MANIFEST, {**manifest, "complete": True})
     table = pd.DataFrame(rows)
-    with atomic_path(out / SUMMARY) as tmp:
-        table.to_csv(tmp, index=False, float_format="%.6g")
+    VariantSummary(table, where=str(out / SUMMARY)).save(out / SUMMARY)
     return table
 
 
@@ -324,18 +333,19 @@ def load_variant_set(path: str | os.PathLike[str]) -> list[tuple[str, str, Path,
         raise DatasetError(
             f"{p}: not a variant set (no {MANIFEST}); write one with 'continuumlab collect --vary'"
         )
-    doc = _read_manifest(manifest)
-    if not doc.get("complete", False):
+    raw = VariantManifest.check_version(_parse_manifest(manifest), where=str(manifest))
+    if raw.get("complete", False) is not True:
         raise DatasetError(
             f"{manifest}: the sweep did not finish; run the same 'collect --vary' again "
             "to complete it"
         )
+    doc = VariantManifest.from_document(raw, where=str(manifest))
     out = []
-    for v in doc.get("variants", []):
-        file = manifest.parent / str(v["file"])
+    for v in doc.variants:
+        file = manifest.parent / v.file
         if not file.is_file():
-            raise DatasetError(f"{manifest}: variant {v['name']!r}: {file} is missing")
-        out.append((str(v["name"]), str(v["slug"]), file, RobotDesign.from_dict(v["design"])))
+            raise DatasetError(f"{manifest}: variant {v.name!r}: {file} is missing")
+        out.append((v.name, v.slug, file, RobotDesign.from_dict(v.design)))
     if not out:
         raise DatasetError(f"{manifest}: no variants listed")
     return out
@@ -356,14 +366,20 @@ def _axes(variants: Sequence[Variant]) -> dict[str, list[Any]]:
     return axes
 
 
-def _read_manifest(path: Path) -> dict[str, Any]:
+def _parse_manifest(path: Path) -> object:
+    """The parsed JSON of a manifest (through :func:`continuumlab.io.load_json_text`)."""
+    text = read_result_text(path, DatasetError)
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise DatasetError(f"{path}: unreadable variant manifest ({exc})") from None
-    if not isinstance(doc, dict):
-        raise DatasetError(f"{path}: a variant manifest is a JSON object")
-    return doc
+        return load_json_text(text)
+    except JSONDocumentError as exc:
+        raise DatasetError(f"{path}: {exc}; not a variant manifest") from None
+
+
+def _read_manifest(path: Path) -> dict[str, Any]:
+    """A manifest as plain data, checked against :class:`VariantManifest` (any version
+    but this one's, a wrong type or an unknown key is a DatasetError)."""
+    doc = VariantManifest.from_document(_parse_manifest(path), where=str(path))
+    return doc.model_dump(mode="python")
 
 
 def _old_entry(old: dict[str, Any] | None, slug: str) -> dict[str, Any]:
@@ -386,6 +402,5 @@ def _same_run(old: dict[str, Any] | None, new: dict[str, Any], entry: dict[str, 
     return same and prev.get("design") == entry["design"]
 
 
-def _write_json(path: Path, doc: dict[str, Any]) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(doc, indent=2, default=json_default) + "\n", encoding="utf-8")
+def _write_manifest(path: Path, doc: dict[str, Any]) -> None:
+    VariantManifest.model_validate(jsonable(doc)).save(path)

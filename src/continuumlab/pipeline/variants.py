@@ -34,7 +34,6 @@ from continuumlab.pipeline.stage import (
     StageOutput,
     collection_noise,
     target_design,
-    write_csv,
 )
 
 #: Folder of the stage in DIR.
@@ -62,6 +61,7 @@ def check_variants(config: RunConfig) -> None:
 
 def run_variants(ctx: StageContext) -> StageOutput:
     """Collect and benchmark every variant: ``DIR/variants/``."""
+    from continuumlab.collection.variant_files import VariantSummary
     from continuumlab.collection.variants import SUMMARY, collect_variants, parse_vary
     from continuumlab.evaluate.benchmark import benchmark
     from continuumlab.models.zoo import default_zoo
@@ -111,7 +111,7 @@ def run_variants(ctx: StageContext) -> StageOutput:
     )
     for key in ("best_model", "best_mse_mm2", "best_over_floor"):
         table[key] = [best[name][key] for name in table["variant"]]
-    files.append(write_csv(table, folder / SUMMARY))
+    files.append(VariantSummary(table, where=str(folder / SUMMARY)).save(folder / SUMMARY))
     files += [folder / "variants.json", *(folder / f for f in table["file"])]
     files += variants_figure(table, folder / "figures" / "variants.png")
     top = table.sort_values("best_over_floor", na_position="last").iloc[0]

@@ -313,12 +313,13 @@ def closed_loop_section(root: Path, files: list[Path]) -> dict[str, Any]:
 
 def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
     """The design sweep (``DIR/variants/summary.csv``): one row per robot variant."""
-    import pandas as pd
+    from continuumlab.collection.variant_files import VariantSummary
 
-    path = root / "variants" / "summary.csv"
+    path = root / "variants" / VariantSummary.FILE
     if not path.is_file():
         return {"present": False}
-    table = pd.read_csv(path)
+    summary = VariantSummary.load(path)
+    table = summary.to_frame()
     header = [
         "variant",
         "targets reached [%]",
@@ -343,8 +344,6 @@ def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
         for _, r in table.iterrows()
     ]
     files.append(_write_table(root, "variants", header, rows))
-    ratio = pd.to_numeric(table.get("best_over_floor", pd.Series(dtype=float)), errors="coerce")
-    closest = str(table["variant"].iloc[int(np.nanargmin(ratio))]) if ratio.notna().any() else ""
     figure = _img(
         root, root / "variants" / "figures" / "variants.png", "The robot variants compared"
     )
@@ -352,7 +351,7 @@ def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
         "present": True,
         "header": header,
         "rows": rows,
-        "closest": closest,
+        "closest": summary.closest_to_floor() or "",
         "csv": "tables/variants.csv",
         "figures": [f for f in (figure,) if f is not None],
     }
