@@ -52,16 +52,21 @@ continuumlab.errors.ResultFileError: .../reach.json: reach_deg: Input should be 
 from __future__ import annotations
 
 import json
+import math
 import os
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, ClassVar, Self
+from typing import TYPE_CHECKING, Any, ClassVar, Self
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from continuumlab.errors import ContinuumLabError, ResultFileError
 from continuumlab.io import JSONDocumentError, atomic_path, jsonable, load_json_text
 
-__all__ = ["SavedResult", "read_result_text", "validation_line"]
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["SavedResult", "check_columns", "read_csv_table", "read_result_text", "validation_line"]
 
 #: The key every versioned result file carries.
 VERSION_KEY = "schema_version"
@@ -208,6 +213,74 @@ def validation_line(exc: ValidationError) -> str:
         msg = "missing key"
     more = f" (and {len(errors) - 1} more problems)" if len(errors) > 1 else ""
     return f"{loc}: {msg}{more}"
+
+
+def read_csv_table(path: Path, error: type[ContinuumLabError] = ResultFileError) -> pd.DataFrame:
+    """A CSV result table; missing, unreadable or not CSV is one ``error`` line.
+
+    A CSV file has no place for a version: its schema is its required columns
+    and their kinds, checked by :func:`check_columns`.
+    """
+    import pandas as pd
+
+    if not path.is_file():
+        raise error(f"{path}: no such file")
+    try:
+        return pd.read_csv(path, encoding="utf-8-sig")
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        text = " ".join(str(exc).split())[:160]
+        raise error(f"{path}: not a CSV table ({text})") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot be read ({exc.strerror or exc})") from None
+
+
+def check_columns(
+    frame: pd.DataFrame,
+    required: Mapping[str, str],
+    where: str,
+    *,
+    optional: Mapping[str, str] | None = None,
+    error: type[ContinuumLabError] = ResultFileError,
+    what: str = "result table",
+) -> pd.DataFrame:
+    """The table with every known column of its kind: ``"text"``, ``"number"``, ``"count"``.
+
+    Required columns must be there; optional ones are checked where they are;
+    other columns are kept as they are. Numbers may be empty (NaN); counts are
+    whole numbers >= 0.
+
+    Raises
+    ------
+    error
+        ``where: no column 'x'``, or the column and row (as a spreadsheet counts
+        them: the header is row 1) of a cell that is not of its kind.
+    """
+    import pandas as pd
+
+    missing = [c for c in required if c not in frame.columns]
+    if missing:
+        raise error(f"{where}: no column {missing[0]!r}; not a {what}")
+    out = frame.copy()
+    kinds = {**required, **(optional or {})}
+    for col in [c for c in frame.columns if c in kinds]:
+        values, label = frame[col], f"{where}: column {col!r}"
+        if kinds[col] == "text":
+            out[col] = values.astype(object).where(values.notna(), None)
+            continue
+        numbers = pd.to_numeric(values, errors="coerce")
+        bad = numbers.isna() & values.notna()
+        if bad.any():
+            row = int(bad.to_numpy().argmax())
+            shown = str(values.iloc[row])[:40]
+            raise error(f"{label}, row {row + 2}: {shown!r} is not a number")
+        if kinds[col] == "count":
+            finite = numbers.dropna().to_numpy(dtype=float)
+            if not all(math.isfinite(v) and v >= 0 and v.is_integer() for v in finite):
+                raise error(f"{label}: counts are whole numbers >= 0")
+            out[col] = numbers
+        else:
+            out[col] = numbers.astype(float)
+    return out
 
 
 def _json_type(value: Any) -> str:

@@ -13,7 +13,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Annotated
@@ -23,7 +22,7 @@ import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field, JsonValue
 
 from continuumlab.errors import DatasetError
-from continuumlab.results import SavedResult
+from continuumlab.results import SavedResult, check_columns, read_csv_table
 
 __all__ = ["SUMMARY_COLUMNS", "VariantEntry", "VariantManifest", "VariantSummary"]
 
@@ -183,41 +182,16 @@ class VariantSummary:
         """
         p = Path(path)
         p = p / cls.FILE if p.is_dir() else p
-        if not p.is_file():
-            raise DatasetError(f"{p}: no such file")
-        try:
-            frame = pd.read_csv(p, encoding="utf-8-sig")
-        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-            text = " ".join(str(exc).split())[:160]
-            raise DatasetError(f"{p}: not a CSV table ({text})") from None
-        except OSError as exc:
-            raise DatasetError(f"{p}: cannot be read ({exc.strerror or exc})") from None
-        return cls(frame, where=str(p))
+        return cls(read_csv_table(p, DatasetError), where=str(p))
 
     @staticmethod
     def check(frame: pd.DataFrame, where: str) -> pd.DataFrame:
         """The table, with every known column of its kind; else a DatasetError line."""
-        missing = [c for c in SUMMARY_COLUMNS if c not in frame.columns]
-        if missing:
-            raise DatasetError(f"{where}: no column {missing[0]!r}; not a variant summary")
-        out = frame.copy()
-        kinds = {**SUMMARY_COLUMNS, **BEST_COLUMNS}
-        for col in [c for c in frame.columns if c in kinds]:
-            out[col] = _column(frame[col], kinds[col], f"{where}: column {col!r}")
-        return out
-
-
-def _column(values: pd.Series, kind: str, where: str) -> pd.Series:
-    if kind == "text":
-        return values.astype(object).where(values.notna(), None)
-    numbers = pd.to_numeric(values, errors="coerce")
-    bad = numbers.isna() & values.notna()
-    if bad.any():
-        row = int(bad.to_numpy().argmax())
-        shown = str(values.iloc[row])[:40]
-        raise DatasetError(f"{where}, row {row + 2}: {shown!r} is not a number")
-    if kind == "count":
-        finite = numbers.dropna()
-        if not all(math.isfinite(v) and v >= 0 and float(v).is_integer() for v in finite):
-            raise DatasetError(f"{where}: counts are whole numbers >= 0")
-    return numbers.astype(float) if kind == "number" else numbers
+        return check_columns(
+            frame,
+            SUMMARY_COLUMNS,
+            where,
+            optional=BEST_COLUMNS,
+            error=DatasetError,
+            what="variant summary",
+        )

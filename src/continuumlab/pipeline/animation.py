@@ -74,9 +74,9 @@ class SavedSweepRun:
 
 def _saved_baseline(ctx: StageContext, n: int, limit: float, step: float) -> Any:
     """The validation sweep's baseline run of N = ``n`` when it swept exactly these targets."""
-    import types
-
     import pandas as pd
+
+    from continuumlab.experiments.sweep_files import SweepRecordings
 
     sweep_cfg = ctx.config["sweep"]
     same = sweep_cfg["limit_deg"] == limit and math.isclose(sweep_cfg["step_deg"], step)
@@ -84,17 +84,10 @@ def _saved_baseline(ctx: StageContext, n: int, limit: float, step: float) -> Any
     if not (sweep_cfg["enabled"] and same and path.is_file() and csv.is_file()):
         return None
     # the sweep's robot is the collected one with N replaced, so its run of N = n is the same
-    with np.load(path) as z:
-        if f"N{n}_t" not in z.files:
-            return None
-        traj = types.SimpleNamespace(
-            t=z[f"N{n}_t"],
-            alpha=z[f"N{n}_alpha"],
-            beta=z[f"N{n}_beta"],
-            command_index=z[f"N{n}_command_index"],
-            backbone_mm=z[f"N{n}_backbone_mm"],
-        )
-        run = SavedSweepRun(n, z[f"N{n}_targets"], traj)
+    rec = SweepRecordings.load(path).runs.get(n)
+    if rec is None:
+        return None
+    run = SavedSweepRun(n, rec.targets, rec)
     frame = pd.read_csv(csv)
     return frame[frame["segments"] == n].reset_index(drop=True), run
 

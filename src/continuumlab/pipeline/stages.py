@@ -32,8 +32,6 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from continuumlab.pipeline.animation import run_animation
 from continuumlab.pipeline.config import RunConfig
 from continuumlab.pipeline.stage import (
@@ -90,21 +88,9 @@ def run_sweep(ctx: StageContext) -> StageOutput:
 
 def _save_trajectories(result: Any, path: Path) -> Path:
     """The sweep's time histories (for the animation and the rotatable shapes)."""
-    from continuumlab.io import atomic_path
+    from continuumlab.experiments.sweep_files import SweepRecordings
 
-    arrays: dict[str, Any] = {}
-    for run in result.runs:
-        traj, n = run.trajectory, run.segments
-        arrays[f"N{n}_t"] = np.asarray(traj.t)
-        arrays[f"N{n}_alpha"] = np.asarray(traj.alpha)
-        arrays[f"N{n}_beta"] = np.asarray(traj.beta)
-        arrays[f"N{n}_command_index"] = np.asarray(traj.command_index)
-        arrays[f"N{n}_backbone_mm"] = np.asarray(traj.backbone_mm, dtype=np.float32)
-        arrays[f"N{n}_end_backbone_mm"] = np.asarray(traj.end_poses.backbone_mm)
-        arrays[f"N{n}_targets"] = np.asarray(run.targets)
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(fh, **arrays)
-    return path
+    return SweepRecordings.from_result(result).save(path)
 
 
 # ---------------------------------------------------------------------------

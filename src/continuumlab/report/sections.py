@@ -77,9 +77,10 @@ def validation_section(root: Path, files: list[Path]) -> dict[str, Any]:
     folder = root / "sweep"
     if not (folder / "sweep.csv").is_file():
         return {"present": False}
-    import pandas as pd
+    from continuumlab.experiments.sweep_files import SweepRecordings, load_deviations
 
-    dev = pd.read_csv(folder / "deviations.csv") if (folder / "deviations.csv").is_file() else None
+    dev_file = folder / "deviations.csv"
+    dev = load_deviations(dev_file) if dev_file.is_file() else None
     rows = []
     if dev is not None:
         rows = [
@@ -98,18 +99,11 @@ def validation_section(root: Path, files: list[Path]) -> dict[str, Any]:
         )
     motions = sorted(folder.glob("motion_N*.png"), key=lambda p: int(re.sub(r"\D", "", p.stem)))
     shapes_plot = None
-    traj_file = folder / "trajectories.npz"
-    if traj_file.is_file():
+    if (folder / SweepRecordings.FILE).is_file():
         from continuumlab.report.interactive import shapes_figure
 
-        with np.load(traj_file) as z:
-            counts = sorted(int(k[1 : -len("_targets")]) for k in z.files if k.endswith("_targets"))
-            shapes = {}
-            for n in counts:
-                targets = z[f"N{n}_targets"]
-                half = len(targets) // 2
-                axis = np.array(["yaw"] * half + ["pitch"] * (len(targets) - half))
-                shapes[n] = (z[f"N{n}_end_backbone_mm"], targets, axis)
+        recordings = SweepRecordings.load(folder / SweepRecordings.FILE).runs
+        shapes = {n: (r.end_backbone_mm, r.targets, r.axes) for n, r in sorted(recordings.items())}
         shapes_plot = script_safe(shapes_figure(shapes))
     return {
         "present": True,
