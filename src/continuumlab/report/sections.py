@@ -29,7 +29,10 @@ _NO_PLOT = '{"data": [], "layout": {}}'
 
 def run_record(root: Path) -> dict[str, Any]:
     """``DIR/run.json`` (what ran, in which mode); a plain simulated run when it is missing."""
-    return _read_json(root / "run.json") or {"mode": "simulated", "stages": []}
+    from continuumlab.report.run_files import RunRecord
+
+    path = root / RunRecord.FILE
+    return (RunRecord.load(path) if path.is_file() else RunRecord()).model_dump(mode="python")
 
 
 def robot_section(root: Path, files: list[Path]) -> dict[str, Any]:
@@ -452,7 +455,10 @@ def provenance(root: Path, run: dict[str, Any], files: list[Path]) -> dict[str, 
         if (root / "config.toml").is_file()
         else ""
     )
-    env = _read_json(root / "environment.json") or {}
+    from continuumlab.report.run_files import RunEnvironment
+
+    env_file = root / RunEnvironment.FILE
+    env = RunEnvironment.load(env_file).model_dump(mode="python") if env_file.is_file() else {}
     return {"stages": rows, "config": config, "environment": env, "csv": "tables/stages.csv"}
 
 
