@@ -10,6 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from continuumlab.cli import app
+from continuumlab.controllers.transfer_function_files import TransferFunctionsFile
 from continuumlab.errors import ContinuumLabError
 
 RUNNER = CliRunner()
@@ -63,13 +64,14 @@ def identified(pipeline) -> Path:
 
 
 def test_identify_writes_the_documented_folder(identified, pipeline):
-    doc = json.loads((identified / "transfer_functions.json").read_text())
-    assert doc["terms"] == PAPER_TERMS
-    assert list(doc["functions"])[:1] == ["direct"]
-    assert {"Ridge", "SVR", "compact"} <= set(doc["functions"])
-    direct = doc["functions"]["direct"]
-    assert direct["fidelity_r2"] is None and direct["test_mse"] > 0
-    assert 0.9 < doc["functions"]["SVR"]["fidelity_r2"] <= 1.0
+    doc = TransferFunctionsFile.load(identified)
+    assert doc.terms == PAPER_TERMS
+    assert list(doc.functions)[:1] == ["direct"]
+    assert {"Ridge", "SVR", "compact"} <= set(doc.functions)
+    direct = doc.functions["direct"]
+    assert direct.fidelity_r2 is None and direct.test_mse is not None and direct.test_mse > 0
+    svr_r2 = doc.functions["SVR"].fidelity_r2
+    assert svr_r2 is not None and 0.9 < svr_r2 <= 1.0
     for key in ("equations.md", "equations.tex", "c/poly2_direct.h", "c/poly2_SVR.h"):
         assert (identified / key).is_file(), key
     for stem in ("surfaces_baseline", "surfaces_best", "surfaces_difference", "test_mse"):
@@ -90,9 +92,9 @@ def test_validate_writes_closed_loop_json_and_figures(identified, pipeline):
     doc = json.loads((out / "closed_loop.json").read_text())
     names = [c["name"] for c in doc["controllers"]]
     assert names[0] == "baseline"
-    tf_doc = json.loads((identified / "transfer_functions.json").read_text())
-    compact = tf_doc["functions"]["compact"]["name"]  # compact:<the leaderboard's best>
-    assert compact == f"compact:{tf_doc['functions']['compact']['source']}"
+    saved = TransferFunctionsFile.load(identified).functions["compact"]
+    compact = saved.name  # compact:<the leaderboard's best>
+    assert compact == f"compact:{saved.source}"
     assert {"poly2:direct", "poly2:SVR", compact, "Ridge", "SVR"} <= set(names)
     keys = {"name", "rms_error_deg", "max_error_deg", "rms_position_error_mm", "us_per_command"}
     assert all(keys <= set(c) for c in doc["controllers"])

@@ -113,3 +113,13 @@ def test_extra_top_level_facts_are_kept_and_an_old_file_reads(saved):
     saved.write_text(json.dumps(doc))
     _, back = load_transfer_functions(saved)
     assert back["grid"] == {"step_deg": 5.0, "points": 100}
+
+
+def test_the_set_as_a_tidy_frame(saved):
+    frame = TransferFunctionsFile.load(saved).to_frame()
+    assert frame.columns.tolist() == ["function", "name", "output", "term", "coefficient"]
+    assert len(frame) == 3 * 6 + 3 * 3  # KNN: 6 terms, compact: its own 3
+    knn = frame[frame["function"] == "KNN"]
+    row = knn[(knn["output"] == "L2") & (knn["term"] == "beta")]
+    assert row["coefficient"].item() == TF.coefficients[1][2]
+    assert set(frame[frame["function"] == "compact"]["term"]) == {"1", "alpha", "beta"}

@@ -19,11 +19,13 @@ import pytest
 from typer.testing import CliRunner
 
 from continuumlab.cli import app
+from continuumlab.controllers.transfer_function_files import TransferFunctionsFile
 from continuumlab.data.summary import DatasetSummary
 from continuumlab.pipeline.config import resolve
 from continuumlab.pipeline.runner import run_pipeline
 from continuumlab.pipeline.stages import default_stages
 from continuumlab.report.html import SECTIONS
+from continuumlab.report.run_files import RunRecord
 
 RUNNER = CliRunner()
 MODELS = ["Ridge", "GB", "GPR", "RNN"]
@@ -180,11 +182,11 @@ def test_report_agrees_with_the_other_artifacts(quick_run):
 
 def test_report_equations_and_closed_loop_equal_their_files(quick_run):
     text = (quick_run / "report.html").read_text()
-    doc = json.loads((quick_run / "identify" / "transfer_functions.json").read_text())
+    saved = TransferFunctionsFile.load(quick_run / "identify")
     names = re.findall(r'<div class="function" data-name="([^"]+)">', text)
-    assert names == [f.get("name", k) for k, f in doc["functions"].items()]
+    assert names == [f.name or k for k, f in saved.functions.items()]
     equations = re.findall(r'<p class="equation">(.*?)</p>', text)
-    assert len(equations) == sum(len(f["coefficients"]) for f in doc["functions"].values())
+    assert len(equations) == sum(len(f.coefficients) for f in saved.functions.values())
     loop = json.loads((quick_run / "closed_loop" / "closed_loop.json").read_text())
     rows = parse(quick_run / "report.html").tables["closed-loop-table"][1:]
     assert [r[0] for r in rows] == [c["name"] for c in loop["controllers"]]
@@ -208,8 +210,7 @@ def test_rerun_reuses_every_stage(quick_run, tmp_path):
     )
     assert result.exit_code == 0, result.output
     assert "reused" in result.output
-    doc = json.loads((out / "run.json").read_text())
-    status = {s["name"]: s["status"] for s in doc["stages"]}
+    status = {s.name: s.status for s in RunRecord.load(out).stages}
     assert status.pop("variants") == "skipped"  # no [variants] vary in --quick
     assert set(status.values()) == {"reused"}
 
@@ -275,8 +276,7 @@ def test_own_data_skips_the_simulator_and_says_so(quick_run, tmp_path):
     args += ["--models", "Ridge", "--folds", "2", "--out", str(out), "--no-progress"]
     result = RUNNER.invoke(app, args)
     assert result.exit_code == 0, result.output
-    doc = json.loads((out / "run.json").read_text())
-    status = {s["name"]: s["status"] for s in doc["stages"]}
+    status = {s.name: s.status for s in RunRecord.load(out).stages}
     assert status == {
         "sweep": "skipped",
         "data": "ran",
@@ -287,7 +287,7 @@ def test_own_data_skips_the_simulator_and_says_so(quick_run, tmp_path):
         "animation": "skipped",
         "report": "ran",
     }
-    assert doc["mode"] == "measured"
+    assert RunRecord.load(out).mode == "measured"
     assert not (out / "sweep").exists() and not (out / "robot.json").exists()
     board = json.loads((out / "benchmark" / "leaderboard.json").read_text())
     assert board["inputs"] == ["yaw", "pitch"] and [m["model"] for m in board["models"]] == [

@@ -6,13 +6,12 @@ and count exactly how often each stage ran.
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from continuumlab.pipeline.config import resolve
 from continuumlab.pipeline.runner import run_pipeline
 from continuumlab.pipeline.stages import Stage, StageOutput
+from continuumlab.report.run_files import RunEnvironment, RunRecord
 
 
 class Counter:
@@ -103,8 +102,7 @@ def test_an_interrupted_run_resumes_at_the_interrupted_stage(tmp_path):
         run(c, tmp_path)
     assert (tmp_path / ".stages" / "first.json").is_file()
     assert not (tmp_path / ".stages" / "second.json").exists()
-    doc = json.loads((tmp_path / "run.json").read_text())
-    assert [s["status"] for s in doc["stages"]] == ["ran", "pending"]
+    assert [s.status for s in RunRecord.load(tmp_path).stages] == ["ran", "pending"]
     c.interrupt = False
     resumed = run(c, tmp_path)
     assert [r.status for r in resumed.records] == ["reused", "ran"]
@@ -120,10 +118,10 @@ def test_resolved_config_and_environment_are_saved(tmp_path):
     run(c, tmp_path, overrides={"run": {"seed": 4}})
     saved = tomllib.loads((tmp_path / "config.toml").read_text())
     assert saved["run"]["seed"] == 4
-    env = json.loads((tmp_path / "environment.json").read_text())
-    assert env["cores"] == os.cpu_count()
-    assert env["packages"]["numpy"] and env["packages"]["mujoco"]
-    assert env["continuumlab"]
+    env = RunEnvironment.load(tmp_path)
+    assert env.cores == os.cpu_count()
+    assert env.packages["numpy"] and env.packages["mujoco"]
+    assert env.continuumlab
 
 
 def test_the_seed_reruns_only_the_stages_that_draw_random_numbers(tmp_path):

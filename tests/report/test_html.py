@@ -16,6 +16,7 @@ import pytest
 from typer.testing import CliRunner
 
 from continuumlab.cli import app
+from continuumlab.controllers.transfer_function_files import TransferFunctionsFile
 from continuumlab.report.html import SECTIONS
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -155,9 +156,9 @@ def full_report(quick_run, tmp_path_factory) -> Path:
 def test_equations_and_closed_loop_sections_read_their_stage_files(full_report):
     out = full_report
     text = (out / "report.html").read_text()
-    doc = json.loads((out / "identify" / "transfer_functions.json").read_text())
+    saved = TransferFunctionsFile.load(out / "identify")
     equations = re.findall(r'<p class="equation">(.*?)</p>', text)
-    assert len(equations) == 3 * len(doc["functions"])
+    assert len(equations) == 3 * len(saved.functions)
     # the baseline's equations come out as the paper writes them
     assert equations[:3] == [
         "L1 = 0.6667 α",
@@ -166,10 +167,10 @@ def test_equations_and_closed_loop_sections_read_their_stage_files(full_report):
     ]
     # every coefficient on the page is the file's, to 4 significant digits
     for eq, (name, out_name) in zip(
-        equations, [(f, o) for f in doc["functions"] for o in ("L1", "L2", "L3")], strict=True
+        equations, [(f, o) for f in saved.functions for o in ("L1", "L2", "L3")], strict=True
     ):
         shown = [float(x) for x in re.findall(r"\d+\.?\d*(?:e-?\d+)?", eq.split("=", 1)[1])]
-        nonzero = [abs(c) for c in doc["functions"][name]["coefficients"][out_name] if c]
+        nonzero = [abs(c) for c in saved.functions[name].coefficients[out_name] if c]
         assert shown == pytest.approx(nonzero, rel=1e-3)
     assert "fidelity R² 0.9987" in text
     # closed loop: one row per controller; the recommendation weighs error and latency

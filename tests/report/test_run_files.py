@@ -41,6 +41,13 @@ def test_the_runners_record_reads_back(tmp_path):
     assert RunRecord.load(tmp_path / "again.json") == record
 
 
+def test_the_stages_as_a_frame(tmp_path):
+    (tmp_path / "run.json").write_text(json.dumps(RUN))
+    frame = RunRecord.load(tmp_path).to_frame()
+    assert frame["status"].tolist() == ["ran", "pending"]
+    assert frame.loc[0, "seconds"] == 1.25 and frame.loc[1, "reason"] == ""
+
+
 def test_a_missing_run_record_is_a_plain_simulated_run(tmp_path):
     assert run_record(tmp_path) == {
         "mode": "simulated",

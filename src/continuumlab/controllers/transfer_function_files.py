@@ -23,12 +23,15 @@ term) :meth:`PolynomialTransferFunction.from_dict
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, JsonValue
 
 from continuumlab.controllers.terms import TransferFunctionError
 from continuumlab.results import SavedResult
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["FunctionEntry", "TransferFunctionFile", "TransferFunctionsFile"]
 
@@ -151,3 +154,24 @@ class TransferFunctionsFile(SavedResult):
     reachable_hull_deg: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None = (
         None
     )
+
+    def to_frame(self) -> pd.DataFrame:
+        """Tidy coefficients: one row per function, output and term.
+
+        Columns: ``function`` (its key), ``name``, ``output``, ``term``, ``coefficient``.
+        """
+        import pandas as pd
+
+        rows = [
+            {
+                "function": key,
+                "name": entry.name or key,
+                "output": out,
+                "term": term,
+                "coefficient": c,
+            }
+            for key, entry in self.functions.items()
+            for out, coefs in entry.coefficients.items()
+            for term, c in zip(entry.terms or self.terms or [], coefs, strict=False)
+        ]
+        return pd.DataFrame(rows, columns=["function", "name", "output", "term", "coefficient"])

@@ -14,11 +14,14 @@ shows. The keys the report uses are checked (types, allowed values).
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, JsonValue
 
 from continuumlab.results import SavedResult
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["RunEnvironment", "RunRecord", "StageEntry"]
 
@@ -73,6 +76,14 @@ class RunRecord(SavedResult):
     data_source: str = "simulator"
     config_sources: list[str] = Field(default_factory=list)
     stages: list[StageEntry] = Field(default_factory=list)
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per stage: ``name``, ``title``, ``status``, ``seconds``, ``reason``."""
+        import pandas as pd
+
+        columns = ["name", "title", "status", "seconds", "reason"]
+        rows = [[getattr(s, c) for c in columns] for s in self.stages]
+        return pd.DataFrame(rows, columns=columns)
 
 
 class RunEnvironment(SavedResult):
