@@ -32,8 +32,6 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from continuumlab.pipeline.animation import run_animation
 from continuumlab.pipeline.config import RunConfig
 from continuumlab.pipeline.stage import (
@@ -44,7 +42,6 @@ from continuumlab.pipeline.stage import (
     fitted_models,
     target_design,
     write_csv,
-    write_json,
 )
 from continuumlab.pipeline.variants import check_variants, run_variants, vary_enabled
 
@@ -91,21 +88,9 @@ def run_sweep(ctx: StageContext) -> StageOutput:
 
 def _save_trajectories(result: Any, path: Path) -> Path:
     """The sweep's time histories (for the animation and the rotatable shapes)."""
-    from continuumlab.io import atomic_path
+    from continuumlab.experiments.sweep_files import SweepRecordings
 
-    arrays: dict[str, Any] = {}
-    for run in result.runs:
-        traj, n = run.trajectory, run.segments
-        arrays[f"N{n}_t"] = np.asarray(traj.t)
-        arrays[f"N{n}_alpha"] = np.asarray(traj.alpha)
-        arrays[f"N{n}_beta"] = np.asarray(traj.beta)
-        arrays[f"N{n}_command_index"] = np.asarray(traj.command_index)
-        arrays[f"N{n}_backbone_mm"] = np.asarray(traj.backbone_mm, dtype=np.float32)
-        arrays[f"N{n}_end_backbone_mm"] = np.asarray(traj.end_poses.backbone_mm)
-        arrays[f"N{n}_targets"] = np.asarray(run.targets)
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(fh, **arrays)
-    return path
+    return SweepRecordings.from_result(result).save(path)
 
 
 # ---------------------------------------------------------------------------
@@ -115,6 +100,7 @@ def _save_trajectories(result: Any, path: Path) -> Path:
 
 def run_data(ctx: StageContext) -> StageOutput:
     """The dataset: ``DIR/data.parquet``, its figures and summary in ``DIR/data/``."""
+    from continuumlab.data.summary import DatasetSummary
     from continuumlab.report.figures.data import data_figures
 
     data_path = ctx.out / "data.parquet"
@@ -128,16 +114,19 @@ def run_data(ctx: StageContext) -> StageOutput:
     ctx.progress(1, 1, "figures")
     if tuple(ds.inputs) == ("alpha", "beta"):
         files += data_figures(ds, ctx.out / "data")
-    summary = ds.summary()
-    files.append(write_json(summary, ctx.out / "data" / "summary.json"))
+    summary = DatasetSummary.of(ds)
+    files.append(summary.save(ctx.out / "data" / "summary.json"))
     design = ds.meta.get("design")
     if isinstance(design, dict):
+        from continuumlab.experiments.robot_pictures import picture_poses
         from continuumlab.robot.design import RobotDesign
 
-        files.append(RobotDesign.from_dict(design).save(ctx.out / "robot.json"))
-    nf = summary["noise_floor"]
-    if nf is not None:
-        headline["noise floor"] = f"{nf['mean_mse']:.3g} mm²"
+        robot = RobotDesign.from_dict(design)
+        files.append(robot.save(ctx.out / "robot.json"))
+        # the poses the report draws: solved here, by the stage that owns the robot
+        files.append(picture_poses(robot).save(ctx.out / "robot_poses.json"))
+    if summary.noise_floor is not None:
+        headline["noise floor"] = f"{summary.noise_floor.mean_mse:.3g} mm²"
     return StageOutput(files, headline)
 
 
@@ -371,7 +360,7 @@ def default_stages() -> list[Stage]:
             "Data",
             sections=("run", "robot", "collect", "data"),
             needs=(),
-            outputs=("data.parquet", "data", "robot.json"),
+            outputs=("data.parquet", "data", "robot.json", "robot_poses.json"),
             run=run_data,
             estimate_s=lambda config: 3.0,
             input_files=_data_files,

@@ -23,25 +23,26 @@ from continuumlab.io import atomic_path
 
 #: Latency of one command a 1 kHz control loop can afford, µs.
 LOOP_BUDGET_US = 1000.0
+#: An empty plotly figure: the robot's 3D view of a run without saved poses.
+_NO_PLOT = '{"data": [], "layout": {}}'
 
 
 def run_record(root: Path) -> dict[str, Any]:
     """``DIR/run.json`` (what ran, in which mode); a plain simulated run when it is missing."""
-    return _read_json(root / "run.json") or {"mode": "simulated", "stages": []}
+    from continuumlab.report.run_files import RunRecord
+
+    path = root / RunRecord.FILE
+    return (RunRecord.load(path) if path.is_file() else RunRecord()).model_dump(mode="python")
 
 
 def robot_section(root: Path, files: list[Path]) -> dict[str, Any]:
     path = root / "robot.json"
     if not path.is_file():
         return {"present": False}
-    from continuumlab.report.figures.robot import (
-        PICTURE_TARGETS,
-        robot_figure,
-        robot_geometry,
-        robot_poses,
-    )
+    from continuumlab.report.figures.robot import pose_views, robot_figure
     from continuumlab.report.interactive import robot_json
     from continuumlab.robot.design import RobotDesign
+    from continuumlab.robot.poses import RobotPoses
 
     design = RobotDesign.load(path)
     rows = [[k, _fmt_value(v), _unit(k)] for k, v in design.to_dict().items()]
@@ -56,22 +57,21 @@ def robot_section(root: Path, files: list[Path]) -> dict[str, Any]:
     ]
     files.append(_write_table(root, "robot_parameters", ["parameter", "value", "unit"], rows))
     png = root / "report" / "figures" / "robot.png"
-    poses = robot_poses(design, list(PICTURE_TARGETS))
-    files += _both(lambda p: robot_figure(design, p, poses), png)
-    views = [
-        (
-            ("at rest" if a == b == 0 else f"baseline command for α = {a:g}°, β = {b:g}°")
-            + f": reached α = {pose.alpha:.1f}°, β = {pose.beta:.1f}°",
-            robot_geometry(design, pose.backbone_mm),
-        )
-        for (a, b), pose in zip(PICTURE_TARGETS, poses, strict=True)
-    ]
+    # the poses were solved by the data stage (robot_poses.json): drawn, never simulated
+    poses_file = root / RobotPoses.FILE
+    poses = (
+        RobotPoses.load(poses_file).check_robot(design.n_vertebrae, str(poses_file))
+        if poses_file.is_file()
+        else None
+    )
+    if poses is not None:
+        files += _both(lambda p: robot_figure(design, p, poses), png)
     return {
         "present": True,
         "rows": rows,
         "csv": "tables/robot_parameters.csv",
-        "figure": _img(root, png, "The robot at rest and bent by the baseline"),
-        "plot": script_safe(robot_json(views)),
+        "figure": _img(root, png, "The robot at rest and bent by the baseline") if poses else None,
+        "plot": script_safe(robot_json(pose_views(design, poses))) if poses else _NO_PLOT,
         "segments": design.segments,
     }
 
@@ -80,9 +80,10 @@ def validation_section(root: Path, files: list[Path]) -> dict[str, Any]:
     folder = root / "sweep"
     if not (folder / "sweep.csv").is_file():
         return {"present": False}
-    import pandas as pd
+    from continuumlab.experiments.sweep_files import SweepRecordings, load_deviations
 
-    dev = pd.read_csv(folder / "deviations.csv") if (folder / "deviations.csv").is_file() else None
+    dev_file = folder / "deviations.csv"
+    dev = load_deviations(dev_file) if dev_file.is_file() else None
     rows = []
     if dev is not None:
         rows = [
@@ -101,18 +102,11 @@ def validation_section(root: Path, files: list[Path]) -> dict[str, Any]:
         )
     motions = sorted(folder.glob("motion_N*.png"), key=lambda p: int(re.sub(r"\D", "", p.stem)))
     shapes_plot = None
-    traj_file = folder / "trajectories.npz"
-    if traj_file.is_file():
+    if (folder / SweepRecordings.FILE).is_file():
         from continuumlab.report.interactive import shapes_figure
 
-        with np.load(traj_file) as z:
-            counts = sorted(int(k[1 : -len("_targets")]) for k in z.files if k.endswith("_targets"))
-            shapes = {}
-            for n in counts:
-                targets = z[f"N{n}_targets"]
-                half = len(targets) // 2
-                axis = np.array(["yaw"] * half + ["pitch"] * (len(targets) - half))
-                shapes[n] = (z[f"N{n}_end_backbone_mm"], targets, axis)
+        recordings = SweepRecordings.load(folder / SweepRecordings.FILE).runs
+        shapes = {n: (r.end_backbone_mm, r.targets, r.axes) for n, r in sorted(recordings.items())}
         shapes_plot = script_safe(shapes_figure(shapes))
     return {
         "present": True,
@@ -127,22 +121,25 @@ def validation_section(root: Path, files: list[Path]) -> dict[str, Any]:
 
 
 def data_section(root: Path, files: list[Path]) -> dict[str, Any]:
-    summary = _read_json(root / "data" / "summary.json")
-    if summary is None:
+    from continuumlab.data.summary import DatasetSummary
+
+    path = root / "data" / DatasetSummary.FILE
+    if not path.is_file():
         return {"present": False}
+    summary = DatasetSummary.load(path)
     rows = [
-        ["rows", str(summary["rows"])],
-        ["targets", str(summary["targets"])],
-        ["reachable targets", f"{summary['reachable_targets']} ({summary['reachable_share']:.1%})"],
-        ["converged rows", f"{summary['converged_share']:.1%}"],
-        ["collection order known", "yes" if summary["has_order"] else "no"],
+        ["rows", str(summary.rows)],
+        ["targets", str(summary.targets)],
+        ["reachable targets", f"{summary.reachable_targets} ({summary.reachable_share:.1%})"],
+        ["converged rows", f"{summary.converged_share:.1%}"],
+        ["collection order known", "yes" if summary.has_order else "no"],
     ]
-    for col, rng in summary["ranges"].items():
+    for col, rng in summary.ranges.items():
         rows.append([f"range of {col}", "n/a" if rng is None else f"{rng[0]:.3f} … {rng[1]:.3f}"])
-    nf = summary.get("noise_floor")
+    nf = summary.noise_floor
     if nf:
-        per = ", ".join(f"{k} {v:.3g}" for k, v in nf["per_output_mse"].items())
-        rows.append(["noise floor MSE [mm²]", f"{nf['mean_mse']:.3g} ({per})"])
+        per = ", ".join(f"{k} {v:.3g}" for k, v in nf.per_output_mse.items())
+        rows.append(["noise floor MSE [mm²]", f"{nf.mean_mse:.3g} ({per})"])
     files.append(_write_table(root, "data_summary", ["what", "value"], rows))
     figs = [
         _img(root, root / "data" / "data_collection.png", "Inputs and outputs in collection order"),
@@ -235,27 +232,29 @@ def surfaces_section(root: Path, board: Any, points: int, files: list[Path]) -> 
 
 
 def equations_section(root: Path, files: list[Path]) -> dict[str, Any]:
-    doc = _read_json(root / "identify" / "transfer_functions.json")
-    if doc is None:
+    from continuumlab.identify.identification import Identification
+
+    path = root / "identify" / "transfer_functions.json"
+    if not path.is_file():
         return {"present": False}
-    terms = list(doc["terms"])
+    ident = Identification.load(path)
+    terms = list(next(iter(ident.functions.values())).terms)
     functions = []
     rows = []
-    for key, fn in doc["functions"].items():
+    for key, tf in ident.functions.items():
         # a function may carry its own terms (a compact one of higher degree)
-        own = list(fn.get("terms", terms))
-        name = str(fn.get("name", key))
+        own, rep = list(tf.terms), ident.reports[key]
         equations = []
-        for out, coefs in fn["coefficients"].items():
+        for out, coefs in zip(tf.outputs, tf.coefficients.tolist(), strict=True):
             equations.append(f"{out} = {_polynomial(own, coefs)}")
-            rows += [[name, out, t, f"{c:.9g}"] for t, c in zip(own, coefs, strict=True)]
+            rows += [[tf.name, out, t, f"{c:.9g}"] for t, c in zip(own, coefs, strict=True)]
         functions.append(
             {
-                "name": name,
+                "name": tf.name,
                 "equations": equations,
-                "fidelity_r2": _fmt_num(fn.get("fidelity_r2"), 5),
-                "test_mse": _fmt_num(fn.get("test_mse"), 4),
-                "ratio": _fmt_num(fn.get("mse_ratio_to_noise_floor"), 3),
+                "fidelity_r2": _fmt_num(rep.fidelity_r2, 5),
+                "test_mse": _fmt_num(rep.test_mse, 4),
+                "ratio": _fmt_num(rep.mse_ratio_to_noise_floor, 3),
             }
         )
     header = ["function", "output", "term", "coefficient"]
@@ -311,12 +310,13 @@ def closed_loop_section(root: Path, files: list[Path]) -> dict[str, Any]:
 
 def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
     """The design sweep (``DIR/variants/summary.csv``): one row per robot variant."""
-    import pandas as pd
+    from continuumlab.collection.variant_files import VariantSummary
 
-    path = root / "variants" / "summary.csv"
+    path = root / "variants" / VariantSummary.FILE
     if not path.is_file():
         return {"present": False}
-    table = pd.read_csv(path)
+    summary = VariantSummary.load(path)
+    table = summary.to_frame()
     header = [
         "variant",
         "targets reached [%]",
@@ -341,8 +341,6 @@ def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
         for _, r in table.iterrows()
     ]
     files.append(_write_table(root, "variants", header, rows))
-    ratio = pd.to_numeric(table.get("best_over_floor", pd.Series(dtype=float)), errors="coerce")
-    closest = str(table["variant"].iloc[int(np.nanargmin(ratio))]) if ratio.notna().any() else ""
     figure = _img(
         root, root / "variants" / "figures" / "variants.png", "The robot variants compared"
     )
@@ -350,7 +348,7 @@ def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
         "present": True,
         "header": header,
         "rows": rows,
-        "closest": closest,
+        "closest": summary.closest_to_floor() or "",
         "csv": "tables/variants.csv",
         "figures": [f for f in (figure,) if f is not None],
     }
@@ -457,7 +455,10 @@ def provenance(root: Path, run: dict[str, Any], files: list[Path]) -> dict[str, 
         if (root / "config.toml").is_file()
         else ""
     )
-    env = _read_json(root / "environment.json") or {}
+    from continuumlab.report.run_files import RunEnvironment
+
+    env_file = root / RunEnvironment.FILE
+    env = RunEnvironment.load(env_file).model_dump(mode="python") if env_file.is_file() else {}
     return {"stages": rows, "config": config, "environment": env, "csv": "tables/stages.csv"}
 
 
