@@ -184,3 +184,24 @@ def test_surfaces_of_a_linear_model_are_the_model():
     A, B = np.meshgrid(s["alpha"], s["beta"])
     np.testing.assert_allclose(z[0], A / 1.5)
     np.testing.assert_allclose(z[1], B / 1.732 - A / 3)
+
+
+def test_continuumlab_report_on_damaged_poses_is_one_user_error(robot_run, tmp_path):
+    """``continuumlab report DIR``: a damaged poses file is the project's error (main()
+    prints it as one ``error:`` line with exit 2), naming the file and the key."""
+    import shutil
+
+    from typer.testing import CliRunner
+
+    from continuumlab.cli import app
+    from continuumlab.errors import ResultFileError
+
+    folder = tmp_path / "run"
+    shutil.copytree(robot_run, folder)
+    (folder / "robot_poses.json").write_text('{"schema_version": 1, "n_vertebrae": "five"}')
+    result = CliRunner().invoke(app, ["report", str(folder)])
+    assert isinstance(result.exception, ResultFileError)
+    assert str(result.exception) == (
+        f"{folder / 'robot_poses.json'}: n_vertebrae: Input should be a valid integer "
+        "(and 1 more problems)"
+    )
