@@ -58,12 +58,7 @@ def robot_section(root: Path, files: list[Path]) -> dict[str, Any]:
     files.append(_write_table(root, "robot_parameters", ["parameter", "value", "unit"], rows))
     png = root / "report" / "figures" / "robot.png"
     # the poses were solved by the data stage (robot_poses.json): drawn, never simulated
-    poses_file = root / RobotPoses.FILE
-    poses = (
-        RobotPoses.load(poses_file).check_robot(design.n_vertebrae, str(poses_file))
-        if poses_file.is_file()
-        else None
-    )
+    poses = RobotPoses.load_for(root, design.n_vertebrae)
     if poses is not None:
         files += _both(lambda p: robot_figure(design, p, poses), png)
     return {

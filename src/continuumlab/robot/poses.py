@@ -29,8 +29,10 @@ Examples
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Protocol, Self, overload
 
 import numpy as np
@@ -369,6 +371,20 @@ class RobotPoses(SavedResult):
                 f"has {n_vertebrae} (rerun the data stage)"
             )
         return self
+
+    @classmethod
+    def load_for(cls, folder: str | os.PathLike[str], n_vertebrae: int) -> RobotPoses | None:
+        """The poses saved in ``folder`` for a robot of ``n_vertebrae``; None when none are.
+
+        Raises
+        ------
+        ResultFileError
+            A damaged file, or poses of another robot (see :meth:`check_robot`).
+        """
+        path = Path(folder) / cls.FILE
+        if not path.is_file():
+            return None
+        return cls.load(path).check_robot(n_vertebrae, str(path))
 
     @classmethod
     def settle(
