@@ -79,8 +79,8 @@ def test_identify_writes_the_documented_folder(identified, pipeline):
             assert (identified / "figures" / f"{stem}{suffix}").stat().st_size > 1000
     # the held-out targets are the benchmark's: same test rows, same noise floor
     board = json.loads((pipeline["models"].parent / "leaderboard.json").read_text())
-    assert doc["noise_floor_mse"] == pytest.approx(board["noise_floor_mse"], rel=1e-9)
-    assert doc["split"]["n_test"] == board["n_test"]
+    assert doc.noise_floor_mse == pytest.approx(board["noise_floor_mse"], rel=1e-9)
+    assert (doc.model_extra or {})["split"]["n_test"] == board["n_test"]  # a kept extra fact
 
 
 def test_validate_writes_closed_loop_json_and_figures(identified, pipeline):
