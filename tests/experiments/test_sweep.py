@@ -214,3 +214,23 @@ def test_bad_hysteresis_arguments_are_a_command_error(kwargs, needle):
 
     with pytest.raises(CommandError, match=needle):
         hysteresis(**kwargs)
+
+
+@pytest.mark.filterwarnings("ignore:sweep N=2")  # short holds: N = 2 still moving
+def test_sweep_on_threads_gives_the_same_bytes_as_serial():
+    design = RobotDesign.preset(segments=1)
+    kwargs = dict(segments=[2, 1], limit_deg=20, step_deg=20, hold_s=0.2)
+    calls = []
+    serial = sweep(design, threads=1, **kwargs)
+    threaded = sweep(design, threads=2, progress=lambda *a: calls.append(a), **kwargs)
+    pd.testing.assert_frame_equal(serial.frame, threaded.frame, check_exact=True)
+    assert [r.segments for r in threaded.runs] == [2, 1]
+    for a, b in zip(serial.runs, threaded.runs, strict=True):
+        assert np.array_equal(a.trajectory.backbone_mm, b.trajectory.backbone_mm)
+    assert sorted(c[0] for c in calls) == [1, 2] and all(c[1] == 2 for c in calls)
+
+
+@pytest.mark.parametrize("threads", [0, 65, 1.5, True])
+def test_bad_sweep_thread_counts_are_a_command_error(threads):
+    with pytest.raises(CommandError, match="threads"):
+        sweep(RobotDesign.preset(segments=1), segments=[1], threads=threads)

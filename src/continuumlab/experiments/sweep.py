@@ -18,6 +18,10 @@ dynamics' cones are stiff but compliant: a design whose cables push hard enough
 presses through them), is flagged ``converged=False`` in the table, and
 :func:`sweep` warns (:class:`RuntimeWarning`, one line per N) how many holds
 were flagged and how far past the limit they ended.
+
+The N's are independent robots: :func:`sweep` runs them on ``threads`` Python
+threads (default one per core), each stepping in MuJoCo's C rollout with the GIL
+released, so they share the cores; the result is the same bytes on 1 thread or many.
 """
 
 from __future__ import annotations
@@ -25,7 +29,8 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -208,6 +213,8 @@ def sweep(
     step_deg: float = 10.0,
     hold_s: float = 1.5,
     record_hz: float = 50.0,
+    threads: int | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
 ) -> SweepResult:
     """Command a controller through the paper's validation sweep for each N.
 
@@ -227,6 +234,11 @@ def sweep(
         Seconds each command is held; the reached angle is the pose at the end.
     record_hz : float
         Sampling rate of the recorded time history.
+    threads : int, optional
+        Robots (N's) stepped at once, 1 to 64; default one per core. The results
+        do not depend on it.
+    progress : callable, optional
+        Called as ``progress(done, total, "N = n")`` when each N is done.
 
     Returns
     -------
@@ -257,23 +269,49 @@ def sweep(
     name = str(getattr(controller, "name", type(controller).__name__))
     commands = np.asarray(controller(targets), dtype=float)
     _check_stroke(commands, design, limit_deg, name)
-    runs = []
-    for n in seg_list:
-        sim = Simulator(design.replace(segments=n))
+    n_threads = _thread_count(threads, len(seg_list))
+    sims = [Simulator(design.replace(segments=n)) for n in seg_list]
+
+    def one(k: int) -> SegmentSweep:
+        sim = sims[k]
         traj = sim.run(commands, hold_s=hold_s, record_hz=record_hz)
         reference = discrete_tip_position(
             targets, sim.design.n_vertebrae, sim.design.vertebra_spacing_mm
         )
-        run = SegmentSweep(
-            segments=n,
-            targets=targets,
-            axis=axis,
-            trajectory=traj,
-            reference_tip_mm=reference,
-        )
+        return SegmentSweep(seg_list[k], targets, axis, traj, reference)
+
+    def report(done: int, k: int) -> None:
+        if progress is not None:  # from this thread: a display need not be thread-safe
+            progress(done, len(seg_list), f"N = {seg_list[k]}")
+
+    slots: list[SegmentSweep | None] = [None] * len(seg_list)
+    if n_threads == 1:
+        for k in range(len(seg_list)):
+            slots[k] = one(k)
+            report(k + 1, k)
+    else:
+        # the largest robot first: a step costs about N², so it sets the wall time
+        order = sorted(range(len(seg_list)), key=lambda k: -seg_list[k])
+        with ThreadPoolExecutor(n_threads) as pool:
+            futures = {pool.submit(one, k): k for k in order}
+            for done, future in enumerate(as_completed(futures), start=1):
+                k = futures[future]
+                slots[k] = future.result()
+                report(done, k)
+    runs = [run for run in slots if run is not None]
+    for run, sim in zip(runs, sims, strict=True):
         _warn_flagged(run, sim.design, hold_s)
-        runs.append(run)
     return SweepResult(runs=runs, design=design, controller_name=name)
+
+
+def _thread_count(threads: int | None, jobs: int) -> int:
+    """Threads for ``jobs`` independent robots: ``threads`` (1 to 64) or one per core."""
+    if threads is None:
+        return max(1, min(jobs, os.cpu_count() or 1))
+    whole = isinstance(threads, int | np.integer) and not isinstance(threads, bool)
+    if not whole or not 1 <= threads <= 64:
+        raise CommandError(f"sweep threads must be a whole number from 1 to 64, got {threads!r}")
+    return max(1, min(jobs, int(threads)))
 
 
 def _segment_list(segments: Iterable[int]) -> list[int]:

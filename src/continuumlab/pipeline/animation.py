@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -116,10 +117,10 @@ def run_animation(ctx: StageContext) -> StageOutput:
     saved = _saved_baseline(ctx, design.segments, limit, step)
     if saved is not None:  # the validation sweep already ran this robot through these targets
         results["baseline"] = saved
-    for k, (label, ctrl) in enumerate((("baseline", None), (name, controller))):
-        if label in results:
-            continue
-        ctx.progress(k, 3, f"sweep under {label}")
+    todo = [(label, ctrl) for label, ctrl in (("baseline", None), (name, controller))]
+    todo = [(label, ctrl) for label, ctrl in todo if label not in results]
+
+    def one(ctrl: Any) -> tuple[Any, Any]:
         result = sweep_robot(
             design,
             segments=[design.segments],
@@ -128,7 +129,15 @@ def run_animation(ctx: StageContext) -> StageOutput:
             step_deg=step,
             hold_s=cfg["hold_s"],
         )
-        results[label] = (result.frame, result.runs[0])
+        return result.frame, result.runs[0]
+
+    ctx.progress(0, 3, "sweep under " + " and ".join(label for label, _ in todo))
+    # the two controllers' runs are independent robots: each steps in MuJoCo's C
+    # rollout with the GIL released, so on two threads they share the cores (same bytes)
+    threads = max(1, min(len(todo), int(ctx.config.get("run", "workers"))))
+    with ThreadPoolExecutor(threads) as pool:
+        for (label, _), got in zip(todo, pool.map(one, [c for _, c in todo]), strict=True):
+            results[label] = got
     ctx.progress(2, 3, "GIF")
     table = pd.concat(
         [frame.assign(controller=label) for label, (frame, _) in results.items()],

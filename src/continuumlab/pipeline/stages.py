@@ -58,27 +58,25 @@ __all__ = ["Stage", "StageContext", "StageOutput", "default_stages"]
 
 def run_sweep(ctx: StageContext) -> StageOutput:
     """The paper's validation sweep for every N: ``DIR/sweep/``."""
-    from continuumlab.experiments.sweep import SweepResult
     from continuumlab.experiments.sweep import sweep as sweep_robot
     from continuumlab.report.figures.sweep import write_sweep_figures
 
     cfg = ctx.config["sweep"]
     folder = ctx.out / "sweep"
     design = ctx.design(collected=False)
-    runs = []
     counts = list(cfg["segments"])
-    for k, n in enumerate(counts):
-        ctx.progress(k, len(counts), f"N = {n}")
-        one = sweep_robot(
-            design,
-            segments=[n],
-            limit_deg=cfg["limit_deg"],
-            step_deg=cfg["step_deg"],
-            hold_s=cfg["hold_s"],
-        )
-        runs += one.runs
+    ctx.progress(0, len(counts), "N = " + ", ".join(map(str, counts)))
+    # the N's step at once, one thread each up to the run's workers (same bytes)
+    result = sweep_robot(
+        design,
+        segments=counts,
+        limit_deg=cfg["limit_deg"],
+        step_deg=cfg["step_deg"],
+        hold_s=cfg["hold_s"],
+        threads=min(int(ctx.config.get("run", "workers")), 64),
+        progress=ctx.progress,
+    )
     ctx.progress(len(counts), len(counts), "figures")
-    result = SweepResult(runs=runs, design=design)
     files = [result.save_csv(folder / "sweep.csv")]
     files += write_sweep_figures(result, folder)
     rms = result.rms_deviation()

@@ -14,14 +14,24 @@ cable's for the step to be stable.
 same robot with heavy Rayleigh damping and a large step, stepped until the joint
 velocities vanish (its bend cones are soft, so vertebrae resting on them pass
 them by up to a few tenths of a degree).
+
+:class:`HoldRollout` steps a frictionless robot through a held command in
+MuJoCo's C rollout (``mujoco.rollout``): no Python per step, the GIL released, so
+several robots step on several cores from Python threads. It starts each call
+from the full physics state and warm start of its ``MjData`` and leaves the final
+state there, so a sequence of calls gives the same bytes as ``mj_step`` did; a
+blow-up (a MuJoCo warning, NaN, or the silent reset that sends the clock back to
+zero) raises :class:`~continuumlab.errors.SimulationError` as ``check_health`` does.
 """
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
+from mujoco import rollout
 from numpy.typing import NDArray
 
+from continuumlab.errors import SimulationError
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.health import check_health
 from continuumlab.robot.mjcf import Dynamics, build_mjcf, realistic_dynamics
@@ -40,6 +50,11 @@ SETTLE_STIFFNESS_DAMPING_S = 0.03
 SETTLE_TIMESTEP_S = 0.005
 #: Steps between convergence checks.
 CHECK_EVERY = 5
+#: Most steps rolled out in one call: bounds its state buffer (steps × state size ×
+#: 8 bytes, about 2 MB per 1,000 steps at N = 8).
+ROLLOUT_CHUNK_STEPS = 10_000
+#: What a rolled-out state holds: time, joint positions and velocities, actuator states.
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
 class CapstanFriction:
@@ -141,3 +156,77 @@ class DampedSettler:
             if np.abs(d.qvel).max() < self.tol:
                 return True, steps
         return False, steps
+
+
+class HoldRollout:
+    """A frictionless robot stepped through held commands in MuJoCo's C rollout.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A model whose controls stay constant over a hold (no per-step Python forces,
+        i.e. no capstan friction).
+    data : mujoco.MjData
+        The state to step from; every call leaves the final state in it (time,
+        positions, velocities and the solver's warm start), exactly as
+        ``mujoco.mj_step`` would.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.model = model
+        self.data = data
+        self._state = np.empty(mujoco.mj_stateSize(model, STATE_SPEC))
+
+    def step(self, nstep: int, index: int, steps_before: int) -> FloatArray:
+        """``nstep`` steps under the data's current ``ctrl``.
+
+        Parameters
+        ----------
+        nstep : int
+            Steps to take, ≥ 1.
+        index : int
+            Command row (named in the error).
+        steps_before : int
+            Steps already taken (named in the error).
+
+        Returns
+        -------
+        ndarray of shape (nstep, nstate)
+            The state (:data:`STATE_SPEC`, time first) after each step.
+
+        Raises
+        ------
+        SimulationError
+            MuJoCo warned, the state holds NaN, or the clock went back (MuJoCo's
+            silent reset after a blown-up acceleration).
+        """
+        m, d = self.model, self.data
+        mujoco.mj_getState(m, d, self._state, STATE_SPEC)
+        t0 = float(d.time)
+        # one data: the rollout runs in this thread, the GIL released while it steps
+        states, _ = rollout.rollout(
+            m,
+            d,
+            self._state[None],
+            d.ctrl.copy()[None, None],
+            nstep=nstep,
+            initial_warmstart=d.qacc_warmstart.copy()[None],
+        )
+        out: FloatArray = states[0]
+        check_health(d, index, steps_before + nstep)
+        # a reset MuJoCo did not count (or counted in a reset data) shows in the clock
+        expected = t0 + m.opt.timestep * np.arange(1, nstep + 1)
+        bad = ~np.isfinite(out).all(axis=1) | (np.abs(out[:, 0] - expected) > 0.5 * m.opt.timestep)
+        if bad.any():
+            at = steps_before + int(np.argmax(bad)) + 1
+            raise SimulationError(
+                f"simulation of command row {index} blew up after {at} steps (the state was "
+                "reset or holds NaN); the design is numerically unstable (too stiff or too "
+                "light for the step)"
+            )
+        return out
+
+    def set_state(self, scratch: mujoco.MjData, state: FloatArray) -> None:
+        """Put one rolled-out ``state`` (and the data's controls) into ``scratch``."""
+        mujoco.mj_setState(self.model, scratch, state, STATE_SPEC)
+        scratch.ctrl[:] = self.data.ctrl

@@ -18,7 +18,10 @@
 ``run(commands, hold_s)``
     Real dynamics with the design's realistic damping: each command is held in
     turn and the motion recorded (:class:`Trajectory`), with the bend cones as
-    stiff MuJoCo limits and the capstan friction applied every step.
+    stiff MuJoCo limits and the capstan friction applied every step. Without
+    friction each hold is stepped in MuJoCo's C rollout (:class:`.HoldRollout`:
+    no Python per step, the GIL released, so robots on several threads share the
+    cores), bit for bit the motion of stepping with ``mj_step``.
 
 A simulation that blows up (a MuJoCo warning, NaN, or the silent reset MuJoCo does
 after a bad acceleration) raises :class:`SimulationError`; it never returns a
@@ -52,7 +55,12 @@ from numpy.typing import ArrayLike, NDArray
 from continuumlab.errors import CommandError, SimulationError
 from continuumlab.robot.constant_curvature import bend_from_lengths
 from continuumlab.robot.design import RobotDesign
-from continuumlab.robot.dynamics import CapstanFriction, DampedSettler
+from continuumlab.robot.dynamics import (
+    ROLLOUT_CHUNK_STEPS,
+    CapstanFriction,
+    DampedSettler,
+    HoldRollout,
+)
 from continuumlab.robot.health import (
     LIMIT_TOLERANCE_DEG,
     capture_mujoco_warnings,
@@ -175,6 +183,9 @@ class Simulator:
         self._limit_rad = math.radians(lim) if lim is not None else math.inf
         self._solvers: dict[int, tuple[StaticSolver, DampedSettler | None]] = {}
         self._step_cost_s: float | None = None
+        #: Step ``run`` in Python (``mj_step`` per recording interval) even without
+        #: friction: today's path before the C rollout, kept as the reference.
+        self._stepped = False
 
     # ---------------------------------------------------------------- helpers
     def _solver(self) -> StaticSolver:
@@ -485,6 +496,11 @@ class Simulator:
         friction = (
             CapstanFriction(m, self.design) if self.design.tendon_friction_coefficient else None
         )
+        # without friction the controls are constant over a hold: MuJoCo's C rollout
+        # steps it (no Python per step, the GIL released); the capstan law needs
+        # Python before every step
+        roller = HoldRollout(m, d) if friction is None and not self._stepped else None
+        scratch = mujoco.MjData(m)  # a rolled-out state is read here
         t_rec: list[float] = []
         idx_rec: list[int] = []
         frames: list[Pose] = []
@@ -494,10 +510,19 @@ class Simulator:
         limit = self.reader.limit_deg
         penetration = 0.0
 
-        def now(k: int, converged: bool) -> Pose:
-            mujoco.mj_forward(m, d)
-            q = self.jmap.bends(d.qpos.copy())
-            return self.reader.pose(d, q, -d.actuator_force[:3], cmds[k], converged, step)
+        def now(k: int, converged: bool, dd: mujoco.MjData = d) -> Pose:
+            mujoco.mj_forward(m, dd)
+            q = self.jmap.bends(dd.qpos.copy())
+            return self.reader.pose(dd, q, -dd.actuator_force[:3], cmds[k], converged, step)
+
+        def record(k: int, dd: mujoco.MjData) -> None:
+            nonlocal penetration
+            pose = now(k, True, dd)
+            frames.append(pose)
+            t_rec.append(step * dt)
+            idx_rec.append(k)
+            if math.isfinite(limit):
+                penetration = max(penetration, float(tilt_deg(pose.qpos).max() - limit))
 
         for k in range(m_cmd):
             d.ctrl[:3] = cmds[k] * 1e-3
@@ -508,6 +533,18 @@ class Simulator:
                 idx_rec.append(0)
             done = 0
             while done < n_steps:
+                if roller is not None:
+                    chunk = min(ROLLOUT_CHUNK_STEPS, n_steps - done)
+                    states = roller.step(chunk, k, step)
+                    base = step
+                    # the samples inside the chunk: global steps that are multiples of every
+                    for i in range(every - base % every - 1, chunk, every):
+                        roller.set_state(scratch, states[i])
+                        step = base + i + 1
+                        record(k, scratch)
+                    step = base + chunk
+                    done += chunk
+                    continue
                 chunk = min(every - step % every, n_steps - done)
                 if friction is not None:
                     friction.step(m, d, chunk)
@@ -517,12 +554,7 @@ class Simulator:
                 done += chunk
                 check_health(d, k, step)
                 if step % every == 0:
-                    pose = now(k, True)
-                    frames.append(pose)
-                    t_rec.append(step * dt)
-                    idx_rec.append(k)
-                    if math.isfinite(limit):
-                        penetration = max(penetration, float(tilt_deg(pose.qpos).max() - limit))
+                    record(k, d)
             converged = bool(np.abs(d.qvel).max() < tol_v)
             end.append(self._limit_checked(now(k, converged)))
         return Trajectory(
