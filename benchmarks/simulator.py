@@ -16,15 +16,25 @@ record, of the naive solves from the same reference (they differ by the stiff
 but not rigid MuJoCo cones' penetration, by their 24-gon shape and by residual
 motion).
 
+Against today's method: for each N the same commands are also solved by the solver
+of an earlier commit (``--against``, default the commit before issue 22's changes),
+alternating with this checkout's in fresh subprocesses (benchmarks/solver_ab.py),
+and the ratio of the two rates (wall and CPU time) and the largest change of any
+tip angle are reported; ``--against ''`` skips it.
+
 Usage: ``python benchmarks/simulator.py [--json PATH] [--segments 1 2 3 4] [--n 200]``
-Timings on a shared machine are noisy; the speed-up is a ratio measured in one run.
+Timings on a shared machine are noisy; the speed-up is a ratio measured in one run,
+with the load average at start and end.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -71,10 +81,17 @@ def main() -> None:
     ap.add_argument("--json", help="write the results to this JSON file")
     ap.add_argument("--segments", type=int, nargs="+", default=[1, 2, 3, 4])
     ap.add_argument("--n", type=int, default=200, help="commands per N")
+    ap.add_argument("--against", help="commit of the solver to compare with ('' skips)")
+    ap.add_argument("--rounds", type=int, default=3, help="alternations of the comparison")
     args = ap.parse_args()
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from solver_ab import BASE_COMMIT, compare
+
+    against = BASE_COMMIT if args.against is None else args.against
+    load_start = os.getloadavg()
     rng = np.random.default_rng(0)
     ctrl = DecoupledTransferFunction()
-    results: dict[str, float] = {}
+    results: dict[str, object] = {}
     table = Table(title="Equilibrium solves per second (default robot)")
     columns = ("N", "vertebrae", "settle_many /s", "naive /s", "speed-up", "max error °")
     for col in (*columns, "naive diff °", "naive at cap", "iterations"):
@@ -114,6 +131,22 @@ def main() -> None:
             f"{poses.steps.mean():.1f}",
         )
     Console().print(table)
+    if against:
+        for N in args.segments:
+            ab = compare(N, args.n, against, args.rounds)
+            results |= {
+                f"N{N}_ratio_vs_{against}": ab["ratio"],
+                f"N{N}_cpu_ratio_vs_{against}": ab["cpu_ratio"],
+                f"N{N}_solves_per_s_{against}": ab["against_solves_per_s"],
+                f"N{N}_max_angle_change_deg_vs_{against}": ab["max_angle_change_deg"],
+            }
+            Console().print(
+                f"N = {N}: {ab['ratio']:.2f}× the solves per second of {against} (wall; "
+                f"{ab['cpu_ratio']:.2f}× per CPU second), largest angle change "
+                f"{ab['max_angle_change_deg']:.1e}°"
+            )
+    results |= {"load_start": list(load_start), "load_end": list(os.getloadavg())}
+    Console().print(f"load average at start {load_start}, at end {os.getloadavg()}")
     if args.json:
         from continuumlab.io import atomic_path
 

@@ -278,6 +278,7 @@ def run_closed_loop(ctx: StageContext) -> StageOutput:
         standard_controllers(functions, fitted),
         targets,
         refine=cfg["refine"],
+        workers=ctx.config.get("run", "workers"),  # the run's workers: the same answers
     )
     folder = ctx.out / "closed_loop"
     files = result.save(folder)

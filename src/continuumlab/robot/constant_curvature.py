@@ -27,6 +27,8 @@ array([[12., -7.]])
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -96,8 +98,16 @@ def bend_from_lengths(
     L = np.atleast_2d(L)
     if L.ndim != 2 or L.shape[1] != 3:
         raise ValueError(f"lengths must have shape (n, 3) or (3,), got {np.shape(lengths)}")
-    out = L @ np.linalg.pinv(_influence(radius_mm)).T
+    out = L @ _inverse_influence(float(radius_mm))
     return out[0] if single else out
+
+
+@functools.lru_cache(maxsize=64)
+def _inverse_influence(radius_mm: float) -> NDArray[np.float64]:
+    """pinv(influence)ᵀ (3, 2), once per radius: every static solve inverts its command."""
+    out: NDArray[np.float64] = np.asarray(np.linalg.pinv(_influence(radius_mm)).T, dtype=float)
+    out.flags.writeable = False
+    return out
 
 
 def discrete_tendon_lengths(

@@ -86,6 +86,13 @@ def check_health(d: mujoco.MjData, index: int, steps: int) -> None:
     MuJoCo's own text. A MuJoCo text with a healthy state (a warning about
     another model) becomes a :class:`RuntimeWarning`.
     """
+    if (
+        not getattr(_pending, "messages", None)
+        and not d.warning.number.any()
+        and np.isfinite(d.qpos).all()
+        and np.isfinite(d.qvel).all()
+    ):
+        return  # the usual case, checked without a Python object per warning kind
     warned = [
         mujoco.mjtWarning(i).name
         for i in range(len(d.warning))

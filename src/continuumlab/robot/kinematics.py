@@ -46,6 +46,9 @@ class JointMap:
             self.w = np.array([[0.5, 0.0], [0.0, 1.0], [0.5, 0.0]])
         else:
             self.w = np.array([[0.0, 0.5], [1.0, 0.0], [0.0, 0.5]])
+        # the same map as one dense (3n, 2n) matrix P: one BLAS product per use instead
+        # of n small ones (the static solve maps a 3n × 3n stiffness every iteration)
+        self.P = np.kron(np.eye(n), self.w)
 
     def names(self, j: int) -> tuple[str, str, str]:
         """MuJoCo names of vertebra j's hinges (1-based)."""
@@ -53,7 +56,7 @@ class JointMap:
 
     def full(self, q: FloatArray) -> FloatArray:
         """Hinge angles (3n,) of the bends q (2n,)."""
-        return (q.reshape(self.n, 2) @ self.w.T).ravel()
+        return self.P @ q
 
     def bends(self, qfull: FloatArray) -> FloatArray:
         """Bends (2n,) of hinge angles (3n,) (the split halves summed)."""
@@ -62,17 +65,15 @@ class JointMap:
 
     def force(self, f: FloatArray) -> FloatArray:
         """Generalized force on the bends (2n,) of a hinge force (3n,) (Pᵀ f)."""
-        return (f.reshape(self.n, 3) @ self.w).ravel()
+        return f @ self.P
 
     def rows(self, J: FloatArray) -> FloatArray:
         """Jacobian rows (m, 3n) in hinge angles -> (m, 2n) in bends (J P)."""
-        m = J.shape[0]
-        return (J.reshape(m, self.n, 3) @ self.w).reshape(m, 2 * self.n)
+        return J @ self.P
 
     def matrix(self, K: FloatArray) -> FloatArray:
         """Stiffness (3n, 3n) in hinge angles -> (2n, 2n) in bends (Pᵀ K P)."""
-        KP = self.rows(K)  # (3n, 2n)
-        return self.rows(KP.T)  # (2n, 2n); KP.T = Pᵀ Kᵀ and K is symmetric
+        return self.P.T @ K @ self.P
 
 
 # ---------------------------------------------------------------- the bend cone

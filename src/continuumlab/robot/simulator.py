@@ -153,6 +153,11 @@ class Simulator:
         The compiled model with realistic damping and the bend cones, used by :meth:`run`.
     """
 
+    #: Step :meth:`run` in Python (``mj_step`` per recording interval) even without
+    #: friction: the path before the C rollout, kept as the reference of the tests
+    #: and benchmarks/dynamics.py.
+    _stepped = False
+
     def __init__(
         self,
         design: RobotDesign | None = None,
@@ -183,9 +188,6 @@ class Simulator:
         self._limit_rad = math.radians(lim) if lim is not None else math.inf
         self._solvers: dict[int, tuple[StaticSolver, DampedSettler | None]] = {}
         self._step_cost_s: float | None = None
-        #: Step ``run`` in Python (``mj_step`` per recording interval) even without
-        #: friction: today's path before the C rollout, kept as the reference.
-        self._stepped = False
 
     # ---------------------------------------------------------------- helpers
     def _solver(self) -> StaticSolver:

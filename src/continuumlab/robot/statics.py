@@ -140,6 +140,12 @@ class StaticSolver:
         self.body_mass = model.body_mass.copy()
         self.length0 = model.tendon_length0[:3].copy()
         self.diag = np.diag_indices(2 * jmap.n)
+        # the design's constants, read once (some are properties computed on each read)
+        self.kp = float(design.cable_stiffness_N_per_m)
+        self.t0 = float(design.pretension_N)
+        self.t_max = float(design.max_tension_N)
+        self.k_joint = float(design.joint_stiffness_Nm_per_rad)
+        self.geo = design.vertebra_spacing_mm * 1e-3 / 4.0
 
     # ---------------------------------------------------------------- pieces
     def gravity_stiffness(self, d: mujoco.MjData) -> FloatArray:
@@ -166,11 +172,11 @@ class StaticSolver:
         The cables' clamped elastic potential is the integral of tension over
         length: zero while slack, quadratic while taut, linear once saturated.
         """
-        des = self.design
         qpos = d.qpos
         e = 0.5 * float(self.jnt_stiffness @ (qpos * qpos))
-        e -= float(self.body_mass @ (d.xipos @ self.g))
-        kp, t0, t_max = des.cable_stiffness_N_per_m, des.pretension_N, des.max_tension_N
+        if self.has_gravity:
+            e -= float(self.body_mass @ (d.xipos @ self.g))
+        kp, t0, t_max = self.kp, self.t0, self.t_max
         stretch = d.ten_length[:3] - self.length0 - d.ctrl[:3]
         e_slack, e_sat = -t0 / kp, (t_max - t0) / kp
         taut = np.clip(stretch, e_slack, e_sat) - e_slack
@@ -218,10 +224,9 @@ class StaticSolver:
     def stiffness(self, tension: FloatArray, Jr: FloatArray, stiff: BoolArray) -> FloatArray:
         """Newton matrix in bends: springs, taut cables, chord shortening, gravity."""
         d = self.data
-        kp = self.design.cable_stiffness_N_per_m
-        K = (Jr[stiff].T * kp) @ Jr[stiff]
-        geo = self.design.vertebra_spacing_mm * 1e-3 / 4.0
-        K[self.diag] += self.design.joint_stiffness_Nm_per_rad - geo * tension.sum()
+        Js = Jr if stiff.all() else Jr[stiff]
+        K = (Js.T * self.kp) @ Js
+        K[self.diag] += self.k_joint - self.geo * tension.sum()
         if self.has_gravity:
             K += self.jmap.matrix(self.gravity_stiffness(d))
         return K
@@ -326,7 +331,7 @@ class StaticSolver:
         q, active = project_onto_cone(np.asarray(q0, dtype=float), lim)
         friction = self.capstan is not None and ell0 is not None
         was_taut = np.zeros(3, dtype=bool)
-        f_max = self.design.max_tension_N
+        f_max = self.t_max
         merit = math.nan  # energy (frictionless) or |free force|² at q, once known
         fresh = False  # whether self.data's kinematics are those of q
         for it in range(1, NEWTON_MAX_ITER + 1):
@@ -418,7 +423,7 @@ class StaticSolver:
         q_in, on = project_onto_cone(q, self.limit_rad)
         self._set(q)
         _, tension, Jr, _, _ = self.forces(q, None, L_mm)
-        taut = (tension > 1e-9) & (tension < self.design.max_tension_N - 1e-9)
+        taut = (tension > 1e-9) & (tension < self.t_max - 1e-9)
         K = self.stiffness(tension, Jr, taut)
         return self.unstable(K, self.basis(q_in, on))
 

@@ -79,15 +79,45 @@ def save(fig: Figure, path: str | os.PathLike[str]) -> Path:
     """
     final = Path(path)
     try:
-        with atomic_path(final) as tmp:
-            fig.savefig(tmp)
-        for suffix in _extra_suffixes:
-            if suffix != final.suffix:
-                with atomic_path(final.with_suffix(suffix)) as tmp:
+        extra = [final.with_suffix(s) for s in _extra_suffixes if s != final.suffix]
+        for target in [final, *extra]:
+            with atomic_path(target) as tmp:
+                if target.suffix.lower() == ".png":
+                    tmp.write_bytes(compact_png(fig))
+                else:
                     fig.savefig(tmp)
     finally:
         plt.close(fig)
     return final
+
+
+#: Colours of a compact PNG's palette (PNG's most).
+PNG_COLOURS = 256
+
+
+def compact_png(fig: Figure) -> bytes:
+    """The figure as a palette PNG: about a third of matplotlib's RGBA PNG in size.
+
+    A plot has a few flat colours plus their anti-aliased blends with the
+    background: 256 colours chosen by median cut (no dithering, so flat areas stay
+    flat) hold them without a visible change, at the same size in pixels. A figure
+    with transparent pixels keeps its alpha channel (fast octree palette).
+    """
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    with Image.open(io.BytesIO(buf.getvalue())) as raw:
+        im: Image.Image = raw.convert("RGBA")
+        if im.getchannel("A").getextrema()[0] == 255:
+            im = im.convert("RGB")
+        method = Image.Quantize.MEDIANCUT if im.mode == "RGB" else Image.Quantize.FASTOCTREE
+        pal = im.quantize(PNG_COLOURS, method=method, dither=Image.Dither.NONE)
+        out = io.BytesIO()
+        pal.save(out, format="PNG", optimize=True)
+    return out.getvalue()
 
 
 @contextlib.contextmanager

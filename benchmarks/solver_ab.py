@@ -1,0 +1,134 @@
+"""Static solves per second of this checkout's solver against an earlier commit's, in one run.
+
+The machine is shared, so absolute rates move by 2× between runs; this script
+times both solvers in the same run, alternating them (``--rounds`` times each,
+the median counted), each in a fresh subprocess on the same commands: this
+checkout's ``src`` and the ``src`` of ``--against`` (a commit, unpacked with
+``git archive`` into a temporary folder). It reports the ratio, the largest
+change of any tip angle between the two, and the load average at start and end.
+
+Usage: ``python benchmarks/solver_ab.py [--against b74963b] [--segments 4] [--n 200]``
+(also used by benchmarks/simulator.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tarfile
+import tempfile
+from io import BytesIO
+from pathlib import Path
+
+#: The commit before issue 22's solver changes: "today's method".
+BASE_COMMIT = "b74963b"
+
+#: Run in the subprocess: settle the commands, print the rate and the angles.
+_SNIPPET = r"""
+import json, sys, time
+import numpy as np
+from continuumlab.controllers import DecoupledTransferFunction
+from continuumlab.robot import RobotDesign, Simulator
+N, n = int(sys.argv[1]), int(sys.argv[2])
+L = DecoupledTransferFunction()(np.random.default_rng(0).uniform(-90, 90, (n, 2)))
+sim = Simulator(RobotDesign.preset(segments=N), threads=1)
+sim.settle_many(L[:4])
+t0, c0 = time.perf_counter(), time.process_time()
+poses = sim.settle_many(L)
+rate = n / (time.perf_counter() - t0)
+cpu_rate = n / (time.process_time() - c0)
+print(json.dumps({"rate": rate, "cpu_rate": cpu_rate, "angles": poses.angles.tolist(),
+                  "converged": poses.converged.tolist(), "iterations": float(poses.steps.mean())}))
+"""
+
+
+def unpack(commit: str, into: Path) -> Path:
+    """``src`` of ``commit`` unpacked into ``into``; returns the folder to put on PYTHONPATH."""
+    root = Path(__file__).resolve().parent.parent
+    blob = subprocess.run(
+        ["git", "-C", str(root), "archive", "--format=tar", commit, "src"],
+        check=True,
+        capture_output=True,
+    ).stdout
+    with tarfile.open(fileobj=BytesIO(blob)) as tar:
+        tar.extractall(into, filter="data")
+    return into / "src"
+
+
+def _time(src: Path, segments: int, n: int) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    out = subprocess.run(
+        [sys.executable, "-c", _SNIPPET, str(segments), str(n)],
+        check=True,
+        capture_output=True,
+        text=True,
+        env=env,
+    ).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def compare(segments: int, n: int, against: str = BASE_COMMIT, rounds: int = 3) -> dict:
+    """Rates (median of ``rounds``) of both solvers, their ratio and the angle change."""
+    here = Path(__file__).resolve().parent.parent / "src"
+    load_start = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        old_src = unpack(against, Path(tmp))
+        new, old = [], []
+        for _ in range(rounds):
+            old.append(_time(old_src, segments, n))
+            new.append(_time(here, segments, n))
+    import numpy as np
+
+    diff = float(np.abs(np.array(new[0]["angles"]) - np.array(old[0]["angles"])).max())
+    r_new = statistics.median(r["rate"] for r in new)
+    r_old = statistics.median(r["rate"] for r in old)
+    c_new = statistics.median(r["cpu_rate"] for r in new)
+    c_old = statistics.median(r["cpu_rate"] for r in old)
+    return {
+        "segments": segments,
+        "n": n,
+        "against": against,
+        "solves_per_s": r_new,
+        "against_solves_per_s": r_old,
+        "ratio": r_new / r_old,
+        "ratios_per_round": [a["rate"] / b["rate"] for a, b in zip(new, old, strict=True)],
+        # CPU time is less sensitive than wall time to other jobs on the machine
+        "solves_per_cpu_s": c_new,
+        "against_solves_per_cpu_s": c_old,
+        "cpu_ratio": c_new / c_old,
+        "max_angle_change_deg": diff,
+        "same_converged": new[0]["converged"] == old[0]["converged"],
+        "iterations": new[0]["iterations"],
+        "against_iterations": old[0]["iterations"],
+        "load_start": load_start,
+        "load_end": os.getloadavg(),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--against", default=BASE_COMMIT)
+    ap.add_argument("--segments", type=int, nargs="+", default=[4])
+    ap.add_argument("--n", type=int, default=200)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    results = [compare(N, args.n, args.against, args.rounds) for N in args.segments]
+    for r in results:
+        print(
+            f"N = {r['segments']}: {r['solves_per_s']:.0f}/s vs {r['against_solves_per_s']:.0f}/s "
+            f"at {r['against']}: {r['ratio']:.2f}× wall, {r['cpu_ratio']:.2f}× CPU "
+            f"({r['solves_per_cpu_s']:.0f} vs {r['against_solves_per_cpu_s']:.0f} per CPU s), "
+            f"largest angle change {r['max_angle_change_deg']:.2e}°, "
+            f"load {r['load_start']} -> {r['load_end']}"
+        )
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2))
+
+
+if __name__ == "__main__":
+    main()
