@@ -20,7 +20,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import time
+import warnings
 
 import pandas as pd
 from rich.console import Console
@@ -37,38 +39,52 @@ def main() -> None:
     ap.add_argument("--limit", type=float, default=90.0)
     ap.add_argument("--step", type=float, default=30.0)
     ap.add_argument("--hold", type=float, default=1.5)
+    ap.add_argument("--rounds", type=int, default=1, help="alternations of the two")
     args = ap.parse_args()
     load_start = os.getloadavg()
     design = RobotDesign.preset()
     kw = dict(segments=args.segments, limit_deg=args.limit, step_deg=args.step, hold_s=args.hold)
-    Simulator._stepped = True
-    t0 = time.perf_counter()
-    before = sweep(design, threads=1, **kw)  # type: ignore[arg-type]
-    t_before = time.perf_counter() - t0
+    times: dict[str, list[tuple[float, float]]] = {"before": [], "now": []}
+    frames = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the sweep's flagged holds
+        for _ in range(args.rounds):  # alternating, so that a load change hits both
+            for label, stepped, threads in (("before", True, 1), ("now", False, None)):
+                Simulator._stepped = stepped
+                t0, c0 = time.perf_counter(), time.process_time()
+                result = sweep(design, threads=threads, **kw)  # type: ignore[arg-type]
+                times[label].append((time.perf_counter() - t0, time.process_time() - c0))
+                frames[label] = result.frame
     Simulator._stepped = False
-    t0 = time.perf_counter()
-    now = sweep(design, **kw)  # type: ignore[arg-type]
-    t_now = time.perf_counter() - t0
     same = True
     try:
-        pd.testing.assert_frame_equal(before.frame, now.frame, check_exact=True)
+        pd.testing.assert_frame_equal(frames["before"], frames["now"], check_exact=True)
     except AssertionError:
         same = False
     load_end = os.getloadavg()
+    t_before = statistics.median(w for w, _ in times["before"])
+    t_now = statistics.median(w for w, _ in times["now"])
+    cpu_before = statistics.median(c for _, c in times["before"])
+    cpu_now = statistics.median(c for _, c in times["now"])
     results = {
         "segments": args.segments,
-        "holds_per_N": int(len(now.frame) / len(args.segments)),
+        "holds_per_N": int(len(frames["now"]) / len(args.segments)),
         "hold_s": args.hold,
+        "rounds": args.rounds,
         "cpu_count": os.cpu_count(),
         "stepped_serial_s": t_before,
         "rollout_threads_s": t_now,
         "speedup": t_before / t_now,
+        "stepped_serial_cpu_s": cpu_before,
+        "rollout_threads_cpu_s": cpu_now,
+        "cpu_ratio": cpu_before / cpu_now,
         "same_bytes": same,
         "load_start": load_start,
         "load_end": load_end,
     }
     table = Table(title="Validation sweep's dynamics (default robot)")
-    for col in ("N", "holds", "stepped, in turn s", "rollout, threads s", "speed-up", "same"):
+    columns = ("N", "holds", "stepped in turn s", "threads s", "speed-up", "CPU s", "same")
+    for col in columns:
         table.add_column(col, justify="right")
     table.add_row(
         " ".join(map(str, args.segments)),
@@ -76,6 +92,7 @@ def main() -> None:
         f"{t_before:.1f}",
         f"{t_now:.1f}",
         f"{t_before / t_now:.2f}×",
+        f"{cpu_before:.1f} / {cpu_now:.1f}",
         str(same),
     )
     Console().print(table)

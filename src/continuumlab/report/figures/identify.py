@@ -18,7 +18,7 @@ import numpy as np
 from continuumlab.controllers.decoupled import DecoupledTransferFunction
 from continuumlab.identify.identification import Identification
 from continuumlab.io import atomic_path
-from continuumlab.report.figures.style import COLORS, new_figure
+from continuumlab.report.figures.style import COLORS, compact_png, new_figure
 
 __all__ = ["surface_figure", "test_mse_figure", "write_identify_figures"]
 
@@ -32,7 +32,10 @@ def save_both(fig: Any, stem: str | os.PathLike[str]) -> list[Path]:
         for suffix in (".png", ".svg"):
             path = Path(stem).with_suffix(suffix)
             with atomic_path(path) as tmp:
-                fig.savefig(tmp)
+                if suffix == ".png":  # a palette PNG, as every figure's (style.compact_png)
+                    tmp.write_bytes(compact_png(fig))
+                else:
+                    fig.savefig(tmp)
             written.append(path)
     finally:
         plt.close(fig)
