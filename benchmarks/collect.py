@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
 
     design = RobotDesign.preset("tensegrity-spine", segments=args.segments)
     sim = Simulator(design)
-    doe = GridDesign(step=args.step)
+    doe = GridDesign(step_deg=args.step)
     targets = doe.targets()
     n_samples = len(targets) * args.repeats
 

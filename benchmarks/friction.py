@@ -44,7 +44,7 @@ def run(preset: str, args: argparse.Namespace) -> dict:
     from continuumlab.robot import RobotDesign, Simulator
 
     sim = Simulator(RobotDesign.preset(preset, segments=args.segments))
-    design = TrajectoryDesign(step=args.step, order="serpentine", seed=args.seed)
+    design = TrajectoryDesign(step_deg=args.step, order="serpentine", seed=args.seed)
     t0 = time.perf_counter()
     data = collect(
         sim,

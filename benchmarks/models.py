@@ -185,7 +185,7 @@ def collected_dataset(workers: int, seed: int = 0):
     from continuumlab.robot.simulator import Simulator
 
     sim = Simulator(RobotDesign.preset("tensegrity-spine", segments=4))
-    return collect(sim, GridDesign(step=10), repeats=5, seed=seed, workers=workers)
+    return collect(sim, GridDesign(step_deg=10), repeats=5, seed=seed, workers=workers)
 
 
 def main(argv: list[str] | None = None) -> int:

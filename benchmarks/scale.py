@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
 
     sims = {n: Simulator(RobotDesign.preset("tensegrity-spine", segments=n)) for n in (2, 3, 4)}
     sim = sims[4]
-    warm = GridDesign(step=15.0)  # several chunks: every worker builds its robot
+    warm = GridDesign(step_deg=15.0)  # several chunks: every worker builds its robot
 
     def run(design, workers=1, repeats=5, robot=sim, client=None):
         return _timed(
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         return len(targets) / t
 
     load_start = os.getloadavg()[0]
-    doe = GridDesign(step=step)
+    doe = GridDesign(step_deg=step)
     n_targets = len(doe.targets())
     results: dict = {"robot": "tensegrity-spine N=4", "design": f"grid {step:g} deg x 5 repeats"}
     timings: dict[str, float] = {}
@@ -125,11 +125,13 @@ def main(argv: list[str] | None = None) -> int:
     results["same_dataset_on_every_backend"] = True
 
     # growth: targets, segments, repeats (2 local processes, pool warm)
-    ref_targets = GridDesign(step=10.0).targets()
+    ref_targets = GridDesign(step_deg=10.0).targets()
     results["reference_settles_per_s"] = {n: settle_rate(r, ref_targets) for n, r in sims.items()}
     growth = []
     for s in (10.0, 5.0, 2.5) if not args.quick else (20.0, 10.0):
-        t, ds = (timings["local_2"], data["local_2"]) if s == step else run(GridDesign(step=s), 2)
+        t, ds = (
+            (timings["local_2"], data["local_2"]) if s == step else run(GridDesign(step_deg=s), 2)
+        )
         growth.append(("targets", len(ds) // 5, 4, 5, t, ds))
     for n in (2, 3):
         t, ds = run(doe, 2, robot=sims[n])
@@ -140,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         growth.append(("repeats", n_targets, 4, r, t, ds))
     growth.append(("repeats", n_targets, 4, 5, timings["local_2"], data["local_2"]))
 
-    t1, ds1 = run(GridDesign(step=fine), 2)
+    t1, ds1 = run(GridDesign(step_deg=fine), 2)
     results["reference_settles_per_s_after"] = settle_rate(sim, ref_targets)
     # the 1 deg grid's cost in plain settles on one core: machine-independent, so
     # grid1_seconds on a quiet machine is about this over (2 x its settle rate)

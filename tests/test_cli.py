@@ -231,7 +231,6 @@ def test_export_mjcf_compiles_in_mujoco(tmp_path):
     [
         (["--segments", "0"], ["segments", "1 to 8", "0"]),
         (["--segments", "9"], ["segments", "1 to 8", "9"]),
-        (["--preset", "nope"], ["preset", "tensegrity-spine", "ideal", "'nope'"]),
     ],
 )
 def test_export_mjcf_bad_input_writes_nothing(tmp_path, args, needles):
@@ -550,6 +549,8 @@ def test_benchmark_user_csv_with_custom_columns(tmp_path):
         (["benchmark", "--data", "d.parquet"], "--out"),
         (["inspect"], "Missing argument"),
         (["nope"], "No such command"),
+        # a value outside the declared choices, which --help lists
+        (["export-mjcf", "--preset", "nope", "-o", "r.xml"], "'nope' is not one of"),
     ],
 )
 def test_usage_errors_exit_2_without_traceback(tmp_path, monkeypatch, args, needle):
@@ -576,6 +577,8 @@ def test_usage_errors_exit_2_without_traceback(tmp_path, monkeypatch, args, need
         (["export-mjcf", "--segments", "0", "-o", "robot.xml"], "1 to 8"),
         # fail() inside the command: typer.Exit(2) after one line
         (["sweep", "--segments", "x", "--out", "D"], "--segments"),
+        # a value outside an option's declared choices: Click's usage error, one line
+        (["collect", "--design", "spiral", "-o", "d.parquet"], "'grid', 'sobol', 'lhs'"),
     ],
 )
 def test_script_exit_code_and_one_line_stderr(tmp_path, args, needle):

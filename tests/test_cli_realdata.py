@@ -122,7 +122,8 @@ def test_benchmark_refuses_a_leaking_split_when_asked(own_csv, tmp_path):
     )
     assert done.exit_code == 2 and "t_not_there" in done.stderr
     bad = cli("benchmark", "--data", own_csv, "--out", tmp_path / "o", "--on-leak", "maybe")
-    assert bad.exit_code == 2 and "--on-leak must be one of group, refuse, warn" in bad.stderr
+    assert bad.exit_code == 2 and "--on-leak" in bad.stderr
+    assert "'group', 'refuse', 'warn'" in bad.stderr  # the choices, as --help lists them
 
 
 # --- issue 13: bad data files and column choices, as the user meets them on the command line

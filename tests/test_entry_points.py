@@ -177,7 +177,7 @@ CASES: list[tuple[str, list[str], str]] = [
     ("run", ["-o", "R", "--trials", "0"], "trials"),
     ("run", ["-o", "R", "--models", "nope"], "nope"),
     ("run", ["-o", "R", "--models", "GB,GB"], "twice"),
-    ("run", ["-o", "R", "--on-leak", "nope"], "on_leak"),
+    ("run", ["-o", "R", "--on-leak", "nope"], "--on-leak"),
     ("run", ["-o", "R", "--preset", "nope"], "nope"),
     ("run", ["-o", "R", "--robot", "missing.json"], "missing.json"),
     ("run", ["-o", "R", "--robot", "bad.json"], "bad.json"),

@@ -131,7 +131,7 @@ def test_benchmark_leaderboard_is_the_same_on_dask(dask_client_2):
     from doubles import AffineRobot
 
     robot = AffineRobot(gain=[[0.9, 0.1], [0.0, 1.1]], offset_deg=[1.0, -2.0])
-    ds = collect(robot, GridDesign(step=15), repeats=2, seed=3, progress=False)
+    ds = collect(robot, GridDesign(step_deg=15), repeats=2, seed=3, progress=False)
     zoo = {"Ridge": Ridge(), "RF": RandomForestRegressor(n_estimators=8, random_state=0)}
     kw = dict(folds=2, seed=1, progress=False)
     serial = benchmark(ds, zoo, **kw)

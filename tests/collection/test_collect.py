@@ -35,7 +35,7 @@ def test_baseline_matrix_is_the_papers_transfer_function():
 
 def test_inverse_solve_recovers_the_known_inverse_exactly():
     robot = _robot()
-    t = GridDesign(step=10).targets()
+    t = GridDesign(step_deg=10).targets()
     inside = np.hypot(*t.T) < LIMIT - 1
     sol = solve_targets(robot, t[inside], tol_deg=1e-9, max_iter=20)
     assert sol.reachable.all()
@@ -47,8 +47,8 @@ def test_inverse_solve_recovers_the_known_inverse_exactly():
 
 def test_unreachable_targets_are_flagged_not_fitted():
     robot = _robot()
-    t = GridDesign(step=10).targets()
-    ds = collect(robot, GridDesign(step=10), repeats=2, noise=Noise(0, 0), progress=False)
+    t = GridDesign(step_deg=10).targets()
+    ds = collect(robot, GridDesign(step_deg=10), repeats=2, noise=Noise(0, 0), progress=False)
     by_target = ds.frame.groupby("target_id")["reachable"].all().to_numpy()
     outside = np.hypot(*t.T) > LIMIT
     assert np.array_equal(~by_target, outside)
@@ -75,7 +75,7 @@ def test_noise_spread_in_the_data_is_what_was_asked():
     robot = _robot()
     ds = collect(
         robot,
-        GridDesign(step=10),
+        GridDesign(step_deg=10),
         repeats=5,
         noise=Noise(sigma_a, sigma_L),
         progress=False,
@@ -92,9 +92,9 @@ def test_noise_spread_in_the_data_is_what_was_asked():
 
 
 def test_same_seed_same_bytes_other_seed_other_noise():
-    a = collect(_robot(), GridDesign(step=30), repeats=3, seed=5, progress=False)
-    b = collect(_robot(), GridDesign(step=30), repeats=3, seed=5, progress=False)
-    c = collect(_robot(), GridDesign(step=30), repeats=3, seed=6, progress=False)
+    a = collect(_robot(), GridDesign(step_deg=30), repeats=3, seed=5, progress=False)
+    b = collect(_robot(), GridDesign(step_deg=30), repeats=3, seed=5, progress=False)
+    c = collect(_robot(), GridDesign(step_deg=30), repeats=3, seed=6, progress=False)
     pd.testing.assert_frame_equal(a.frame, b.frame, check_exact=True)
     assert not np.array_equal(a.X, c.X)
     np.testing.assert_allclose(a.X, c.X, atol=1.0)  # noise only
@@ -102,7 +102,7 @@ def test_same_seed_same_bytes_other_seed_other_noise():
 
 def test_friction_makes_repeats_differ_and_each_still_reaches():
     robot = _robot(friction_deg=1.5)
-    design = TrajectoryDesign(step=20, alpha_range=(-40, 40), beta_range=(-40, 40))
+    design = TrajectoryDesign(step_deg=20, alpha_range_deg=(-40, 40), beta_range_deg=(-40, 40))
     ds = collect(robot, design, repeats=2, noise=Noise(0, 0), progress=False, tol_deg=1e-6)
     assert ds.meta["approach"] == "path"
     f = ds.frame
@@ -116,7 +116,7 @@ def test_friction_makes_repeats_differ_and_each_still_reaches():
 
 
 def test_interrupted_collection_resumes_to_exactly_the_same_rows(tmp_path):
-    design, kw = GridDesign(step=10), dict(repeats=3, seed=9, progress=False)
+    design, kw = GridDesign(step_deg=10), dict(repeats=3, seed=9, progress=False)
     full = collect(_robot(), design, **kw)
 
     def interrupt(settled):
@@ -144,14 +144,14 @@ def test_interrupted_collection_resumes_to_exactly_the_same_rows(tmp_path):
 
 def test_checkpoint_of_another_collection_is_refused(tmp_path):
     ckpt = tmp_path / "ckpt"
-    collect(_robot(), GridDesign(step=45), repeats=2, checkpoint=ckpt, progress=False)
+    collect(_robot(), GridDesign(step_deg=45), repeats=2, checkpoint=ckpt, progress=False)
     with pytest.raises(DatasetError, match="different collection"):
-        collect(_robot(), GridDesign(step=45), repeats=3, checkpoint=ckpt, progress=False)
+        collect(_robot(), GridDesign(step_deg=45), repeats=3, checkpoint=ckpt, progress=False)
 
 
 def test_parallel_equals_serial():
     robot = _robot(friction_deg=0.5)
-    design = TrajectoryDesign(step=15, order="random", seed=3)  # 169 targets: 3 chunks
+    design = TrajectoryDesign(step_deg=15, order="random", seed=3)  # 169 targets: 3 chunks
     kw = dict(repeats=2, seed=1, progress=False)
     serial = collect(robot, design, workers=1, **kw)
     par = collect(robot, design, workers=2, **kw)
@@ -189,7 +189,7 @@ def ideal_sim():
 
 
 def test_real_robot_collected_lengths_reach_their_targets(ideal_sim):
-    design = GridDesign(step=30, alpha_range=(-60, 60), beta_range=(-60, 60))
+    design = GridDesign(step_deg=30, alpha_range_deg=(-60, 60), beta_range_deg=(-60, 60))
     ds = collect(ideal_sim, design, repeats=2, noise=Noise(0, 0), progress=False)
     assert ds.frame["reachable"].all() and len(ds) == 50
     assert ds.meta["design"] == ideal_sim.design.to_dict()
@@ -211,7 +211,7 @@ def test_real_robot_saturation_makes_far_targets_unreachable():
     # rounded so that the grid's targets are exact binary fractions to look up
     widest = round(abs(sim.settle(BASELINE @ [-1.499 * stroke, 0.0]).alpha), 3)
     far, near = -(widest + 15.0), -0.5 * widest
-    design = GridDesign(step=near - far, alpha_range=(far, near), beta_range=(0, 0))
+    design = GridDesign(step_deg=near - far, alpha_range_deg=(far, near), beta_range_deg=(0, 0))
     ds = collect(sim, design, repeats=1, noise=Noise(0, 0), progress=False)
     reach = ds.frame.set_index("target_alpha")["reachable"]
     assert not reach[far] and reach[near]
@@ -222,7 +222,9 @@ def test_real_robot_saturation_makes_far_targets_unreachable():
 
 
 def test_real_robot_parallel_equals_serial(ideal_sim):
-    design = SobolDesign(n=70, alpha_range=(-50, 50), beta_range=(-50, 50), seed=1)  # 2 chunks
+    design = SobolDesign(
+        n=70, alpha_range_deg=(-50, 50), beta_range_deg=(-50, 50), seed=1
+    )  # 2 chunks
     kw = dict(repeats=1, seed=2, progress=False)
     serial = collect(ideal_sim, design, workers=1, **kw)
     par = collect(ideal_sim, design, workers=2, **kw)
@@ -233,7 +235,7 @@ def test_neighbour_seeding_saves_settles_and_changes_no_answer():
     from continuumlab.collection.collect import neighbour_seeds, seeding_levels
 
     robot = _robot()
-    design = GridDesign(step=10)
+    design = GridDesign(step_deg=10)
     t = design.targets()
     levels = seeding_levels(t)
     # disjoint, all of them, coarse to fine
@@ -248,7 +250,7 @@ def test_neighbour_seeding_saves_settles_and_changes_no_answer():
     assert J0.shape == (len(rest), 2, 2)
     # the levels spread out: on the 2.5 deg grid every level's targets are farther apart
     # from each other than the next's (a coarse-to-fine hierarchy)
-    fine = GridDesign(step=2.5).targets()
+    fine = GridDesign(step_deg=2.5).targets()
     from scipy.spatial import cKDTree
 
     spacing = []
@@ -274,7 +276,7 @@ def test_neighbour_seeding_saves_settles_and_changes_no_answer():
 def test_fixed_noise_seed_gives_every_chunk_its_own_noise():
     # The robot is the identity and noise is all that separates measured from target angles.
     robot = AffineRobot()
-    design = GridDesign(step=10)  # 361 targets: six chunks of 64 rows
+    design = GridDesign(step_deg=10)  # 361 targets: six chunks of 64 rows
     kw = dict(repeats=1, noise=Noise(angle_deg=0.1, length_mm=0.02, seed=3), progress=False)
     ds = collect(robot, design, **kw)
     f = ds.frame
@@ -310,7 +312,7 @@ def test_fixed_noise_seed_gives_every_chunk_its_own_noise():
 def test_solver_settings_are_checked_before_any_work(kw, match):
     robot = _robot()
     with pytest.raises(ContinuumLabError, match=match):
-        collect(robot, GridDesign(step=45), repeats=1, progress=False, **kw)
+        collect(robot, GridDesign(step_deg=45), repeats=1, progress=False, **kw)
     assert robot.settled == 0
     with pytest.raises(ContinuumLabError, match=match):
         solve_targets(robot, [[0.0, 0.0]], **kw)
@@ -320,7 +322,7 @@ def test_checkpoint_path_that_is_a_file_is_refused(tmp_path):
     ckpt = tmp_path / "ckfile"
     ckpt.write_text("x")
     with pytest.raises(DatasetError, match=r"ckfile.*is a file"):
-        collect(_robot(), GridDesign(step=45), repeats=1, checkpoint=ckpt, progress=False)
+        collect(_robot(), GridDesign(step_deg=45), repeats=1, checkpoint=ckpt, progress=False)
     with pytest.raises(DatasetError, match=r"ckfile.*is a file"):
         collect_forward(_robot(), ForwardDesign(n=5), checkpoint=ckpt, progress=False)
     assert ckpt.read_text() == "x"
@@ -330,7 +332,7 @@ def test_path_repeat_starts_from_the_previous_targets_solve_from_rest():
     # What the collect docstring promises: the start pose of step k is the robot settled,
     # from rest, at the lengths solved from rest for the target at step k-1.
     robot = _robot(friction_deg=1.5)
-    design = TrajectoryDesign(step=40, alpha_range=(-40, 40), beta_range=(-40, 40))
+    design = TrajectoryDesign(step_deg=40, alpha_range_deg=(-40, 40), beta_range_deg=(-40, 40))
     ds = collect(robot, design, repeats=1, noise=Noise(0, 0), progress=False, tol_deg=1e-9)
     f = ds.frame.sort_values("step")
     targets = f[["target_alpha", "target_beta"]].to_numpy()
@@ -352,7 +354,7 @@ def test_pose_columns_are_the_settled_pose_without_noise(tmp_path):
     from doubles import arc_pose
 
     robot = _robot(twist_per_deg=0.25)
-    design = GridDesign(step=15)
+    design = GridDesign(step_deg=15)
     ds = collect(robot, design, repeats=2, noise=Noise(0.3, 0.05), seed=4, progress=False)
     f = ds.frame
     assert set(POSE_COLUMNS) <= set(f.columns)
@@ -378,7 +380,7 @@ def test_pose_columns_with_friction_and_forward_collection():
     from doubles import arc_pose
 
     robot = _robot(friction_deg=0.5)
-    ds = collect(robot, TrajectoryDesign(step=20), repeats=2, noise=Noise(0, 0), progress=False)
+    ds = collect(robot, TrajectoryDesign(step_deg=20), repeats=2, noise=Noise(0, 0), progress=False)
     axis, _ = arc_pose(ds.X, robot.LENGTH_MM)  # re-solved rows: their own pose
     np.testing.assert_allclose(
         ds.frame[["tip_axis_x", "tip_axis_y", "tip_axis_z"]], axis, atol=1e-12
@@ -391,7 +393,7 @@ def test_pose_columns_with_friction_and_forward_collection():
 def test_real_robot_pose_columns_follow_the_swing_angles(ideal_sim):
     from doubles import arc_pose
 
-    design = GridDesign(step=30, alpha_range=(-60, 60), beta_range=(-60, 60))
+    design = GridDesign(step_deg=30, alpha_range_deg=(-60, 60), beta_range_deg=(-60, 60))
     ds = collect(ideal_sim, design, repeats=1, noise=Noise(0, 0), progress=False)
     f = ds.frame
     axis = f[["tip_axis_x", "tip_axis_y", "tip_axis_z"]].to_numpy()
@@ -419,7 +421,7 @@ def dask_cluster():
 
 def test_serial_local_processes_and_dask_write_the_same_bytes(tmp_path, dask_cluster):
     robot = _robot(friction_deg=0.5)  # path-dependent: the rows run on the workers too
-    design = TrajectoryDesign(step=15, order="random", seed=3)  # 169 targets: 3 chunks
+    design = TrajectoryDesign(step_deg=15, order="random", seed=3)  # 169 targets: 3 chunks
     kw = dict(repeats=2, seed=1, progress=False)
     files = []
     for name, run in {
@@ -433,7 +435,9 @@ def test_serial_local_processes_and_dask_write_the_same_bytes(tmp_path, dask_clu
 
 
 def test_real_robot_on_dask_equals_serial(ideal_sim, dask_cluster):
-    design = SobolDesign(n=70, alpha_range=(-50, 50), beta_range=(-50, 50), seed=1)  # 2 chunks
+    design = SobolDesign(
+        n=70, alpha_range_deg=(-50, 50), beta_range_deg=(-50, 50), seed=1
+    )  # 2 chunks
     kw = dict(repeats=1, seed=2, progress=False)
     serial = collect(ideal_sim, design, **kw)
     dask = collect(ideal_sim, design, client=dask_cluster, **kw)
@@ -451,7 +455,7 @@ def test_a_worker_killed_mid_collection_costs_only_its_task(tmp_path, dask_clust
 
     from doubles import slow_settle
 
-    design, kw = GridDesign(step=10), dict(repeats=3, seed=9, progress=False)
+    design, kw = GridDesign(step_deg=10), dict(repeats=3, seed=9, progress=False)
     reference = collect(_robot(friction_deg=0.5), design, **kw)
     slow = _robot(friction_deg=0.5, on_settle=functools.partial(slow_settle, 0.02))
     ckpt = tmp_path / "ckpt"

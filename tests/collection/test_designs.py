@@ -26,7 +26,7 @@ def test_default_grid_is_the_papers_19_by_19():
 
 
 def test_grid_with_custom_box_and_step():
-    t = GridDesign(step=5, alpha_range=(-20, 20), beta_range=(0, 10)).targets()
+    t = GridDesign(step_deg=5, alpha_range_deg=(-20, 20), beta_range_deg=(0, 10)).targets()
     assert t.shape == (9 * 3, 2)
     assert t[:, 0].min() == -20 and t[:, 0].max() == 20 and set(t[:, 1]) == {0.0, 5.0, 10.0}
 
@@ -50,14 +50,16 @@ def test_sobol_seed_changes_the_points_and_is_reproducible():
 
 def test_latin_hypercube_one_point_per_stratum():
     n = 50
-    t = LatinHypercubeDesign(n=n, alpha_range=(-40, 40), beta_range=(10, 60), seed=3).targets()
+    t = LatinHypercubeDesign(
+        n=n, alpha_range_deg=(-40, 40), beta_range_deg=(10, 60), seed=3
+    ).targets()
     sa = np.floor((t[:, 0] + 40) / 80 * n).astype(int)
     sb = np.floor((t[:, 1] - 10) / 50 * n).astype(int)
     assert sorted(sa) == list(range(n)) and sorted(sb) == list(range(n))
 
 
 def test_serpentine_moves_one_step_at_a_time_and_alternates_direction():
-    d = TrajectoryDesign(step=10, order="serpentine")
+    d = TrajectoryDesign(step_deg=10, order="serpentine")
     t = d.targets()
     p0, p1, p2 = d.paths(3)
     for p in (p0, p1):
@@ -68,7 +70,7 @@ def test_serpentine_moves_one_step_at_a_time_and_alternates_direction():
 
 
 def test_random_paths_differ_per_repeat_and_are_seeded():
-    d = TrajectoryDesign(step=30, order="random", seed=4)
+    d = TrajectoryDesign(step_deg=30, order="random", seed=4)
     p = d.paths(3)
     assert all(sorted(x) == list(range(49)) for x in p)
     assert not np.array_equal(p[0], p[1])
@@ -87,10 +89,10 @@ def test_forward_design_on_the_sum_zero_plane_within_stroke():
 @pytest.mark.parametrize(
     "design",
     [
-        GridDesign(step=15),
+        GridDesign(step_deg=15),
         SobolDesign(n=32, seed=5),
         LatinHypercubeDesign(n=20, seed=6),
-        TrajectoryDesign(step=45, order="random", seed=1),
+        TrajectoryDesign(step_deg=45, order="random", seed=1),
         ForwardDesign(n=9, max_mm=12.5, seed=3),
     ],
 )
@@ -102,10 +104,10 @@ def test_to_dict_round_trip(design):
 @pytest.mark.parametrize(
     "make",
     [
-        lambda: GridDesign(step=0),
-        lambda: GridDesign(alpha_range=(10, -10)),
+        lambda: GridDesign(step_deg=0),
+        lambda: GridDesign(alpha_range_deg=(10, -10)),
         lambda: SobolDesign(n=1),
-        lambda: LatinHypercubeDesign(beta_range=(0, 400)),
+        lambda: LatinHypercubeDesign(beta_range_deg=(0, 400)),
         lambda: TrajectoryDesign(order="spiral"),
         lambda: ForwardDesign(max_mm=-1),
     ],

@@ -61,7 +61,7 @@ def _affine(design: RobotDesign) -> AffineRobot:
 
 def test_one_dataset_per_variant_and_a_summary_with_known_answers(tmp_path):
     vs = parse_vary(["tendon_radius_mm=30,38.2"], RobotDesign())
-    design = GridDesign(step=10, alpha_range=(-40, 40), beta_range=(-40, 40))
+    design = GridDesign(step_deg=10, alpha_range_deg=(-40, 40), beta_range_deg=(-40, 40))
     sigma = 0.05
     table = collect_variants(
         vs, design, tmp_path, repeats=3, noise=Noise(0.0, sigma), progress=False, simulator=_affine

@@ -23,7 +23,7 @@ from continuumlab.collection.noise import Noise
 from continuumlab.errors import DatasetError
 from doubles import AffineRobot
 
-DESIGN = GridDesign(step=15)  # 169 targets: three chunks of targets, then rows
+DESIGN = GridDesign(step_deg=15)  # 169 targets: three chunks of targets, then rows
 KW = dict(repeats=2, seed=4, noise=Noise(0.05, 0.01), progress=False)
 
 

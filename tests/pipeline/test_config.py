@@ -144,7 +144,8 @@ def test_main_turns_a_config_error_into_one_line_and_exit_2(tmp_path):
         ("[collect]\nrepeats = 4\n".encode("utf-16"), "UTF-16"),
         (b"[collect]\nrepeats = \xff\n", "UTF-8"),
         (b"[run]\nseed = " + b"[" * 100_000 + b"]" * 100_000 + b"\n", "nested"),
-        (b"[run]\nseed = " + b"{a = " * 50 + b"1" + b"}" * 50 + b"\n", "nested"),
+        (b"[run]\nseed = " + b"{a = " * 50 + b"1" + b"}" * 50 + b"\n", "seed: must be an"),
+        (b"[run]\nseed = " + b"{a = " * 50_000 + b"1" + b"}" * 50_000 + b"\n", "nested"),
         (b"[" + b"a." * 3000 + b"b]\n", None),  # a deep table header: an unknown section
         (b"[run]\nseed = " + b"9" * 5000 + b"\n", "4300"),  # beyond Python's int conversion
         (b"[run]\nseed = " + b"9" * 400 + b"\n", "seed"),

@@ -49,10 +49,10 @@ def toml_text(doc: dict[str, dict[str, Any]]) -> str:
 
 def valid_value(s: Setting) -> st.SearchStrategy[Any]:
     """Values the schema accepts for one setting."""
-    kind = s.kind[5:-1] if s.kind.startswith("list[") else s.kind
-    if kind == "bool":
+    kind = s.type
+    if kind is bool:
         one: st.SearchStrategy[Any] = st.booleans()
-    elif kind == "str":
+    elif kind is str:
         choices = s.allowed_choices()
         one = st.sampled_from(choices) if choices else st.text("abcdefgh_", max_size=8)
     else:
@@ -60,11 +60,11 @@ def valid_value(s: Setting) -> st.SearchStrategy[Any]:
         high = 1e6 if s.high is None else s.high
         if s.key == "seed":
             high = min(high, SEED_MAX)
-        if kind == "int":
+        if kind is int:
             one = st.integers(math.ceil(low) + (1 if s.open_low else 0), math.floor(high))
         else:
             one = st.floats(low, high, exclude_min=s.open_low, allow_nan=False)
-    if s.kind.startswith("list["):
+    if s.is_list:
         return st.lists(one, min_size=1, max_size=4, unique_by=str)
     return one
 
@@ -195,7 +195,7 @@ def test_edited_default_file_is_valid_or_one_config_error_line(tmp_path, edits):
 @EXAMPLES
 @given(digits=st.integers(15, 6000), section=st.sampled_from(SCHEMA))
 def test_huge_integers_are_refused_in_one_line(tmp_path, digits, section):
-    ints = [s.key for s in section.settings if s.kind in ("int", "float")]
+    ints = [s.key for s in section.settings if s.type in (int, float) and not s.is_list]
     key = ints[0] if ints else section.settings[0].key
     text = f"[{section.name}]\n{key} = {'7' * digits}\n"
     out = load(tmp_path / "run.toml", text.encode())

@@ -13,7 +13,7 @@ from doubles import AffineRobot
 
 def _dataset():
     robot = AffineRobot(gain=[[0.9, 0.05], [0.0, 0.85]], limit_deg=80.0)
-    return collect(robot, TrajectoryDesign(step=20), repeats=2, progress=False)
+    return collect(robot, TrajectoryDesign(step_deg=20), repeats=2, progress=False)
 
 
 def test_figures_are_written_as_png(tmp_path):

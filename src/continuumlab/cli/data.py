@@ -24,7 +24,9 @@ from continuumlab.cli.app import (
     fail,
     refuse_existing,
     robot_design,
+    user_errors,
 )
+from continuumlab.cli.options import option
 from continuumlab.errors import ContinuumLabError
 from continuumlab.io import (
     check_output_file,
@@ -34,26 +36,25 @@ from continuumlab.report.console import (
     print_dataset_summary,
 )
 from continuumlab.result_folder import check_result_folder, staged_folder
+from continuumlab.settings import DesignName, Direction, PathOrder, Preset
 
 
 @app.command("collect")
 def collect_command(
     segments: int | None = typer.Option(None, "--segments", "-n", help=SEGMENTS_HELP),
-    preset: str = typer.Option("tensegrity-spine", help="Robot preset: tensegrity-spine or ideal."),
+    preset: Preset = option("robot", "preset"),
     robot: str = typer.Option("", "--robot", help=ROBOT_HELP),
-    design: str = typer.Option(
-        "grid", help="Design of experiment: grid, sobol, lhs (Latin hypercube) or trajectory."
+    design: DesignName = option("collect", "design", extra="lhs: Latin hypercube"),
+    step: float = option("collect", "step_deg", "--step-deg", "--step"),
+    limit: float = option("collect", "limit_deg", "--limit-deg", "--limit"),
+    samples: int = option("collect", "samples"),
+    order: PathOrder = option("collect", "order"),
+    repeats: int = option("collect", "repeats"),
+    angle_noise: float = option("collect", "angle_noise_deg", "--angle-noise-deg", "--angle-noise"),
+    length_noise: float = option(
+        "collect", "length_noise_mm", "--length-noise-mm", "--length-noise"
     ),
-    step: float = typer.Option(10.0, help="Grid step in yaw and pitch [deg] (grid, trajectory)."),
-    limit: float = typer.Option(90.0, help="Targets from -LIMIT to +LIMIT in yaw and pitch [deg]."),
-    samples: int = typer.Option(256, "--samples", help="Number of targets (sobol, lhs)."),
-    order: str = typer.Option(
-        "serpentine", help="Path through the targets (trajectory): serpentine or random."
-    ),
-    repeats: int = typer.Option(5, help="Measurements per target (>= 2 gives the noise floor)."),
-    angle_noise: float = typer.Option(0.1, help="Motion-capture angle noise, std [deg]."),
-    length_noise: float = typer.Option(0.02, help="Encoder length noise, std [mm]."),
-    seed: int = typer.Option(0, help="Seed of the design and the noise."),
+    seed: int = option("run", "seed", extra="Of the design and the noise."),
     workers: int = typer.Option(
         1, help="Worker processes, or the size of --scheduler local (results do not depend on it)."
     ),
@@ -85,9 +86,17 @@ def collect_command(
         TrajectoryDesign,
     )
     from continuumlab.collection.noise import Noise
+    from continuumlab.pipeline.config import check_option
     from continuumlab.robot.simulator import Simulator
 
     check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
+    given = {"step_deg": (step, "--step"), "limit_deg": (limit, "--limit"),
+             "samples": (samples, "--samples"), "repeats": (repeats, "--repeats"),
+             "angle_noise_deg": (angle_noise, "--angle-noise"),
+             "length_noise_mm": (length_noise, "--length-noise")}  # fmt: skip
+    with user_errors():  # the same rules as run --config's [collect] section
+        for key, (value, flag) in given.items():
+            check_option("collect", key, value, flag)
     box = (-limit, limit)
     makers: dict[str, Callable[[], TargetDesign]] = {
         "grid": lambda: GridDesign(step, box, box, seed),
@@ -95,8 +104,6 @@ def collect_command(
         "lhs": lambda: LatinHypercubeDesign(samples, box, box, seed),
         "trajectory": lambda: TrajectoryDesign(step, box, box, order, seed),
     }
-    if design not in makers:
-        raise fail(f"--design must be one of {', '.join(makers)}, got {design!r}")
     out_path = Path(out)
     noise = Noise(angle_deg=angle_noise, length_mm=length_noise)
     if vary:
@@ -241,7 +248,7 @@ def inspect_command(
     file: str = typer.Argument(..., help="A .parquet from 'continuumlab collect' or a .csv."),
     inputs: str | None = typer.Option(None, help=INPUTS_HELP),
     outputs: str | None = typer.Option(None, help=OUTPUTS_HELP),
-    direction: str = typer.Option("inverse", help=DIRECTION_HELP),
+    direction: Direction = typer.Option("inverse", help=DIRECTION_HELP, case_sensitive=False),
     groups: str = typer.Option("", "--groups", help=GROUPS_HELP),
     order: str = typer.Option("", "--order", help=ORDER_HELP),
     input_units: str = typer.Option("", "--input-units", help="Units of the inputs: " + UNITS_HELP),

@@ -24,12 +24,14 @@ from continuumlab.cli.app import (
     user_errors,
 )
 from continuumlab.cli.data import columns_for, load_dataset
+from continuumlab.cli.options import option
 from continuumlab.errors import ContinuumLabError
 from continuumlab.io import check_output_folder
 from continuumlab.report.console import (
     print_leaderboard,
 )
 from continuumlab.result_folder import check_result_folder, staged_folder
+from continuumlab.settings import Direction, LeakAction, Preset
 
 
 @app.command("benchmark")
@@ -45,27 +47,26 @@ def benchmark_command(
     ),
     inputs: str | None = typer.Option(None, help=INPUTS_HELP),
     outputs: str | None = typer.Option(None, help=OUTPUTS_HELP),
-    direction: str = typer.Option("inverse", help=DIRECTION_HELP),
+    direction: Direction = typer.Option("inverse", help=DIRECTION_HELP, case_sensitive=False),
     groups: str = typer.Option("", "--groups", help=GROUPS_HELP),
     order: str = typer.Option("", "--order", help=ORDER_HELP),
     input_units: str = typer.Option("", "--input-units", help="Units of the inputs: " + UNITS_HELP),
     output_units: str = typer.Option(
         "", "--output-units", help="Units of the outputs: " + UNITS_HELP
     ),
-    on_leak: str = typer.Option(
-        "group",
-        "--on-leak",
-        help="When test rows have near-duplicates in training: group them and split again, "
-        "refuse (exit 2), or warn and keep the split.",
+    on_leak: LeakAction = option("benchmark", "on_leak", "--on-leak", extra="Refuse exits 2."),
+    models: list[str] | None = option(
+        "benchmark",
+        "models",
+        default=None,
+        extra="Repeat the option (--models GB --models GPR) or separate by commas. Default: "
+        "all eight.",
     ),
-    models: str = typer.Option(
-        "", help="Models to compare, comma-separated (default: all eight: RF,GB,...,RNN)."
-    ),
-    folds: int = typer.Option(5, help="Cross-validation folds (by target), at least 2."),
-    test_size: float = typer.Option(0.2, help="Share of the targets held out for testing."),
-    seed: int = typer.Option(0, help="Seed of the split, the models and the search."),
-    tune: bool = typer.Option(False, "--tune", help="Search hyperparameters with Optuna first."),
-    trials: int = typer.Option(20, help="Optuna trials per model with --tune."),
+    folds: int = option("benchmark", "folds"),
+    test_size: float = option("benchmark", "test_size"),
+    seed: int = option("run", "seed"),
+    tune: bool = option("benchmark", "tune", "--tune"),
+    trials: int = option("benchmark", "trials", extra="With --tune."),
     workers: int = typer.Option(1, help="Processes for the fits (each fit on one thread)."),
     scheduler: str = typer.Option("", "--scheduler", help=SCHEDULER_HELP),
     figures: bool = typer.Option(True, help="Write the figures into OUT/figures."),
@@ -81,7 +82,6 @@ def benchmark_command(
     'collect --vary' (its folder or variants.json): each variant is benchmarked into
     OUT/<variant>/.
     """
-    from continuumlab.evaluate.benchmark import LEAK_ACTIONS
     from continuumlab.evaluate.benchmark import benchmark as run_benchmark
     from continuumlab.models.zoo import MODEL_NAMES, available_models, default_zoo
     from continuumlab.report.tables import save_leaderboard
@@ -89,7 +89,7 @@ def benchmark_command(
     with user_errors():
         check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
     in_cols, out_cols = columns_for(direction, inputs, outputs)
-    names = column_list("--models", models, "GB,GPR") if models.strip() else list(MODEL_NAMES)
+    names = column_list("--models", ",".join(models), "GB,GPR") if models else list(MODEL_NAMES)
     # Resolved through the zoo's registry (case-insensitive), so that models added with
     # register_model are known here too.
     known = available_models()
@@ -98,8 +98,6 @@ def benchmark_command(
     names = [canonical.get(n.lower(), n) for n in names]
     if unknown:
         raise fail(f"--models: unknown model(s) {', '.join(unknown)}; known: {', '.join(known)}")
-    if on_leak not in LEAK_ACTIONS:
-        raise fail(f"--on-leak must be one of {', '.join(LEAK_ACTIONS)}; got {on_leak!r}")
     from continuumlab.pipeline.config import check_option
 
     with user_errors():  # the same rules as run --config's [benchmark] section
@@ -195,8 +193,8 @@ def identify_command(
     degree: str = typer.Option(
         "2", help="Degree of the paper-form polynomials (2: 1, α, β, α², αβ, β²), or 'cv'."
     ),
-    sparse: bool = typer.Option(False, "--sparse", help="Select terms (OMP with CV)."),
-    grid_step: float = typer.Option(2.0, help="Step of the distillation grid [deg]."),
+    sparse: bool = option("identify", "sparse", "--sparse"),
+    grid_step: float = option("identify", "grid_step_deg", "--grid-step"),
     seed: int = typer.Option(0, help="Split seed, when no leaderboard.json is beside models/."),
     figures: bool = typer.Option(True, help="Write the figures into OUT/figures."),
 ) -> None:
@@ -286,12 +284,10 @@ def validate_command(
     ),
     out: Path = typer.Option(..., "--out", "-o", help="Output folder."),
     segments: int | None = typer.Option(None, "--segments", "-n", help=SEGMENTS_HELP),
-    preset: str = typer.Option("tensegrity-spine", help="Robot preset: tensegrity-spine or ideal."),
+    preset: Preset = option("robot", "preset"),
     robot: str = typer.Option("", "--robot", help=ROBOT_HELP),
-    refine: int = typer.Option(3, help="Refinement rounds K (0: none)."),
-    random_targets: int = typer.Option(
-        100, "--random", help="Held-out random targets over the reachable workspace."
-    ),
+    refine: int = option("closed_loop", "refine"),
+    random_targets: int = option("closed_loop", "random_targets", "--random"),
     seed: int = typer.Option(1, help="Seed of the random targets."),
     threads: int = typer.Option(1, help="Simulator threads (results do not depend on it)."),
     workers: int = typer.Option(

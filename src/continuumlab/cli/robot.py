@@ -18,17 +18,19 @@ from continuumlab.cli.app import (
     refuse_existing,
     robot_design,
 )
+from continuumlab.cli.options import option
 from continuumlab.io import check_output_file
 from continuumlab.report.console import (
     print_sweep_summary,
 )
 from continuumlab.result_folder import check_result_folder, staged_folder
+from continuumlab.settings import Preset
 
 
 @app.command("design")
 def design_command(
     output: Path = typer.Option(..., "-o", "--output", help="JSON file to write."),
-    preset: str = typer.Option("tensegrity-spine", help="Preset to start from."),
+    preset: Preset = option("robot", "preset", extra="The one to start from."),
     segments: int | None = typer.Option(None, "--segments", "-n", help=SEGMENTS_HELP),
     force: bool = typer.Option(False, "--force", help="Overwrite OUTPUT if it exists."),
 ) -> None:
@@ -50,9 +52,7 @@ def export_mjcf(
         ..., "-o", "--output", help="Path of the MJCF (.xml) file to write."
     ),
     segments: int | None = typer.Option(None, "--segments", help=SEGMENTS_HELP),
-    preset: str = typer.Option(
-        "tensegrity-spine", "--preset", help="Design preset: tensegrity-spine or ideal."
-    ),
+    preset: Preset = option("robot", "preset"),
     robot: str = typer.Option("", "--robot", help=ROBOT_HELP),
 ) -> None:
     """Write the robot's MuJoCo model, to open with `python -m mujoco.viewer --mjcf=FILE`."""
@@ -105,12 +105,12 @@ def sweep(
     segments: list[str] = typer.Option(
         ["1", "2", "3", "4"], "--segments", "-n", help="Numbers of segments N: --segments 1 2 3 4."
     ),
-    preset: str = typer.Option("tensegrity-spine", help="Robot preset."),
+    preset: Preset = option("robot", "preset"),
     robot: str = typer.Option("", "--robot", help=ROBOT_HELP),
     out: Path = typer.Option(Path("results/sweep"), "--out", "-o", help="Output folder."),
-    step: float = typer.Option(10.0, help="Target step [deg]."),
-    limit: float = typer.Option(90.0, help="Targets from -LIMIT to +LIMIT [deg]."),
-    hold: float = typer.Option(1.5, help="Seconds each target is held."),
+    step: float = option("sweep", "step_deg", "--step-deg", "--step"),
+    limit: float = option("sweep", "limit_deg", "--limit-deg", "--limit"),
+    hold: float = option("sweep", "hold_s", "--hold-s", "--hold"),
 ) -> None:
     """Validate the paper's baseline: sweep yaw then pitch from -90° to 90° for each N.
 

@@ -16,7 +16,9 @@ from continuumlab.cli.app import (
     fail,
     robot_design,
 )
+from continuumlab.cli.options import option
 from continuumlab.io import check_output_folder
+from continuumlab.settings import LeakAction, Preset
 
 
 @app.command("run")
@@ -29,12 +31,12 @@ def run_command(
         False, "--quick", help="A small robot and dataset for a first look (under a minute)."
     ),
     force: bool = typer.Option(False, "--force", help="Recompute every stage."),
-    preset: str | None = typer.Option(None, help="Robot preset (default tensegrity-spine)."),
+    preset: Preset | None = option("robot", "preset", default=None),
     robot: str | None = typer.Option(None, "--robot", help=ROBOT_HELP),
     segments: int | None = typer.Option(None, "--segments", "-n", help=SEGMENTS_HELP),
-    repeats: int | None = typer.Option(None, help="Measurements per target in the dataset."),
-    seed: int | None = typer.Option(None, help="Seed of the data, the split and the models."),
-    workers: int | None = typer.Option(None, help="Processes for collection and model fits."),
+    repeats: int | None = option("collect", "repeats", default=None),
+    seed: int | None = option("run", "seed", default=None),
+    workers: int | None = option("run", "workers", default=None),
     scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
     data: Path | None = typer.Option(
         None, "--data", "-d", help="Your own measurements (CSV): skip the simulator stages."
@@ -56,14 +58,17 @@ def run_command(
     output_units: str | None = typer.Option(
         None, "--output-units", help="--data: units of the outputs (one, or one per column)."
     ),
-    on_leak: str | None = typer.Option(
-        None, "--on-leak", help="Near-copies across the split: group (default), refuse, warn."
+    on_leak: LeakAction | None = option("benchmark", "on_leak", "--on-leak", default=None),
+    models: list[str] | None = option(
+        "benchmark",
+        "models",
+        default=None,
+        extra="Repeat the option (--models GB --models GPR) or separate by commas.",
     ),
-    models: str | None = typer.Option(None, help="Models to compare, comma-separated."),
-    folds: int | None = typer.Option(None, help="Cross-validation folds (by target)."),
-    test_size: float | None = typer.Option(None, help="Share of the targets held out."),
-    tune: bool | None = typer.Option(None, "--tune", help="Search hyperparameters with Optuna."),
-    trials: int | None = typer.Option(None, help="Optuna trials per model with --tune."),
+    folds: int | None = option("benchmark", "folds", default=None),
+    test_size: float | None = option("benchmark", "test_size", default=None),
+    tune: bool | None = option("benchmark", "tune", "--tune", default=None),
+    trials: int | None = option("benchmark", "trials", default=None),
     vary: list[str] | None = typer.Option(
         None,
         "--vary",
@@ -113,7 +118,7 @@ def run_command(
         },
         "benchmark": {
             "on_leak": on_leak,
-            "models": names("--models", models),
+            "models": None if not models else names("--models", ",".join(models)),
             "folds": folds,
             "test_size": test_size,
             "tune": tune,

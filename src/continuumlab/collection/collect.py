@@ -92,7 +92,7 @@ log = logging.getLogger(__name__)
 #: Chunk size (targets or rows) of the work and of the checkpoints.
 CHUNK = 64
 #: Defaults of :func:`collect` and :func:`collect_forward` (frozen, so safe to share).
-DEFAULT_GRID = GridDesign(step=10)
+DEFAULT_GRID = GridDesign(step_deg=10)
 DEFAULT_FORWARD = ForwardDesign()
 DEFAULT_NOISE = Noise()
 
@@ -187,7 +187,7 @@ def collect(
     --------
     >>> robot = AffineRobot(  # the tests' stand-in robot with a known inverse
     ...     gain=[[0.9, 0.0], [0.0, 0.9]], limit_deg=50.0)
-    >>> ds = collect(robot, GridDesign(step=30), repeats=2, progress=False)
+    >>> ds = collect(robot, GridDesign(step_deg=30), repeats=2, progress=False)
     >>> len(ds), ds.summary()["reachable_share"] < 1.0   # the corners are out of reach
     (98, True)
     """

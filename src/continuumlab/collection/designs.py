@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from scipy.stats import qmc
 
 from continuumlab.errors import ContinuumLabError
+from continuumlab.settings import DEFAULTS, PATH_ORDERS, PathOrder
 
 Range = tuple[float, float]
 
@@ -78,11 +79,11 @@ class GridDesign:
 
     Parameters
     ----------
-    step : float
+    step_deg : float
         Grid spacing (deg), in yaw and pitch.
-    alpha_range, beta_range : (float, float)
+    alpha_range_deg, beta_range_deg : (float, float)
         Inclusive limits (deg); the end points are on the grid when the range
-        is a multiple of ``step``.
+        is a multiple of ``step_deg``.
     seed : int
         Unused by the grid itself (kept for a uniform interface).
 
@@ -90,30 +91,30 @@ class GridDesign:
     --------
     >>> GridDesign().targets().shape
     (361, 2)
-    >>> GridDesign(step=45).targets()[:3].tolist()
+    >>> GridDesign(step_deg=45).targets()[:3].tolist()
     [[-90.0, -90.0], [-90.0, -45.0], [-90.0, 0.0]]
     """
 
-    step: float = 10.0
-    alpha_range: Range = (-90.0, 90.0)
-    beta_range: Range = (-90.0, 90.0)
+    step_deg: float = DEFAULTS.collect.step_deg
+    alpha_range_deg: Range = (-90.0, 90.0)
+    beta_range_deg: Range = (-90.0, 90.0)
     seed: int = 0
 
     def __post_init__(self) -> None:
-        _check_range("alpha_range", self.alpha_range, single=True)
-        _check_range("beta_range", self.beta_range, single=True)
-        if not (isinstance(self.step, int | float) and 0.1 <= self.step <= 180):
-            raise ContinuumLabError(f"step must be in [0.1, 180] deg, got {self.step!r}")
+        _check_range("alpha_range_deg", self.alpha_range_deg, single=True)
+        _check_range("beta_range_deg", self.beta_range_deg, single=True)
+        if not (isinstance(self.step_deg, int | float) and 0.1 <= self.step_deg <= 180):
+            raise ContinuumLabError(f"step_deg must be in [0.1, 180] deg, got {self.step_deg!r}")
 
     def axis(self, r: Range) -> NDArray[np.float64]:
         """Grid values along one axis (deg)."""
         lo, hi = r
-        n = int(np.floor((hi - lo) / self.step + 1e-9)) + 1
-        return np.asarray(lo + self.step * np.arange(n), dtype=np.float64)
+        n = int(np.floor((hi - lo) / self.step_deg + 1e-9)) + 1
+        return np.asarray(lo + self.step_deg * np.arange(n), dtype=np.float64)
 
     def targets(self) -> NDArray[np.float64]:
-        a = self.axis(self.alpha_range)
-        b = self.axis(self.beta_range)
+        a = self.axis(self.alpha_range_deg)
+        b = self.axis(self.beta_range_deg)
         A, B = np.meshgrid(a, b, indexing="ij")
         return np.column_stack([A.ravel(), B.ravel()])
 
@@ -133,7 +134,7 @@ class SobolDesign:
     n : int
         Number of targets; a power of two keeps Sobol's balance (every dyadic
         cell of the box holds its share of points).
-    alpha_range, beta_range : (float, float)
+    alpha_range_deg, beta_range_deg : (float, float)
         Limits of the box (deg).
     seed : int
         Seed of the scrambling.
@@ -145,14 +146,14 @@ class SobolDesign:
     ((64, 2), True)
     """
 
-    n: int = 256
-    alpha_range: Range = (-90.0, 90.0)
-    beta_range: Range = (-90.0, 90.0)
+    n: int = DEFAULTS.collect.samples
+    alpha_range_deg: Range = (-90.0, 90.0)
+    beta_range_deg: Range = (-90.0, 90.0)
     seed: int = 0
 
     def __post_init__(self) -> None:
-        _check_range("alpha_range", self.alpha_range)
-        _check_range("beta_range", self.beta_range)
+        _check_range("alpha_range_deg", self.alpha_range_deg)
+        _check_range("beta_range_deg", self.beta_range_deg)
         _check_count("n", self.n, 2)
 
     def targets(self) -> NDArray[np.float64]:
@@ -161,7 +162,7 @@ class SobolDesign:
             # Balance is documented on the class; a non-power of two is the user's choice.
             warnings.simplefilter("ignore", UserWarning)
             u = s.random(self.n)
-        return _scale(u, self.alpha_range, self.beta_range)
+        return _scale(u, self.alpha_range_deg, self.beta_range_deg)
 
     def paths(self, repeats: int) -> list[NDArray[np.int64]]:
         return _same_order(self.n, repeats)
@@ -183,19 +184,19 @@ class LatinHypercubeDesign:
     True
     """
 
-    n: int = 256
-    alpha_range: Range = (-90.0, 90.0)
-    beta_range: Range = (-90.0, 90.0)
+    n: int = DEFAULTS.collect.samples
+    alpha_range_deg: Range = (-90.0, 90.0)
+    beta_range_deg: Range = (-90.0, 90.0)
     seed: int = 0
 
     def __post_init__(self) -> None:
-        _check_range("alpha_range", self.alpha_range)
-        _check_range("beta_range", self.beta_range)
+        _check_range("alpha_range_deg", self.alpha_range_deg)
+        _check_range("beta_range_deg", self.beta_range_deg)
         _check_count("n", self.n, 2)
 
     def targets(self) -> NDArray[np.float64]:
         u = qmc.LatinHypercube(d=2, seed=self.seed).random(self.n)
-        return _scale(u, self.alpha_range, self.beta_range)
+        return _scale(u, self.alpha_range_deg, self.beta_range_deg)
 
     def paths(self, repeats: int) -> list[NDArray[np.int64]]:
         return _same_order(self.n, repeats)
@@ -210,7 +211,7 @@ class TrajectoryDesign:
 
     Parameters
     ----------
-    step, alpha_range, beta_range :
+    step_deg, alpha_range_deg, beta_range_deg :
         The grid of targets, as in :class:`GridDesign`.
     order : {"serpentine", "random"}
         ``"serpentine"``: a boustrophedon through the grid (neighbouring
@@ -222,31 +223,31 @@ class TrajectoryDesign:
 
     Examples
     --------
-    >>> d = TrajectoryDesign(step=90, order="serpentine")
+    >>> d = TrajectoryDesign(step_deg=90, order="serpentine")
     >>> d.targets()[d.paths(1)[0]].tolist()[:4]
     [[-90.0, -90.0], [-90.0, 0.0], [-90.0, 90.0], [0.0, 90.0]]
     """
 
-    step: float = 10.0
-    alpha_range: Range = (-90.0, 90.0)
-    beta_range: Range = (-90.0, 90.0)
-    order: str = "serpentine"
+    step_deg: float = DEFAULTS.collect.step_deg
+    alpha_range_deg: Range = (-90.0, 90.0)
+    beta_range_deg: Range = (-90.0, 90.0)
+    order: PathOrder = DEFAULTS.collect.order
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.order not in ("serpentine", "random"):
+        if self.order not in PATH_ORDERS:
             raise ContinuumLabError(f"order must be 'serpentine' or 'random', got {self.order!r}")
         self._grid()  # validates the grid parameters
 
     def _grid(self) -> GridDesign:
-        return GridDesign(self.step, self.alpha_range, self.beta_range, self.seed)
+        return GridDesign(self.step_deg, self.alpha_range_deg, self.beta_range_deg, self.seed)
 
     def targets(self) -> NDArray[np.float64]:
         return self._grid().targets()
 
     def paths(self, repeats: int) -> list[NDArray[np.int64]]:
         g = self._grid()
-        na, nb = len(g.axis(self.alpha_range)), len(g.axis(self.beta_range))
+        na, nb = len(g.axis(self.alpha_range_deg)), len(g.axis(self.beta_range_deg))
         idx = np.arange(na * nb, dtype=np.int64).reshape(na, nb)
         if self.order == "serpentine":
             idx[1::2] = idx[1::2, ::-1]  # every other row backwards: a boustrophedon
@@ -312,7 +313,13 @@ def _scale(u: NDArray[np.float64], ar: Range, br: Range) -> NDArray[np.float64]:
     return qmc.scale(u, [ar[0], br[0]], [ar[1], br[1]])
 
 
-_KINDS = {
+#: Names of the parameters before they carried their unit (datasets saved then).
+_OLD_NAMES = {"step": "step_deg", "alpha_range": "alpha_range_deg", "beta_range": "beta_range_deg"}
+
+AnyDesign = GridDesign | SobolDesign | LatinHypercubeDesign | TrajectoryDesign | ForwardDesign
+
+
+_KINDS: dict[str, type[AnyDesign]] = {
     "grid": GridDesign,
     "sobol": SobolDesign,
     "lhs": LatinHypercubeDesign,
@@ -321,13 +328,19 @@ _KINDS = {
 }
 
 
-def design_from_dict(d: dict[str, Any]):
-    """Rebuild a design from its :meth:`to_dict` output."""
-    d = dict(d)
+def design_from_dict(d: dict[str, Any]) -> AnyDesign:
+    """Rebuild a design from its :meth:`to_dict` output (also the older names, ``step``).
+
+    Examples
+    --------
+    >>> design_from_dict({"kind": "grid", "step": 30.0}).step_deg
+    30.0
+    """
+    d = {_OLD_NAMES.get(k, k): v for k, v in d.items()}
     kind = d.pop("kind", None)
     if kind not in _KINDS:
         raise ContinuumLabError(f"unknown design kind {kind!r}; known: {sorted(_KINDS)}")
-    for k in ("alpha_range", "beta_range"):
+    for k in ("alpha_range_deg", "beta_range_deg"):
         if k in d:
             d[k] = tuple(d[k])
     return _KINDS[kind](**d)

@@ -29,7 +29,7 @@ def seeding_levels(targets: NDArray[np.float64]) -> list[NDArray[np.int64]]:
     Examples
     --------
     >>> from continuumlab.collection.designs import GridDesign
-    >>> t = GridDesign(step=10).targets()
+    >>> t = GridDesign(step_deg=10).targets()
     >>> [len(level) for level in seeding_levels(t)]
     [81, 208, 72]
     """

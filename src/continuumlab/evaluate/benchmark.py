@@ -92,13 +92,11 @@ from continuumlab.evaluate.leakage import leakage, merge_near_duplicates
 from continuumlab.evaluate.splits import TargetSplit, refold, split_by_target
 from continuumlab.models.rnn import lagged_targets
 from continuumlab.models.scaling import available_memory, for_size, memory_bytes
+from continuumlab.settings import DEFAULTS, LEAK_ACTIONS, LeakAction
 from continuumlab.stats import NoiseFloor, noise_floor
 
 if TYPE_CHECKING:
     from continuumlab.data.dataset import Dataset
-
-#: What the leakage guard may do (see :func:`benchmark`).
-LEAK_ACTIONS = ("group", "refuse", "warn")
 
 __all__ = [
     "SINGLE_QUERIES",
@@ -115,14 +113,14 @@ def benchmark(
     data: Dataset,
     zoo: Mapping[str, Any],
     *,
-    folds: int = 5,
-    test_size: float = 0.2,
+    folds: int = DEFAULTS.benchmark.folds,
+    test_size: float = DEFAULTS.benchmark.test_size,
     seed: int = 0,
-    tune: bool = False,
-    n_trials: int = 20,
+    tune: bool = DEFAULTS.benchmark.tune,
+    n_trials: int = DEFAULTS.benchmark.trials,
     workers: int = 1,
     progress: bool = True,
-    on_leak: str = "group",
+    on_leak: LeakAction = DEFAULTS.benchmark.on_leak,
     memory_budget: int | None = None,
 ) -> Leaderboard:
     """Cross-validate, test and time every model of ``zoo`` on ``data``.

@@ -39,6 +39,7 @@ from continuumlab.identify.export import (
 )
 from continuumlab.identify.polynomial import distill, fit_polynomial, reachable_grid, select_degree
 from continuumlab.io import atomic_path
+from continuumlab.settings import DEFAULTS
 
 __all__ = ["FunctionReport", "Identification", "identify"]
 
@@ -125,8 +126,9 @@ class Identification:
         """Held-out MSE of each function as a multiple of the noise floor, by key."""
         return {k: r.mse_ratio_to_noise_floor for k, r in self.reports.items()}
 
+    @property
     def controllers(self) -> dict[str, PolynomialTransferFunction]:
-        """The functions by their closed-loop names (``poly2:GPR``, ``compact:GPR``, ...)."""
+        """The functions by the names users see (``poly2:GPR``, ``compact:GPR``, ...)."""
         return {tf.name: tf for tf in self.functions.values()}
 
     def to_frame(self) -> Any:
@@ -264,12 +266,12 @@ def identify(
     data: Any,
     models: Mapping[str, Any],
     *,
-    degree: int | str = 2,
-    sparse: bool = False,
+    degree: int | str = DEFAULTS.identify.degree,
+    sparse: bool = DEFAULTS.identify.sparse,
     seed: int = 0,
-    folds: int = 5,
-    test_size: float = 0.2,
-    grid_step_deg: float = 2.0,
+    folds: int = DEFAULTS.benchmark.folds,
+    test_size: float = DEFAULTS.benchmark.test_size,
+    grid_step_deg: float = DEFAULTS.identify.grid_step_deg,
     best: str | None = None,
     compact: bool = True,
     compact_max_degree: int = 10,

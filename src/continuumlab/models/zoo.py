@@ -71,8 +71,9 @@ from continuumlab.models.integrity import check_loaded_model, probe_prediction
 from continuumlab.models.rnn import RNNRegressor
 from continuumlab.models.saved import read_json_document
 from continuumlab.models.torch_base import TorchRegressor
+from continuumlab.settings import MODEL_NAMES as BUILT_IN_MODELS
 
-MODEL_NAMES: tuple[str, ...] = ("RF", "GB", "Lasso", "Ridge", "SVR", "GPR", "BNN", "RNN")
+MODEL_NAMES: tuple[str, ...] = BUILT_IN_MODELS  # declared once, with the settings
 """The eight built-in models, in the order of every table."""
 
 #: File-format marker and version written into every torch model's JSON.

@@ -1,10 +1,12 @@
 """The run's configuration: every stage's settings in one TOML file.
 
 A configuration is a mapping ``section -> key -> value``. The sections and keys,
-their types, defaults, allowed values and help texts are declared once, in
-:data:`SCHEMA`; everything else (validation, the commented default file that
-``continuumlab config --default`` prints, the resolved ``DIR/config.toml``) is
-derived from it, so they cannot drift apart.
+their types, defaults, allowed values and help texts are declared once, as the
+pydantic models of :mod:`continuumlab.settings` (read here through
+:data:`SCHEMA`); the models validate, and everything else (the one-line error
+messages, the commented default file that ``continuumlab config --default``
+prints with tomlkit, the resolved ``DIR/config.toml``) is derived from them, so
+they cannot drift apart.
 
 Precedence, lowest first: the defaults, ``--quick`` (:data:`QUICK`), the user's
 ``--config`` file, options given on the command line.
@@ -12,17 +14,21 @@ Precedence, lowest first: the defaults, ``--quick`` (:data:`QUICK`), the user's
 
 from __future__ import annotations
 
-import math
+import functools
 import os
 import tomllib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
+
+import tomlkit
+from pydantic import TypeAdapter, ValidationError
 
 from continuumlab.errors import ContinuumLabError
 from continuumlab.pipeline.schema import QUICK, SCHEMA, Section, Setting
-from continuumlab.validation import check_seed
+from continuumlab.pipeline.schema import section as _find
+from continuumlab.settings import RunSettings
 
 
 class ConfigError(ContinuumLabError, ValueError):
@@ -44,9 +50,9 @@ __all__ = [
 
 def section(name: str) -> Section:
     """The schema of one section; ConfigError for an unknown name."""
-    for s in SCHEMA:
-        if s.name == name:
-            return s
+    found = _find(name)
+    if found is not None:
+        return found
     raise ConfigError(f"unknown section [{name}]; allowed: {', '.join(x.name for x in SCHEMA)}")
 
 
@@ -82,6 +88,11 @@ class RunConfig:
     def measured(self) -> bool:
         """True when the run learns from the user's measurements ([data] path)."""
         return bool(self.values["data"]["path"])
+
+    @property
+    def settings(self) -> RunSettings:
+        """The same values, typed: ``config.settings.benchmark.folds``."""
+        return RunSettings.model_validate(self.values)
 
     def to_toml(self, *, comments: bool = True) -> str:
         """The configuration as TOML (optionally with the help of every key)."""
@@ -135,14 +146,12 @@ def update(
             raise ConfigError(f"{where}[{name}] must be a table of settings, got {_show(keys)}")
         sec = section(name)
         for key, value in keys.items():
-            setting = sec.setting(key)
-            if setting is None:
+            if sec.setting(key) is None:
                 allowed = ", ".join(s.key for s in sec.settings)
                 raise ConfigError(f"{where}[{name}] unknown key {_show(key)}; allowed: {allowed}")
-            if value is None:
-                continue
-            values[name][key] = _checked(setting, name, value, f"{where}[{name}] {key}")
-    _check_together(values, where)
+            if value is not None:
+                values[name][key] = value
+        values[name] = _validated(name, values[name], f"{where}[{name}]")
     return RunConfig(values, [*config.sources, source])
 
 
@@ -163,18 +172,32 @@ def check_option(name: str, key: str, value: Any, option: str) -> Any:
     >>> check_option("benchmark", "folds", 3, "--folds")
     3
     """
-    setting = section(name).setting(key)
+    sec = section(name)
+    setting = sec.setting(key)
     if setting is None:
         raise ConfigError(f"[{name}] has no key {key!r}")
-    return _checked(setting, name, value, option)
+    # the key's own rule only: a rule of two keys needs both, which an option alone is not
+    try:
+        return _adapter(name, key).validate_python(value, strict=True)
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        raise ConfigError(_problem(setting, option, err, value)) from None
+
+
+@functools.cache
+def _adapter(name: str, key: str) -> TypeAdapter[Any]:
+    """The validator of one field of section ``name``, apart from its model."""
+    field = section(name).model.model_fields[key]
+    form: Any = Annotated[(field.annotation, *field.metadata)]
+    return TypeAdapter(form)
 
 
 def load_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a TOML file; ConfigError (one line, with line and column) if it cannot be used.
 
     UTF-8 with or without a byte-order mark is read; UTF-16, a folder, a device or
-    pipe (which could block for ever), TOML nested past :data:`MAX_DEPTH` and integers
-    of more than :data:`MAX_DIGITS` digits are refused with a message that says so.
+    pipe (which could block for ever), TOML nested too deeply for Python's reader and
+    integers of more than 4,300 digits are refused with a message that says so.
     """
     p = Path(path)
     if p.is_dir():
@@ -195,51 +218,16 @@ def load_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise ConfigError(
             f"{p}: not UTF-8 text (byte {exc.start}); save the configuration as UTF-8"
         ) from None
-    depth = _nesting(text)
-    if depth > MAX_DEPTH:
-        raise ConfigError(
-            f"{p}: nested {depth} levels deep; a configuration has {MAX_DEPTH} at most"
-        )
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
-    except (ValueError, RecursionError) as exc:
-        # Python refuses to convert integers of more than 4,300 digits (ValueError)
+    except RecursionError:
+        # Python's TOML reader recurses once per level of brackets and braces
+        raise ConfigError(f"{p}: nested too deeply to be a configuration") from None
+    except ValueError as exc:
+        # Python refuses to convert integers of more than 4,300 digits
         raise ConfigError(f"{p}: not a usable configuration: {str(exc)[:200]}") from None
-
-
-#: Deepest nesting of brackets and braces read: a configuration's values are at most
-#: lists (depth 2 with the table header); deeper input is hostile or a mistake, and
-#: Python's TOML reader recurses once per level.
-MAX_DEPTH = 32
-
-
-def _nesting(text: str) -> int:
-    """Deepest nesting of ``[``/``{`` outside strings and comments (an upper bound is enough)."""
-    depth = deepest = 0
-    quote = ""
-    comment = escaped = False
-    for ch in text:
-        if comment:
-            comment = ch != "\n"
-        elif quote:
-            if escaped:
-                escaped = False
-            elif ch == "\\" and quote == '"':
-                escaped = True
-            elif ch == quote or ch == "\n":
-                quote = ""
-        elif ch in "\"'":
-            quote = ch
-        elif ch == "#":
-            comment = True
-        elif ch in "[{":
-            depth += 1
-            deepest = max(deepest, depth)
-        elif ch in "]}":
-            depth = max(depth - 1, 0)
-    return deepest
 
 
 def resolve(
@@ -268,164 +256,77 @@ def resolve(
 
 
 # ---------------------------------------------------------------------------
-# checks
+# checks: the declaration's model validates, this turns its error into one line
 # ---------------------------------------------------------------------------
 
 
-def _checked(setting: Setting, name: str, value: Any, where: str) -> Any:
-    """The schema's check of ``value``, then the key's own rule of :data:`_RULES`."""
-    value = _check(setting, value, where)
-    rule = _RULES.get((name, setting.key))
-    if rule is not None:
-        try:
-            rule(value, where)
-        except ContinuumLabError as exc:
-            raise ConfigError(str(exc)) from None
-    return value
+def _validated(name: str, values: Mapping[str, Any], label: str) -> dict[str, Any]:
+    """``values`` of section ``name`` checked by its model; plain values, or ConfigError.
+
+    The message starts with ``label`` (``"FILE: [section]"``), then the key.
+    """
+    sec = section(name)
+    try:
+        checked = sec.model.model_validate(dict(values))
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        raise ConfigError(_message(sec, values, err, label)) from None
+    return checked.model_dump()
 
 
-def _check(setting: Setting, value: Any, where: str) -> Any:
-    """The value, converted (int -> float where a number is wanted), or ConfigError."""
-    kind = setting.kind
-    if kind.startswith("list["):
-        if isinstance(value, str) or not isinstance(value, Sequence):
-            raise ConfigError(f"{where}: must be {setting.describe()}, got {_show(value)}")
-        if not value:
-            raise ConfigError(f"{where}: must not be empty; allowed: {setting.describe()}")
-        inner = Setting(
-            setting.key,
-            None,
-            "",
-            kind[5:-1],
-            setting.low,
-            setting.high,
-            setting.choices,
-            open_low=setting.open_low,
-        )
-        items = [_check_one(inner, v, where, setting) for v in value]
-        if len(set(map(str, items))) != len(items):
-            raise ConfigError(f"{where}: names a value twice: {_show(value)}")
-        return items
-    return _check_one(setting, value, where, setting)
+def _message(sec: Section, values: Mapping[str, Any], err: Any, label: str) -> str:
+    """One error of the model in one line, naming the key and what it accepts."""
+    loc = err["loc"]
+    setting = sec.setting(str(loc[0])) if loc else None
+    if setting is None:  # a rule of two keys (the model's own)
+        return f"{label} {err['msg']}"
+    return _problem(setting, f"{label} {setting.key}", err, values[setting.key])
 
 
-def _check_one(setting: Setting, value: Any, where: str, outer: Setting) -> Any:
-    kind = setting.kind
-    bad = ConfigError(f"{where}: must be {outer.describe()}, got {_show(value)}")
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise bad
-        return value
-    if kind == "str":
-        if not isinstance(value, str):
-            raise bad
-        choices = setting.allowed_choices()
-        if choices is not None:
-            canonical = {c.lower(): c for c in choices}
-            if value.lower() not in canonical:
-                raise bad
-            return canonical[value.lower()]
-        return value
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise bad
-    if kind == "int":
-        if isinstance(value, float) and not value.is_integer():
-            raise bad
-        value = int(value)
-    else:
-        try:
-            value = float(value)
-        except OverflowError:  # an integer beyond any float
-            raise bad from None
-        if not math.isfinite(value):
-            raise bad
-    low, high = setting.low, setting.high
-    if low is not None and (value < low or (setting.open_low and value == low)):
-        raise bad
-    if high is not None and value > high:
-        raise bad
-    return value
-
-
-#: Rules of single keys beyond the schema's type and range, shared with the command line
-#: (the same function checks ``--seed``).
-_RULES: dict[tuple[str, str], Callable[[Any, str], Any]] = {("run", "seed"): check_seed}
-
-
-#: Most steps of the sweep from -limit_deg to +limit_deg (0.1 deg at the full +-90 deg).
-MAX_SWEEP_STEPS = 1800
-
-
-def _check_together(values: dict[str, dict[str, Any]], where: str) -> None:
-    """Rules that involve two keys."""
-    sw = values["sweep"]
-    steps = 2 * sw["limit_deg"] / sw["step_deg"]
-    if not steps <= MAX_SWEEP_STEPS:  # also inf, from a step of 1e-320
-        raise ConfigError(
-            f"{where}[sweep] step_deg ({_num(sw['step_deg'])}) is too fine for limit_deg "
-            f"({_num(sw['limit_deg'])}): at most {MAX_SWEEP_STEPS} steps from -limit to +limit"
-        )
-    n = round(steps)
-    if not math.isclose(n * sw["step_deg"], 2 * sw["limit_deg"]):
-        raise ConfigError(
-            f"{where}[sweep] limit_deg ({_num(sw['limit_deg'])}) must be a multiple of "
-            f"step_deg ({_num(sw['step_deg'])})"
-        )
-    data = values["data"]
-    if set(data["inputs"]) & set(data["outputs"]):
-        raise ConfigError(f"{where}[data] inputs and outputs share a column")
+def _problem(setting: Setting, where: str, err: Any, value: Any) -> str:
+    """``where: what is wrong`` for one key's value (``err``: pydantic's first error)."""
+    if err["type"] == "too_short":
+        return f"{where}: must not be empty; allowed: {setting.describe()}"
+    if err["type"] == "twice":
+        return f"{where}: names a value twice: {_show(value)}"
+    return f"{where}: must be {setting.describe()}, got {_show(err['input'])}"
 
 
 # ---------------------------------------------------------------------------
-# TOML output (tomllib reads only; the few value types here are easy to write)
+# TOML output, written with tomlkit from the declarations
 # ---------------------------------------------------------------------------
 
 
 def _to_toml(values: Mapping[str, Mapping[str, Any]], *, comments: bool, header) -> str:
-    lines = ["# continuumlab run configuration: every stage's settings."]
+    doc = tomlkit.document()
+    doc.add(tomlkit.comment("continuumlab run configuration: every stage's settings."))
     if header:
-        lines.append("# resolved from: " + ", ".join(header))
+        doc.add(tomlkit.comment("resolved from: " + ", ".join(header)))
     else:
-        lines += [
-            "# Use it with: continuumlab run --config run.toml",
-            "# Keys left out keep these defaults; unknown keys are errors.",
-        ]
+        doc.add(tomlkit.comment("Use it with: continuumlab run --config run.toml"))
+        doc.add(tomlkit.comment("Keys left out keep these defaults; unknown keys are errors."))
     for sec in SCHEMA:
-        lines += ["", f"[{sec.name}]"]
+        table = tomlkit.table()
         if comments:
-            lines.append(f"# {sec.help}")
+            table.add(tomlkit.comment(sec.help))
         for s in sec.settings:
             value = values[sec.name][s.key]
             if comments:
-                lines.append(f"# {s.help}; {s.describe()}")
+                table.add(tomlkit.comment(f"{s.help}; {s.describe()}"))
             if value is None:
-                example = "" if s.example is None else _toml_value(s.example)
-                lines.append(f"# {s.key} = {example}  (unset)".replace(" =   ", " = "))
+                example = "" if s.example is None else tomlkit.item(s.example).as_string()
+                table.add(tomlkit.comment(f"{s.key} = {example}  (unset)".replace(" =   ", " = ")))
             else:
-                lines.append(f"{s.key} = {_toml_value(value)}")
-    return "\n".join(lines) + "\n"
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+                table.add(s.key, value)
+        doc.add(tomlkit.nl())
+        doc.add(sec.name, table)
+    return tomlkit.dumps(doc)
 
 
 def _show(value: Any, limit: int = 80) -> str:
     """``repr(value)``, cut to ``limit`` characters: a bad value may be megabytes long."""
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 1] + "…"
-
-
-def _num(x: float) -> str:
-    return f"{x:g}"
 
 
 def _copy(value: Any) -> Any:

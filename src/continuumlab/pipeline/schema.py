@@ -1,54 +1,50 @@
-"""The schema of ``continuumlab run``'s configuration: every section and key, declared once.
+"""The configuration's sections and keys, as read from the one declaration of every setting.
 
-Each :class:`Setting` states its type, default, allowed values and help text;
-:data:`SCHEMA` lists them in the paper's order of the stages and :data:`QUICK`
-holds what ``--quick`` changes. :mod:`continuumlab.pipeline.config` derives the
-validation, the commented default file and the resolved ``DIR/config.toml`` from it.
+The settings are declared once, as pydantic models in :mod:`continuumlab.settings`.
+This module reads those declarations into plain views (:class:`Setting`,
+:class:`Section`, :data:`SCHEMA`) that the configuration file, its error messages
+and the command-line help are written from, and holds :data:`QUICK`, what
+``--quick`` changes. Nothing here declares a type, default or range of its own.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import types
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
-from continuumlab.validation import SEED_MAX
+import annotated_types as at
+from pydantic import BaseModel
+from pydantic.fields import FieldInfo
 
-
-def _presets() -> tuple[str, ...]:
-    from continuumlab.robot.design import RobotDesign
-
-    return tuple(RobotDesign.preset_names())
-
-
-def _model_names() -> tuple[str, ...]:
-    from continuumlab.models.zoo import MODEL_NAMES
-
-    return tuple(MODEL_NAMES)
+from continuumlab.settings import SECTIONS
 
 
 @dataclass(frozen=True)
 class Setting:
-    """One key of the configuration.
+    """One key of the configuration, as its declaration states it.
 
     Attributes
     ----------
     key : str
-        Name in the TOML file.
+        Name in the TOML file (and the Python argument's name).
     default : Any
         Value when nobody sets it; None means "not set" (the key is left out).
     help : str
-        One line for the commented default file, with the unit.
-    kind : {"int", "float", "str", "bool", "list[int]", "list[str]"}
+        One line for the commented default file and ``--help``, with the unit.
+    type : {int, float, str, bool}
+        Type of the value (of each element of a list).
+    is_list : bool
+        A list of such values (never empty, no value twice).
     low, high : float, optional
         Inclusive range of a number (of each element of a list of numbers).
-    choices : tuple of str or callable returning one, optional
-        Allowed strings (of each element of a list of strings).
+    open_low : bool
+        ``low`` itself is not allowed.
+    choices : tuple of str, optional
+        Allowed strings (of each element of a list of strings), matched in any case.
     results : bool
         Whether the value can change a stage's results (worker counts cannot,
         so changing them reuses finished stages).
-    open_low : bool
-        ``low`` itself is not allowed.
     example : Any
         Shown (commented out) in the default file for a key whose default is unset.
     """
@@ -56,41 +52,91 @@ class Setting:
     key: str
     default: Any
     help: str
-    kind: str
+    type: type
+    is_list: bool = False
     low: float | None = None
     high: float | None = None
-    choices: tuple[str, ...] | Callable[[], tuple[str, ...]] | None = None
-    results: bool = True
     open_low: bool = False
+    choices: tuple[str, ...] | None = None
+    results: bool = True
     example: Any = None
 
     def allowed_choices(self) -> tuple[str, ...] | None:
-        """The allowed strings, resolving a lazy list."""
-        if self.choices is None or isinstance(self.choices, tuple):
-            return self.choices
-        return self.choices()
+        """The allowed strings, or None for any."""
+        return self.choices
 
     def describe(self) -> str:
-        """The allowed values in words, for error messages."""
-        choices = self.allowed_choices()
-        if choices is not None:
-            one = "one of " + ", ".join(choices)
-            return one if self.kind == "str" else "a list of names from " + ", ".join(choices)
-        base = {
-            "int": "an integer",
-            "float": "a number",
-            "str": "a string",
-            "bool": "true or false",
-        }
-        if self.kind.startswith("list["):
-            what = "a list of " + base[self.kind[5:-1]].replace("an ", "").replace("a ", "") + "s"
-        else:
-            what = base[self.kind]
+        """The allowed values in words, for error messages and ``--help``.
+
+        Examples
+        --------
+        >>> section("benchmark").setting("folds").describe()
+        'an integer >= 2 and <= 50'
+        """
+        if self.choices is not None:
+            names = ", ".join(self.choices)
+            return "a list of names from " + names if self.is_list else "one of " + names
+        what = {int: "an integer", float: "a number", str: "a string", bool: "true or false"}[
+            self.type
+        ]
+        if self.is_list:
+            what = "a list of " + what.removeprefix("an ").removeprefix("a ") + "s"
         if self.low is not None or self.high is not None:
             lo = "" if self.low is None else f"{'>' if self.open_low else '>='} {_num(self.low)}"
             hi = "" if self.high is None else f"<= {_num(self.high)}"
             what += " " + " and ".join(p for p in (lo, hi) if p)
         return what
+
+    @classmethod
+    def from_field(cls, key: str, field: FieldInfo) -> Setting:
+        """The view of one pydantic field of a :mod:`continuumlab.settings` section."""
+        kind, metadata, is_list = _unwrap(field.annotation, list(field.metadata))
+        low = high = None
+        open_low = False
+        for m in metadata:
+            if isinstance(m, at.Ge):
+                low = float(m.ge)  # type: ignore[arg-type]
+            elif isinstance(m, at.Gt):
+                low, open_low = float(m.gt), True  # type: ignore[arg-type]
+            elif isinstance(m, at.Le):
+                high = float(m.le)  # type: ignore[arg-type]
+        choices: tuple[str, ...] | None = None
+        if get_origin(kind) is Literal:
+            choices, kind = tuple(get_args(kind)), str
+        extra = field.json_schema_extra if isinstance(field.json_schema_extra, dict) else {}
+        return cls(
+            key=key,
+            default=field.default,
+            help=field.description or "",
+            type=kind,
+            is_list=is_list,
+            low=low,
+            high=high,
+            open_low=open_low,
+            choices=choices,
+            results=bool(extra.get("results", True)),
+            example=extra.get("example"),
+        )
+
+
+def _unwrap(annotation: Any, metadata: list[Any]) -> tuple[Any, list[Any], bool]:
+    """The element type, every constraint on the way to it, and whether it is a list."""
+    is_list = False
+    while True:
+        origin = get_origin(annotation)
+        if origin in (Union, types.UnionType):  # Optional: None means "not set"
+            annotation = next(a for a in get_args(annotation) if a is not type(None))
+        elif origin is Annotated:
+            base, *extra = get_args(annotation)
+            for m in extra:
+                metadata += list(m.metadata) if isinstance(m, FieldInfo) else [m]
+            annotation = base
+        elif origin is list:
+            is_list, annotation = True, get_args(annotation)[0]
+            # the list's own length rule is not the elements' range
+            metadata = [m for m in metadata if not isinstance(m, at.MinLen)]
+        else:
+            return annotation, metadata, is_list
 
 
 def _num(x: float) -> str:
@@ -105,299 +151,26 @@ class Section:
     name: str
     help: str
     settings: tuple[Setting, ...]
+    model: type[BaseModel]
 
     def setting(self, key: str) -> Setting | None:
         return next((s for s in self.settings if s.key == key), None)
 
 
-def _s(key: str, default: Any, help: str, kind: str, **kw: Any) -> Setting:
-    return Setting(key, default, help, kind, **kw)
+def _section(name: str, model: type[BaseModel]) -> Section:
+    doc = (model.__doc__ or "").strip().splitlines()[0]
+    settings = tuple(Setting.from_field(k, f) for k, f in model.model_fields.items())
+    return Section(name, doc, settings, model)
 
 
 #: Every section and key of the configuration, in the paper's order of the stages.
-SCHEMA: tuple[Section, ...] = (
-    Section(
-        "run",
-        "The whole run.",
-        (
-            _s(
-                "seed",
-                0,
-                "seed of the noise, the split, the models and the search",
-                "int",
-                low=0,
-                high=SEED_MAX,
-            ),
-            _s(
-                "workers",
-                2,
-                "processes for collection and model fits (results do not depend on it)",
-                "int",
-                low=1,
-                high=64,
-                results=False,
-            ),
-            _s(
-                "scheduler",
-                "",
-                "Dask: tcp://HOST:PORT of an existing scheduler, or 'local' for a LocalCluster "
-                "of `workers` processes on 127.0.0.1; empty: local processes (results do not "
-                "depend on it)",
-                "str",
-                results=False,
-            ),
-        ),
-    ),
-    Section(
-        "robot",
-        "The simulated robot (ignored with [data] path: your own measurements).",
-        (
-            _s("preset", "tensegrity-spine", "design preset", "str", choices=_presets),
-            _s(
-                "design_file",
-                "",
-                "JSON file of design parameters ('continuumlab design'); replaces preset",
-                "str",
-            ),
-            _s(
-                "segments",
-                None,
-                "number of segments N of the collected robot; default: the design's own",
-                "int",
-                low=1,
-                high=8,
-                example=4,
-            ),
-        ),
-    ),
-    Section(
-        "sweep",
-        "Stage 1: the paper's validation sweep of the baseline transfer function.",
-        (
-            _s("enabled", True, "run the sweep", "bool"),
-            _s(
-                "segments",
-                [1, 2, 3, 4],
-                "numbers of segments N to sweep",
-                "list[int]",
-                low=1,
-                high=8,
-            ),
-            _s(
-                "limit_deg",
-                90.0,
-                "targets from -limit to +limit [deg]",
-                "float",
-                low=0,
-                high=180,
-                open_low=True,
-            ),
-            _s(
-                "step_deg",
-                10.0,
-                "target step [deg]; limit must be a multiple",
-                "float",
-                low=0,
-                high=180,
-                open_low=True,
-            ),
-            _s(
-                "hold_s",
-                1.5,
-                "seconds each target is held (real dynamics)",
-                "float",
-                low=0.05,
-                high=60,
-            ),
-        ),
-    ),
-    Section(
-        "collect",
-        "Stage 2: data collection on the simulated robot.",
-        (
-            _s(
-                "design",
-                "grid",
-                "design of experiment",
-                "str",
-                choices=("grid", "sobol", "lhs", "trajectory"),
-            ),
-            _s(
-                "step_deg",
-                10.0,
-                "grid step in yaw and pitch [deg] (grid, trajectory)",
-                "float",
-                low=0.1,
-                high=180,
-            ),
-            _s(
-                "limit_deg",
-                90.0,
-                "targets from -limit to +limit in yaw and pitch [deg]",
-                "float",
-                low=0,
-                high=180,
-                open_low=True,
-            ),
-            _s("samples", 256, "number of targets (sobol, lhs)", "int", low=4, high=100000),
-            _s(
-                "order",
-                "serpentine",
-                "path through the targets (trajectory)",
-                "str",
-                choices=("serpentine", "random"),
-            ),
-            _s(
-                "repeats",
-                5,
-                "measurements per target (>= 2 gives the noise floor)",
-                "int",
-                low=1,
-                high=100,
-            ),
-            _s(
-                "angle_noise_deg",
-                0.1,
-                "motion-capture angle noise, std [deg]",
-                "float",
-                low=0,
-                high=10,
-            ),
-            _s("length_noise_mm", 0.02, "encoder length noise, std [mm]", "float", low=0, high=10),
-        ),
-    ),
-    Section(
-        "data",
-        "Your own measurements instead of the simulator: the simulator stages are skipped.",
-        (
-            _s("path", "", "CSV (or Parquet) of your measurements; empty: simulate", "str"),
-            _s("inputs", ["alpha", "beta"], "input columns (tip angles [deg])", "list[str]"),
-            _s("outputs", ["L1", "L2", "L3"], "output columns (tendon lengths [mm])", "list[str]"),
-            _s(
-                "drop_invalid",
-                False,
-                "drop bad CSV rows (and say how many) instead of failing",
-                "bool",
-            ),
-            _s(
-                "groups",
-                "",
-                "column whose equal values mark repeats of one target; empty: target_id, "
-                "else found from the data",
-                "str",
-            ),
-            _s(
-                "order",
-                "",
-                "recording-order columns, comma-separated (e.g. trajectory,step), for the "
-                "RNN's history; empty: trajectory/step/timestamp when present",
-                "str",
-            ),
-            _s("input_units", "", "units of the input columns; empty: from their names", "str"),
-            _s("output_units", "", "units of the output columns; empty: from their names", "str"),
-        ),
-    ),
-    Section(
-        "benchmark",
-        "Stage 3: the learning models on held-out targets, against the noise floor.",
-        (
-            _s(
-                "models",
-                list(("RF", "GB", "Lasso", "Ridge", "SVR", "GPR", "BNN", "RNN")),
-                "models to compare",
-                "list[str]",
-                choices=_model_names,
-            ),
-            _s("folds", 5, "cross-validation folds (by target)", "int", low=2, high=50),
-            _s(
-                "test_size",
-                0.2,
-                "share of the targets held out for testing",
-                "float",
-                low=0,
-                high=0.9,
-                open_low=True,
-            ),
-            _s(
-                "on_leak",
-                "group",
-                "near-copies of test rows in training: join them and split again, refuse, or warn",
-                "str",
-                choices=("group", "refuse", "warn"),
-            ),
-            _s("tune", False, "search hyperparameters with Optuna first", "bool"),
-            _s("trials", 20, "Optuna trials per model when tuning", "int", low=1, high=10000),
-        ),
-    ),
-    Section(
-        "identify",
-        "Stage 4: polynomial transfer functions, direct and distilled from every model.",
-        (
-            _s("degree", 2, "degree of the paper-form polynomials in α, β", "int", low=1, high=8),
-            _s("sparse", False, "select terms (orthogonal matching pursuit with CV)", "bool"),
-            _s(
-                "grid_step_deg",
-                2.0,
-                "step of the distillation grid [deg]",
-                "float",
-                low=0.5,
-                high=30,
-            ),
-        ),
-    ),
-    Section(
-        "closed_loop",
-        "Stage 5: every controller back on the simulated robot, before and after.",
-        (
-            _s(
-                "random_targets",
-                100,
-                "held-out random targets over the reachable workspace (besides the sweeps)",
-                "int",
-                low=0,
-                high=10000,
-            ),
-            _s("refine", 3, "closed-loop refinement rounds (0: none)", "int", low=0, high=20),
-        ),
-    ),
-    Section(
-        "variants",
-        "A design sweep: the collection of stage 2 on every robot variant, a model fitted to each.",
-        (
-            _s(
-                "vary",
-                None,
-                "design parameters to vary, as 'collect --vary': each 'name=v1,v2,...'; "
-                "every combination is one robot; empty: no design sweep",
-                "list[str]",
-                example=["segments=2,3,4", "tendon_radius_mm=30,38.2"],
-            ),
-            _s(
-                "models",
-                ["GPR"],
-                "models benchmarked on every variant (the best one's test MSE and its "
-                "ratio to the variant's noise floor go into the summary)",
-                "list[str]",
-                choices=_model_names,
-            ),
-        ),
-    ),
-    Section(
-        "report",
-        "The animation and report.html.",
-        (
-            _s("animation", True, "GIF of the sweep: baseline and best model side by side", "bool"),
-            _s(
-                "surface_points",
-                31,
-                "grid points per axis of the 3D surfaces",
-                "int",
-                low=5,
-                high=151,
-            ),
-        ),
-    ),
-)
+SCHEMA: tuple[Section, ...] = tuple(_section(n, m) for n, m in SECTIONS.items())
+
+
+def section(name: str) -> Section | None:
+    """The section called ``name``, or None."""
+    return next((s for s in SCHEMA if s.name == name), None)
+
 
 #: What ``--quick`` changes: a 2-segment robot, a 9 x 9 grid measured 3 times, 2 folds.
 QUICK: dict[str, dict[str, Any]] = {
