@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from continuumlab.controllers.decoupled import COEFFICIENTS
 from continuumlab.errors import ContinuumLabError
+from continuumlab.robot.protocols import PoseBatch, SettlesMany
 from continuumlab.validation import check_count, check_targets
 
 #: L = BASELINE @ c: the paper's decoupled transfer function as a (3, 2) matrix (mm/deg).
@@ -82,7 +83,7 @@ class InverseSolution:
 
 
 def solve_targets(
-    sim: Any,
+    sim: SettlesMany,
     targets: ArrayLike,
     *,
     start: Any = None,
@@ -101,9 +102,10 @@ def solve_targets(
 
     Parameters
     ----------
-    sim : Simulator-like
-        Has ``settle_many(L, start=None)`` returning poses with ``angles``
-        (n, 2) deg and boolean ``converged``, ``buckled``, ``at_bend_limit``.
+    sim : SettlesMany
+        A :class:`~continuumlab.robot.simulator.Simulator` or any robot with
+        ``settle_many(L, start=None)`` returning a
+        :class:`~continuumlab.robot.protocols.PoseBatch`.
     targets : array_like of shape (n, 2)
         Target yaw and pitch (deg).
     start : poses, optional
@@ -137,7 +139,7 @@ def solve_targets(
 
 
 def settle_at(
-    sim: Any,
+    sim: SettlesMany,
     targets: ArrayLike,
     commands: ArrayLike,
     *,
@@ -154,7 +156,7 @@ def settle_at(
 
 
 def _broyden(
-    sim: Any,
+    sim: SettlesMany,
     targets: ArrayLike,
     start: Any,
     commands0: ArrayLike | None,
@@ -286,14 +288,16 @@ def _clip_to_stroke(c0: NDArray[np.float64], c1: NDArray[np.float64], stroke: fl
     return c0 + s[:, None] * (c1 - c0)
 
 
-def _stroke_mm(sim: Any) -> float:
+def _stroke_mm(sim: object) -> float:
     """Largest tendon command the simulator accepts (mm); no limit when it names none."""
     design = getattr(sim, "design", None)
     stroke = getattr(design, "max_stroke_mm", None) or getattr(sim, "max_stroke_mm", None)
     return 1e9 if stroke is None else float(stroke)
 
 
-def _settle(sim: Any, c: NDArray[np.float64], start: Any, idx: NDArray[np.int64]):
+def _settle(
+    sim: SettlesMany, c: NDArray[np.float64], start: Any, idx: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], dict[str, NDArray[Any]]]:
     """Settle commands c (baseline angles, deg); return reached angles, flags and pose.
 
     The second dict holds the flags and the pose fields the dataset records
@@ -313,7 +317,7 @@ def _settle(sim: Any, c: NDArray[np.float64], start: Any, idx: NDArray[np.int64]
     return a, flags
 
 
-def pose_fields(poses: Any, n: int) -> dict[str, NDArray[np.float64]]:
+def pose_fields(poses: PoseBatch, n: int) -> dict[str, NDArray[np.float64]]:
     """The settled pose beyond (α, β) that a dataset records: twist, tip axis, tip position.
 
     Parameters

@@ -1,6 +1,6 @@
 """continuumlab.controllers: target angles (n, 2) in degrees -> tendon commands (n, 3) in mm."""
 
-from continuumlab.controllers.base import Controller
+from continuumlab.controllers.base import Controller, Regressor
 from continuumlab.controllers.decoupled import DecoupledTransferFunction
 from continuumlab.controllers.model import ModelController
 from continuumlab.controllers.polynomial import (
@@ -15,6 +15,7 @@ __all__ = [
     "DecoupledTransferFunction",
     "ModelController",
     "PolynomialTransferFunction",
+    "Regressor",
     "TransferFunctionError",
     "monomial_exponents",
     "term_names",

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 
 @runtime_checkable
@@ -17,3 +17,14 @@ class Controller(Protocol):
     """
 
     def __call__(self, targets: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+
+@runtime_checkable
+class Regressor(Protocol):
+    """A fitted regression model: what :class:`~continuumlab.controllers.ModelController` drives.
+
+    scikit-learn's estimators, the zoo's torch models and any object with
+    ``predict(X)`` of shape (n, n_inputs) -> (n, n_outputs) qualify.
+    """
+
+    def predict(self, X: NDArray[np.float64]) -> ArrayLike: ...

@@ -16,14 +16,13 @@ array([ 20., -10., -10.])
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.validation import check_is_fitted
 
+from continuumlab.controllers.base import Regressor
 from continuumlab.errors import CommandError, ModelError
 
 __all__ = ["ModelController"]
@@ -49,7 +48,7 @@ class ModelController:
     dwells there.
     """
 
-    def __init__(self, model: Any, *, name: str = "model", n_inputs: int = 2) -> None:
+    def __init__(self, model: Regressor, *, name: str = "model", n_inputs: int = 2) -> None:
         if not callable(getattr(model, "predict", None)):
             raise CommandError(f"{name}: a ModelController needs an estimator with predict()")
         if isinstance(n_inputs, bool) or not isinstance(n_inputs, int | np.integer) or n_inputs < 1:

@@ -40,7 +40,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -66,6 +66,7 @@ from continuumlab.experiments.targets import (
 )
 from continuumlab.io import atomic_path
 from continuumlab.parallel import current_client, pmap
+from continuumlab.robot.protocols import SimulatedRobot
 
 __all__ = [
     "ClosedLoopResult",
@@ -353,7 +354,7 @@ class MappedPoseSource:
     current Dask cluster. Workers rebuild the simulator from its design once.
     """
 
-    def __init__(self, sim: Any, workers: int = 1) -> None:
+    def __init__(self, sim: SimulatedRobot, workers: int = 1) -> None:
         from continuumlab.collection.tasks import SimSpec
 
         self.spec, self.workers = SimSpec.of(sim), workers
@@ -373,7 +374,7 @@ class MappedPoseSource:
         )
 
 
-def mapped_reference(sim: Any, targets: ArrayLike, workers: int = 1) -> Reference:
+def mapped_reference(sim: SimulatedRobot, targets: ArrayLike, workers: int = 1) -> Reference:
     """:func:`reference_poses` in chunks over workers or Dask: the same answers, bit for bit."""
     from continuumlab.collection.tasks import SimSpec
 
@@ -409,7 +410,7 @@ def _reference_chunk(part: tuple[Any, FloatArray]) -> Reference:
 
 
 def closed_loop(
-    sim: Any,
+    sim: SimulatedRobot | None,
     controllers: Mapping[str, Callable[[FloatArray], Any]],
     targets: ClosedLoopTargets | ArrayLike,
     *,
@@ -471,16 +472,17 @@ def closed_loop(
     if sim is None and (measure is None or reference is None or stroke_mm is None):
         raise ContinuumLabError("closed_loop: without a simulator give measure, reference, stroke")
     spread = sim is not None and (workers > 1 or current_client() is not None)
+    robot = cast(SimulatedRobot, sim)  # used below only where sim was given
     source: PoseSource
     if measure is not None:
         source = measure
     else:
-        source = MappedPoseSource(sim, workers) if spread else SimulatorPoseSource(sim)
+        source = MappedPoseSource(robot, workers) if spread else SimulatorPoseSource(robot)
     if reference is not None:
         ref = reference
     else:
-        ref = mapped_reference(sim, T, workers) if spread else reference_poses(sim, T)
-    stroke = float(stroke_mm if stroke_mm is not None else sim.design.max_stroke_mm)
+        ref = mapped_reference(robot, T, workers) if spread else reference_poses(robot, T)
+    stroke = float(stroke_mm if stroke_mm is not None else robot.design.max_stroke_mm)
 
     def command(ctrl: Callable[[FloatArray], Any], at: FloatArray) -> tuple[FloatArray, int]:
         L = np.asarray(ctrl(at), dtype=float).reshape(len(at), -1)

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from continuumlab.robot.protocols import SimulatedRobot
 
 __all__ = [
     "Measurement",
@@ -58,7 +60,7 @@ class PoseSource(Protocol):
 class SimulatorPoseSource:
     """The simulator as the pose source: ``settle_many`` and read ``pose.alpha, pose.beta``."""
 
-    def __init__(self, sim: Any) -> None:
+    def __init__(self, sim: SimulatedRobot) -> None:
         self.sim = sim
 
     def __call__(self, L: FloatArray) -> Measurement:
@@ -94,7 +96,7 @@ class Reference:
     error_deg: FloatArray
 
 
-def reference_poses(sim: Any, targets: ArrayLike, *, tol_deg: float = 0.01) -> Reference:
+def reference_poses(sim: SimulatedRobot, targets: ArrayLike, *, tol_deg: float = 0.01) -> Reference:
     """Solve every target exactly (:func:`continuumlab.data.solve_targets`) and settle there."""
     from continuumlab.collection.collect import solve_targets
 
