@@ -131,3 +131,12 @@ def test_models_is_a_repeated_option_and_reads_the_comma_form_too(tmp_path, monk
     out = CliRunner().invoke(app, ["run", "--out", str(tmp_path / "r"), *args])
     assert out.exit_code == 0, out.output
     assert seen["config"].get("benchmark", "models") == ["GPR", "Ridge"]
+
+
+def test_a_resolved_configuration_reads_back_as_the_typed_settings():
+    from continuumlab.pipeline.config import resolve
+
+    cfg = resolve(quick=True, overrides={"benchmark": {"on_leak": "WARN"}})
+    typed = cfg.settings
+    assert typed.benchmark.folds == 2 and typed.benchmark.on_leak == "warn"
+    assert typed.model_dump() == cfg.values

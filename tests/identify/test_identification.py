@@ -75,7 +75,7 @@ def test_each_model_is_distilled_with_its_fidelity(ident):
     assert ident.reports["direct"].fidelity_r2 is None
     assert ident.fidelity_r2["KNN"] == ident.reports["KNN"].fidelity_r2
     assert ident.test_mse["KNN"] == ident.reports["KNN"].test_mse
-    assert set(ident.controllers()) == {"poly2:direct", "poly2:quadratic", "poly2:KNN",
+    assert set(ident.controllers) == {"poly2:direct", "poly2:quadratic", "poly2:KNN",
                                         "compact:quadratic"}  # fmt: skip
 
 

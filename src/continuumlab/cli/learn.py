@@ -59,8 +59,7 @@ def benchmark_command(
         "benchmark",
         "models",
         default=None,
-        extra="Repeat the option (--models GB --models GPR) or separate by commas. Default: "
-        "all eight.",
+        extra="Repeat the option (--models GB --models GPR) or separate by commas.",
     ),
     folds: int = option("benchmark", "folds"),
     test_size: float = option("benchmark", "test_size"),

@@ -76,6 +76,10 @@ def option(
     """
     s = declared(section, key)
     value = s.default if default is DECLARED else default
+    if value is None and s.default not in (None, "", False):
+        # "not given" leaves the configuration's value: say what that is by default
+        shown = ", ".join(map(str, s.default)) if s.is_list else s.default
+        extra = f"{extra} Default: {shown}.".strip() if extra else f"Default: {shown}."
     if isinstance(value, list):
         value = list(value)
     if s.choices is not None:

@@ -23,7 +23,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +40,11 @@ from continuumlab.identify.export import (
 from continuumlab.identify.polynomial import distill, fit_polynomial, reachable_grid, select_degree
 from continuumlab.io import atomic_path
 from continuumlab.settings import DEFAULTS
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from continuumlab.data.dataset import Dataset
 
 __all__ = ["FunctionReport", "Identification", "identify"]
 
@@ -131,7 +136,7 @@ class Identification:
         """The functions by the names users see (``poly2:GPR``, ``compact:GPR``, ...)."""
         return {tf.name: tf for tf in self.functions.values()}
 
-    def to_frame(self) -> Any:
+    def to_frame(self) -> pd.DataFrame:
         """One row per function (index: key): name, degree, terms and its report's figures."""
         import pandas as pd
 
@@ -263,7 +268,7 @@ def _test_scores(
 
 
 def identify(
-    data: Any,
+    data: Dataset,
     models: Mapping[str, Any],
     *,
     degree: int | str = DEFAULTS.identify.degree,
