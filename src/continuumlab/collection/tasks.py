@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from continuumlab.collection.inverse import pose_fields, settle_at, solve_targets
 from continuumlab.collection.noise import Noise
+from continuumlab.robot.protocols import SettlesMany
 
 Arrays = dict[str, NDArray[Any]]
 #: The settled pose's fields a row records beyond (α, β) (see ``pose_fields``).
@@ -40,7 +41,7 @@ class SimSpec:
     options: tuple[tuple[str, Any], ...] = ()
 
     @staticmethod
-    def of(sim: Any) -> Any:
+    def of(sim: SettlesMany) -> SimRef:
         """The spec of ``sim``, or ``sim`` itself when it has no design to rebuild from."""
         design = getattr(sim, "design", None)
         if design is not None and hasattr(design, "to_dict"):
@@ -57,7 +58,7 @@ class SimSpec:
         return sim  # pickled as a whole
 
     @staticmethod
-    def resolve(ref: Any) -> Any:
+    def resolve(ref: SimRef) -> SettlesMany:
         """The simulator a spec stands for (built once per process), or ``ref`` itself."""
         if not isinstance(ref, SimSpec):
             return ref
@@ -75,7 +76,11 @@ class SimSpec:
         return sim
 
 
-_WORKER_SIMS: dict[tuple[str, ...], Any] = {}
+_WORKER_SIMS: dict[tuple[str, ...], SettlesMany] = {}
+
+#: What a task carries to its worker: the spec to rebuild the simulator from, or the
+#: robot itself (a stand-in without a design, pickled as a whole).
+SimRef = SimSpec | SettlesMany
 
 
 def sim_settings(sim: Any) -> str:
@@ -140,7 +145,7 @@ class SolveTask:
     instead of four or more (their rows are ``reachable = False``, never fitted).
     """
 
-    sim: Any
+    sim: SimRef
     targets: NDArray[np.float64]
     tol_deg: float
     max_iter: int
@@ -169,7 +174,7 @@ class SolveTask:
             out[k] = merged
         return out
 
-    def _solve(self, sim: Any, rows: NDArray[np.intp], most: int, retry: bool) -> Arrays:
+    def _solve(self, sim: SettlesMany, rows: NDArray[np.intp], most: int, retry: bool) -> Arrays:
         """Solve the targets ``rows`` from their seeds; missed ones again from the baseline."""
         tol = self.tol_deg
         targets = self.targets[rows]
@@ -202,7 +207,7 @@ class RowsTask:
     rows are then the solved lengths and reached angles plus noise.
     """
 
-    sim: Any
+    sim: SimRef | None
     repeat: NDArray[np.int64]
     step: NDArray[np.int64]
     target_id: NDArray[np.int64]
@@ -252,7 +257,7 @@ class RowsTask:
 class ForwardTask:
     """Settle commanded lengths ``L`` (m, 3) mm, from the previous command with friction."""
 
-    sim: Any
+    sim: SimRef
     repeat: NDArray[np.int64]
     step: NDArray[np.int64]
     target_id: NDArray[np.int64]
