@@ -9,15 +9,15 @@ import pytest
 from typer.testing import CliRunner
 
 from continuumlab import settings
-from continuumlab.settings import DEFAULTS, BenchmarkSettings, RunSettings
+from continuumlab.settings import DEFAULTS, BenchmarkSection, RunSettings
 
 
 def test_the_declarations_validate_and_name_their_values_in_any_case():
-    s = BenchmarkSettings(folds=3.0, models=["gpr", "RIDGE"], on_leak="Refuse")
+    s = BenchmarkSection(folds=3.0, models=["gpr", "RIDGE"], on_leak="Refuse")
     assert (s.folds, s.models, s.on_leak) == (3, ["GPR", "Ridge"], "refuse")
     for bad in ({"folds": 1}, {"folds": "5"}, {"folds": True}, {"models": []}, {"x": 1}):
         with pytest.raises(ValueError):
-            BenchmarkSettings(**bad)
+            BenchmarkSection(**bad)
     with pytest.raises(ValueError, match="multiple"):
         settings.SweepSection(step_deg=7.0)
     assert RunSettings().model_dump()["benchmark"]["folds"] == 5
@@ -109,7 +109,7 @@ def test_default_file_comes_from_the_declarations():
         name: {k: v for k, v in values.items() if v is not None}
         for name, values in DEFAULTS.model_dump().items()
     }
-    field = BenchmarkSettings.model_fields["folds"]
+    field = BenchmarkSection.model_fields["folds"]
     assert f"# {field.description}; an integer >= 2 and <= 50\nfolds = 5\n" in text
 
 

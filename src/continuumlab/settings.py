@@ -1,6 +1,6 @@
 """Every setting of continuumlab, declared once: type, default, range, choices, unit, help.
 
-Each stage's settings are one pydantic model (:class:`BenchmarkSettings`, …) and the
+Each stage's settings are one pydantic model (:class:`BenchmarkSection`, …) and the
 whole run's are :class:`RunSettings`. Everything else is derived from these
 declarations, so it cannot drift apart:
 
@@ -21,7 +21,7 @@ Examples
 --------
 >>> DEFAULTS.benchmark.folds
 5
->>> BenchmarkSettings(folds=3, models=["gpr"]).models
+>>> BenchmarkSection(folds=3, models=["gpr"]).models
 ['GPR']
 """
 
@@ -110,10 +110,6 @@ NameList = Annotated[list[str], _NonEmpty, _Distinct]
 SegmentCount = Annotated[Int, Field(ge=1, le=8)]
 
 
-def _extra(**kw: Any) -> dict[str, Any]:
-    return dict(kw)
-
-
 class SettingsSection(BaseModel):
     """One ``[section]`` of the configuration: one stage's (or the whole run's) settings."""
 
@@ -129,14 +125,14 @@ class RunSection(SettingsSection):
     workers: Annotated[Int, Field(ge=1, le=64)] = Field(
         2,
         description="processes for collection and model fits (results do not depend on it)",
-        json_schema_extra=_extra(results=False),
+        json_schema_extra={"results": False},
     )
     scheduler: str = Field(
         "",
         description="Dask: tcp://HOST:PORT of an existing scheduler, or 'local' for a "
         "LocalCluster of `workers` processes on 127.0.0.1; empty: local processes (results "
         "do not depend on it)",
-        json_schema_extra=_extra(results=False),
+        json_schema_extra={"results": False},
     )
 
 
@@ -150,7 +146,7 @@ class RobotSection(SettingsSection):
     segments: SegmentCount | None = Field(
         None,
         description="number of segments N of the collected robot; default: the design's own",
-        json_schema_extra=_extra(example=4),
+        json_schema_extra={"example": 4},
     )
 
 
@@ -303,7 +299,7 @@ class VariantsSection(SettingsSection):
         None,
         description="design parameters to vary, as 'collect --vary': each 'name=v1,v2,...'; "
         "every combination is one robot; empty: no design sweep",
-        json_schema_extra=_extra(example=["segments=2,3,4", "tendon_radius_mm=30,38.2"]),
+        json_schema_extra={"example": ["segments=2,3,4", "tendon_radius_mm=30,38.2"]},
     )
     models: ModelList = Field(
         ["GPR"],
@@ -339,12 +335,6 @@ class RunSettings(BaseModel):
     variants: VariantsSection = Field(default_factory=lambda: VariantsSection())
     report: ReportSection = Field(default_factory=lambda: ReportSection())
 
-
-# Shorter names for the Python functions' signatures and the docs.
-BenchmarkSettings = BenchmarkSection
-CollectSettings = CollectSection
-IdentifySettings = IdentifySection
-ClosedLoopSettings = ClosedLoopSection
 
 #: Each section's model by its name in the file, in the file's order.
 SECTIONS: dict[str, type[SettingsSection]] = {
