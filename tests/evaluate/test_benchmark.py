@@ -283,7 +283,8 @@ def test_cli_writes_the_leaderboard_and_figures(tmp_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--models", "Ridge,XGB"], "unknown model(s) XGB; known: RF, GB, Lasso, Ridge"),
+        # --models repeats: with the call's "--models Ridge", this asks for Ridge and XGB
+        (["--models", "XGB"], "unknown model(s) XGB; known: RF, GB, Lasso, Ridge"),
         (["--outputs", "L1,L2,L9"], "missing column(s) 'L9'"),
         (["--inputs", "alpha,,beta"], "--inputs takes comma-separated names"),
         (["--folds", "9"], "too little data: 10 distinct targets, need at least 12"),
