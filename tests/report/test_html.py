@@ -19,6 +19,8 @@ from continuumlab.cli import app
 from continuumlab.report.html import SECTIONS
 
 CHROMIUM = Path("/usr/bin/chromium")
+#: Longest wait for the page and its plots, ms.
+PAGE_TIMEOUT_MS = 300_000
 CHROMIUM_ARGS = [
     "--headless",
     "--no-sandbox",
@@ -44,15 +46,18 @@ def browser():
 def open_page(browser, path: Path):
     """Open the page from disk; collect console errors and every request it makes."""
     page = browser.new_page(viewport={"width": 1280, "height": 900})
+    page.set_default_timeout(PAGE_TIMEOUT_MS)
     errors: list[str] = []
     requests: list[str] = []
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.on("request", lambda r: requests.append(r.url))
-    page.goto(path.resolve().as_uri())
-    page.wait_for_load_state("load")
+    # generous limits: the test checks the page, not the machine's speed (a ~10 MB page
+    # took 50 s to load on 2 cores under a load of 16, the default limit being 30 s)
+    page.goto(path.resolve().as_uri(), timeout=PAGE_TIMEOUT_MS)
+    page.wait_for_load_state("load", timeout=PAGE_TIMEOUT_MS)
     for plot in ("plot-robot", "plot-surfaces", "plot-shapes"):
-        page.wait_for_selector(f"#{plot}[data-rendered='true']", timeout=30_000)
+        page.wait_for_selector(f"#{plot}[data-rendered='true']", timeout=PAGE_TIMEOUT_MS)
     return page, errors, requests
 
 
