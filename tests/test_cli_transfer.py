@@ -66,7 +66,7 @@ def test_identify_writes_the_documented_folder(identified, pipeline):
     doc = json.loads((identified / "transfer_functions.json").read_text())
     assert doc["terms"] == PAPER_TERMS
     assert list(doc["functions"])[:1] == ["direct"]
-    assert {"Ridge", "SVR", "compact"} <= set(doc["functions"])
+    assert {"Ridge", "SVR", "compact:Ridge", "compact:SVR"} <= set(doc["functions"])
     direct = doc["functions"]["direct"]
     assert direct["fidelity_r2"] is None and direct["test_mse"] > 0
     assert 0.9 < doc["functions"]["SVR"]["fidelity_r2"] <= 1.0
@@ -79,27 +79,47 @@ def test_identify_writes_the_documented_folder(identified, pipeline):
     board = json.loads((pipeline["models"].parent / "leaderboard.json").read_text())
     assert doc["noise_floor_mse"] == pytest.approx(board["noise_floor_mse"], rel=1e-9)
     assert doc["split"]["n_test"] == board["n_test"]
+    split = pd.read_csv(pipeline["models"].parent / "split.csv")
+    assert doc["split"]["n_train"] == int((split["part"] == "train").sum())
+
+
+def test_identify_refuses_models_without_the_benchmarks_split(pipeline, tmp_path):
+    import shutil
+
+    bench = tmp_path / "B"
+    shutil.copytree(pipeline["models"].parent, bench)
+    (bench / "split.csv").unlink()
+    user_error(cli("identify", "--data", pipeline["data"], "--models", bench / "models",
+                   "--out", tmp_path / "I"), "split")  # fmt: skip
+    assert not (tmp_path / "I").exists()
 
 
 def test_validate_writes_closed_loop_json_and_figures(identified, pipeline):
     out = pipeline["root"] / "V"
     stdout = ok(cli("validate", "--tf", identified / "transfer_functions.json",
                     "--models", pipeline["models"], "--segments", "1", "--random", "6",
-                    "--refine", "1", "--out", out))  # fmt: skip
+                    "--draws", "2", "--refine", "1", "--out", out))  # fmt: skip
     assert "best:" in stdout
     doc = json.loads((out / "closed_loop.json").read_text())
     names = [c["name"] for c in doc["controllers"]]
     assert names[0] == "baseline"
     tf_doc = json.loads((identified / "transfer_functions.json").read_text())
-    compact = tf_doc["functions"]["compact"]["name"]  # compact:<the leaderboard's best>
-    assert compact == f"compact:{tf_doc['functions']['compact']['source']}"
-    assert {"poly2:direct", "poly2:SVR", compact, "Ridge", "SVR"} <= set(names)
-    keys = {"name", "rms_error_deg", "max_error_deg", "rms_position_error_mm", "us_per_command"}
+    assert set(tf_doc["compacts"]) == {"Ridge", "SVR"}
+    assert {"poly2:direct", "poly2:SVR", "compact:SVR", "compact:Ridge", "Ridge", "SVR"} <= set(
+        names
+    )
+    keys = {"name", "rms_error_deg", "rms_ci95_low_deg", "operations_per_command", "load_average"}
     assert all(keys <= set(c) for c in doc["controllers"])
-    assert doc["best"] in names
+    assert doc["best"] in names and doc["compact"] == f"compact:{doc['best_model']}"
+    assert all(c["n_targets"] == 12 and c["n_draws"] == 2 for c in doc["controllers"])
+    # the unseen targets keep away from every target the benchmark trained on
     frame = pd.read_csv(out / "per_target.csv")
-    assert len(frame) == len(names) * (38 + 6)
-    for stem in ("before_after", "error_vs_angle", "errors", "refinement"):
+    assert len(frame) == len(names) * (38 + 12)
+    unseen = frame[frame["set"].str.startswith("unseen")][["target_alpha", "target_beta"]]
+    training = pd.DataFrame(tf_doc["training_targets_deg"]).to_numpy()
+    gaps = ((unseen.to_numpy()[:, None, :] - training[None]) ** 2).sum(axis=2) ** 0.5
+    assert gaps.min() >= 0.5
+    for stem in ("before_after", "error_vs_angle", "error_vs_bend", "errors", "refinement"):
         assert (out / "figures" / f"{stem}.png").stat().st_size > 1000
 
 
@@ -119,6 +139,23 @@ def test_validate_bad_transfer_function_file_is_exit_2(identified, tmp_path, edi
     bad.write_text(json.dumps(doc))
     user_error(cli("validate", "--tf", bad, "--segments", "1", "--out", tmp_path / "V"), needle)
     assert not (tmp_path / "V").exists()
+
+
+def test_validate_scores_a_users_targets(identified, pipeline, tmp_path):
+    targets = tmp_path / "targets.csv"
+    pd.DataFrame({"alpha": [3.0, -7.5, 12.0], "beta": [1.0, 4.0, -9.0]}).to_csv(targets)
+    out = tmp_path / "V"
+    ok(cli("validate", "--tf", identified, "--segments", "1", "--refine", "0",
+           "--data", targets, "--out", out))  # fmt: skip
+    doc = json.loads((out / "closed_loop.json").read_text())
+    assert {c["n_targets"] for c in doc["controllers"]} == {3}
+    frame = pd.read_csv(out / "per_target.csv")
+    mine = frame[(frame["set"] == "your targets") & (frame["controller"] == "baseline")]
+    assert sorted(mine["target_alpha"]) == [-7.5, 3.0, 12.0]
+    bad = tmp_path / "bad.csv"
+    pd.DataFrame({"yaw": [1.0]}).to_csv(bad)
+    user_error(cli("validate", "--tf", identified, "--segments", "1", "--data", bad,
+                   "--out", tmp_path / "W"), "needs columns alpha, beta")  # fmt: skip
 
 
 def test_validate_not_json_and_missing_file(tmp_path):

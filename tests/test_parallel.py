@@ -118,6 +118,7 @@ def dask_client_2():
 def _timing_free(board):
     frame = board.to_frame()
     timing = [c for c in frame.columns if "seconds" in c or c.startswith("predict_us")]
+    timing.append("load_average")  # the machine's state at the timing
     return frame.drop(columns=timing)
 
 

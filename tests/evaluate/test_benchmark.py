@@ -125,8 +125,9 @@ def test_leaderboard_contents(board):
 def test_seeds_repeat_and_parallel_equals_serial(board):
     zoo = {"Quad": quad(), "RF": RandomForestRegressor(30, random_state=0), "GPR": gpr()}
     again = benchmark(synthetic(), zoo, folds=5, seed=0, workers=2, progress=False)
-    a = board.to_frame().loc[list(zoo)].drop(columns=list(TIMING))
-    b = again.to_frame().loc[list(zoo)].drop(columns=list(TIMING))
+    machine = [*TIMING, "load_average"]  # what the machine's state changes
+    a = board.to_frame().loc[list(zoo)].drop(columns=machine)
+    b = again.to_frame().loc[list(zoo)].drop(columns=machine)
     pd.testing.assert_frame_equal(a, b)
     np.testing.assert_array_equal(board.predictions["RF"], again.predictions["RF"])
     other = benchmark(synthetic(), {"Quad": quad()}, folds=5, seed=1, progress=False)
@@ -188,6 +189,69 @@ def test_files_have_the_promised_keys(board, tmp_path):
     np.testing.assert_array_equal(loaded.test_rows, board.test_rows)
     pd.testing.assert_frame_equal(loaded.to_frame(), board.to_frame(), rtol=1e-9)
     assert loaded.histories["Net"]["val_mae"] == [3, 1.2, 0.2]
+    # The split travels with it: both parts, the folds and the target ids.
+    assert doc["schema_version"] == 2
+    for part in ("train", "test"):
+        np.testing.assert_array_equal(getattr(loaded.split, part), getattr(board.split, part))
+    np.testing.assert_array_equal(loaded.split.groups, board.split.groups)
+    for (fa, va), (fb, vb) in zip(loaded.split.folds, board.split.folds, strict=True):
+        np.testing.assert_array_equal(fa, fb)
+        np.testing.assert_array_equal(va, vb)
+    # Every timing carries the machine's load; the caption says it.
+    assert np.isfinite(loaded.to_frame()["load_average"]).all()
+    assert "load average" in loaded.caption() and loaded.info["cores"] >= 1
+
+
+@pytest.mark.parametrize(
+    ("damage", "needle"),
+    [
+        (lambda d: d.update(schema_version=9), "schema_version 9 is not one"),
+        (lambda d: d.update(models=[{"mse": 1.0}]), r"models\[0\] must be an object"),
+        (lambda d: d["models"][0].update(mse=[1]), r"models\[0\]\.mse must be a number"),
+        (lambda d: d.update(inputs="alpha"), "inputs and outputs must be lists"),
+        (lambda d: d.update(n_test=1), "test rows, leaderboard.json says 1"),
+    ],
+)
+def test_a_damaged_leaderboard_is_one_line(board, tmp_path, damage, needle):
+    board.save(tmp_path, models=False)
+    path = tmp_path / "leaderboard.json"
+    doc = json.loads(path.read_text())
+    damage(doc)
+    path.write_text(json.dumps(doc))
+    with pytest.raises(DatasetError, match=needle) as info:
+        Leaderboard.load(tmp_path)
+    assert "\n" not in str(info.value)
+
+
+def test_a_damaged_or_missing_split_is_one_line(board, tmp_path):
+    board.save(tmp_path, models=False)
+    split = tmp_path / "split.csv"
+    frame = pd.read_csv(split)
+    frame.loc[frame.index[0], "part"] = "validation"
+    frame.to_csv(split, index=False)
+    with pytest.raises(DatasetError, match="part must be train or test"):
+        Leaderboard.load(tmp_path)
+    frame = board.split.to_frame()
+    test_target = frame.loc[frame["part"] == "test", "target"].iloc[0]
+    frame.loc[frame["part"] == "train", "target"] = test_target  # a target on both sides
+    frame.to_csv(split, index=False)
+    with pytest.raises(DatasetError, match="on both sides"):
+        Leaderboard.load(tmp_path)
+    split.unlink()
+    with pytest.raises(DatasetError, match=r"split\.csv: missing"):
+        Leaderboard.load(tmp_path)
+
+
+def test_ranked_by_closed_loop_puts_the_budget_first(board):
+    """Closed-loop errors re-rank the table: the lowest error within the budget leads,
+    a model over the budget goes after every one within it, unmeasured ones last."""
+    rms = {"RF": 0.1, "Ridge": 0.5, "Quad": 0.3}
+    ranked = board.ranked_by_closed_loop(rms, {"RF": False, "Ridge": True, "Quad": True})
+    assert ranked.models[:2] == ["Quad", "Ridge"] and ranked.best == "Quad"
+    assert set(ranked.models[2:]) == {"RF", "GPR", "Net"}  # the rest by CV MSE
+    assert ranked.ranked_by == "closed_loop_rms_unseen" and board.ranked_by == "cv_mse"
+    assert ranked.to_frame().loc["Quad", "closed_loop_rms_deg"] == 0.3
+    assert "closed-loop error on unseen targets" in ranked.caption()
 
 
 def test_clear_errors():

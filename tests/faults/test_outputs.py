@@ -105,7 +105,7 @@ def results():
     noisy = law + rng.normal(0, 0.05, law.shape)
     ds = Dataset.from_arrays(X, noisy, target_id=np.repeat(np.arange(25), 2))
     board = benchmark(ds, default_zoo(seed=0, names=["Ridge", "GPR"]), folds=2, progress=False)
-    ident = identify(ds, board.fitted, folds=2, grid_step_deg=5.0)
+    ident = identify(ds, board.fitted, split=board.split, grid_step_deg=5.0)
     return ds, board, ident
 
 

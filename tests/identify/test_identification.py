@@ -39,9 +39,13 @@ def dataset():
 
 
 @pytest.fixture(scope="module")
-def fitted(dataset):
+def split(dataset):
+    return split_by_target(dataset.usable().groups, folds=5, test_size=0.2, seed=0)
+
+
+@pytest.fixture(scope="module")
+def fitted(dataset, split):
     clean = dataset.usable()
-    split = split_by_target(clean.groups, folds=5, test_size=0.2, seed=0)
     X, Y = clean.X[split.train], clean.Y[split.train]
     return {
         "quadratic": make_pipeline(PolynomialFeatures(2), LinearRegression()).fit(X, Y),
@@ -50,8 +54,8 @@ def fitted(dataset):
 
 
 @pytest.fixture(scope="module")
-def ident(dataset, fitted):
-    return identify(dataset, fitted, grid_step_deg=5.0, best="quadratic")
+def ident(dataset, fitted, split):
+    return identify(dataset, fitted, split=split, grid_step_deg=5.0)
 
 
 def test_direct_fit_recovers_the_law_and_sits_at_the_noise_floor(ident):
@@ -76,28 +80,64 @@ def test_each_model_is_distilled_with_its_fidelity(ident):
     assert ident.fidelity_r2["KNN"] == ident.reports["KNN"].fidelity_r2
     assert ident.test_mse["KNN"] == ident.reports["KNN"].test_mse
     assert set(ident.controllers()) == {"poly2:direct", "poly2:quadratic", "poly2:KNN",
-                                        "compact:quadratic"}  # fmt: skip
+                                        "compact:quadratic", "compact:KNN"}  # fmt: skip
 
 
-def test_compact_controller_is_within_one_and_a_half_noise_floors(ident):
-    assert ident.compact == "compact"
-    rep = ident.reports["compact"]
-    assert rep.source == "quadratic"
+def test_every_model_gets_a_compact_controller_near_the_noise_floor(ident):
+    assert ident.compacts == {"quadratic": "compact:quadratic", "KNN": "compact:KNN"}
+    rep = ident.reports["compact:quadratic"]
+    assert rep.kind == "compact" and rep.source == "quadratic"
     assert rep.mse_ratio_to_noise_floor < 1.5
+    assert ident.reports["compact:KNN"].source == "KNN"
 
 
-def test_held_out_targets_are_the_benchmarks(dataset, fitted):
-    """Test MSE is computed on exactly the rows split_by_target holds out."""
+def test_held_out_targets_are_the_given_splits(dataset, fitted, split):
+    """Test MSE is computed on exactly the rows the split holds out."""
     clean = dataset.usable()
-    split = split_by_target(clean.groups, folds=5, test_size=0.2, seed=0)
-    ident = identify(dataset, fitted, grid_step_deg=5.0, compact=False)
+    ident = identify(dataset, fitted, split=split, grid_step_deg=5.0, compact=False)
     tf = ident.functions["KNN"]
     mse = np.mean((tf(clean.X[split.test]) - clean.Y[split.test]) ** 2)
     assert ident.reports["KNN"].test_mse == pytest.approx(mse, rel=1e-12)
+    assert ident.info["split"]["n_test"] == len(split.test)
+    # the training targets the closed loop keeps away from: one per training target
+    assert len(ident.info["training_targets_deg"]) == len(np.unique(clean.groups[split.train]))
 
 
-def test_degree_can_be_chosen_by_cross_validation(dataset, fitted):
-    ident = identify(dataset, fitted, degree="cv", grid_step_deg=5.0, compact=False)
+def test_a_split_of_other_data_is_refused(dataset, fitted):
+    from continuumlab.errors import DatasetError
+
+    other = split_by_target(np.repeat(np.arange(30), 2), folds=5, test_size=0.2, seed=0)
+    with pytest.raises(DatasetError, match="60 rows but these data have 507 usable rows"):
+        identify(dataset, fitted, split=other, compact=False)
+
+
+def test_identify_holds_out_exactly_the_benchmarks_rows_after_the_guard_merges():
+    """60 poses read 5 times, one id per reading: the leakage guard merges the readings
+    into poses and splits again; identify's held-out rows are that split's, not a split
+    of the raw ids (which would put most readings of a test pose into training)."""
+    from sklearn.neighbors import KNeighborsRegressor
+
+    from continuumlab.evaluate import benchmark
+    from realdata import tracker_repeats
+
+    frame, pose = tracker_repeats(n_poses=60, readings=5)
+    X, Y = frame[["yaw", "pitch"]].to_numpy(), frame[["c1", "c2", "c3"]].to_numpy()
+    data = Dataset.from_arrays(X, Y, target_id=np.arange(len(X)))  # one id per reading
+    board = benchmark(data, {"KNN": KNeighborsRegressor(3)}, folds=3, progress=False)
+    assert any("near-duplicates were joined" in n for n in board.notes)
+    test = board.split.test
+    naive = split_by_target(np.arange(len(X)), folds=3, test_size=0.2, seed=0).test
+    assert np.intersect1d(pose[test], pose[board.split.train]).size == 0
+    assert np.isin(pose[naive], pose[np.setdiff1d(np.arange(len(X)), naive)]).mean() > 0.5
+    ident = identify(data, board.fitted, split=board.split, grid_step_deg=5.0, compact=False)
+    assert np.array_equal(test, board.test_rows)
+    mse = np.mean((ident.functions["KNN"](X[test]) - Y[test]) ** 2)
+    assert ident.reports["KNN"].test_mse == pytest.approx(mse, rel=1e-12)
+    assert ident.info["split"]["n_test"] == len(test) == board.info["n_test"]
+
+
+def test_degree_can_be_chosen_by_cross_validation(dataset, fitted, split):
+    ident = identify(dataset, fitted, split=split, degree="cv", grid_step_deg=5.0, compact=False)
     assert ident.info["degree_selection"]["degree"] == 2
     assert ident.functions["direct"].degree == 2
 
@@ -106,17 +146,23 @@ def test_save_writes_the_documented_files_and_loads_back_identical(ident, tmp_pa
     written = ident.save(tmp_path)
     names = {p.relative_to(tmp_path).as_posix() for p in written}
     assert {"transfer_functions.json", "equations.md", "equations.tex"} <= names
-    assert {"c/poly2_direct.h", "c/poly2_KNN.h", "c/compact_quadratic.h"} <= names
+    assert {
+        "c/poly2_direct.h",
+        "c/poly2_KNN.h",
+        "c/compact_quadratic.h",
+        "c/compact_KNN.h",
+    } <= names
     doc = json.loads((tmp_path / "transfer_functions.json").read_text())
     assert doc["terms"] == PAPER_TERMS
-    assert set(doc["functions"]) == {"direct", "quadratic", "KNN", "compact"}
+    assert set(doc["functions"]) == {"direct", "quadratic", "KNN", "compact:quadratic",
+                                     "compact:KNN"}  # fmt: skip
     entry = doc["functions"]["direct"]
     assert entry["fidelity_r2"] is None and entry["test_mse"] > 0
     assert [len(entry["coefficients"][o]) for o in ("L1", "L2", "L3")] == [6, 6, 6]
     back = Identification.load(tmp_path)
     for key, tf in ident.functions.items():
         assert back.functions[key] == tf
-    assert back.best == ident.best and back.compact == "compact"
+    assert back.best == ident.best and back.compacts == ident.compacts
     assert "L1 = " in (tmp_path / "equations.md").read_text()
 
 
@@ -192,7 +238,7 @@ def test_best_or_compact_of_the_wrong_type_falls_back(ident, tmp_path):
     ident.save(tmp_path)
     path = tmp_path / "transfer_functions.json"
     doc = json.loads(path.read_text())
-    doc.update(best=["direct"], compact={"a": 1})
+    doc.update(best=["direct"], compacts={"a": 1})
     path.write_text("\ufeff" + json.dumps(doc), encoding="utf-8")  # and a byte-order mark
     loaded = Identification.load(tmp_path)
-    assert loaded.best == next(iter(loaded.functions)) and loaded.compact is None
+    assert loaded.best == next(iter(loaded.functions)) and loaded.compacts == {}

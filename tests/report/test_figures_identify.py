@@ -7,6 +7,7 @@ import numpy as np
 from sklearn.neighbors import KNeighborsRegressor
 
 from continuumlab.data import Dataset
+from continuumlab.evaluate import split_by_target
 from continuumlab.identify import identify
 from continuumlab.report.figures.identify import write_identify_figures
 
@@ -17,7 +18,8 @@ def test_identify_figures_are_written_as_png_and_svg(tmp_path):
     X = np.repeat(np.array(np.meshgrid(axis, axis)).reshape(2, -1).T, 2, axis=0)
     Y = np.column_stack([X[:, 0] / 1.5, X[:, 1] / 1.732 - X[:, 0] / 3, -X[:, 1] / 1.732])
     ds = Dataset.from_arrays(X, Y + rng.normal(0, 0.02, Y.shape))
-    ident = identify(ds, {"KNN": KNeighborsRegressor(4).fit(X, Y)}, grid_step_deg=10.0)
+    split = split_by_target(ds.usable().groups, folds=3, test_size=0.2, seed=0)
+    ident = identify(ds, {"KNN": KNeighborsRegressor(4).fit(X, Y)}, split=split, grid_step_deg=10.0)
     with matplotlib.rc_context({"svg.fonttype": "none"}):  # text stays text in the SVG
         paths = write_identify_figures(ident, tmp_path, step_deg=10.0)
     stems = {p.stem for p in paths}

@@ -129,27 +129,48 @@ def full_report(quick_run, tmp_path_factory) -> Path:
         json.dumps({"terms": terms, "functions": functions})
     )
     shutil.copy(out / "benchmark" / "figures" / "accuracy_vs_time.png", out / "identify")
-    controllers = [
-        {"name": "baseline", "rms_error_deg": 4.0, "max_error_deg": 9.0,
-         "rms_position_error_mm": 20.0, "us_per_command": 2.0},
-        # most accurate, but too slow for a 1 kHz loop: must not be recommended
-        {"name": "GPR", "rms_error_deg": 0.2, "max_error_deg": 0.5,
-         "rms_position_error_mm": 1.0, "us_per_command": 1500.0},
-        {"name": "poly2:GB", "rms_error_deg": 0.4, "max_error_deg": 1.1,
-         "rms_position_error_mm": 2.0, "us_per_command": 3.0},
-        {"name": "Ridge", "rms_error_deg": 0.9, "max_error_deg": 2.0,
-         "rms_position_error_mm": 4.0, "us_per_command": 300.0},
-    ]  # fmt: skip
-    (out / "closed_loop" / "figures").mkdir(parents=True)
-    (out / "closed_loop" / "closed_loop.json").write_text(
-        json.dumps({"controllers": controllers, "best": "poly2:GB"})
-    )
+    _closed_loop_files(out / "closed_loop")
     shutil.copy(
         out / "sweep" / "deviations.png", out / "closed_loop" / "figures" / "before_after.png"
     )
     result = CliRunner().invoke(app, ["report", str(out)])
     assert result.exit_code == 0, result.output
     return out
+
+
+def _closed_loop_files(folder: Path) -> None:
+    """A closed loop written through ClosedLoopResult.save: four controllers, two targets."""
+    import numpy as np
+    import pandas as pd
+
+    from continuumlab.experiments.loop_result import ClosedLoopResult, ControllerScore
+    from continuumlab.experiments.pose_source import Reference
+    from continuumlab.experiments.targets import ClosedLoopTargets
+
+    def score(name, kind, rms, ops, us):
+        return ControllerScore(name, kind, rms, 0.9 * rms, 1.1 * rms, 2 * rms, 5 * rms, rms,
+                               ops, ops <= 1_000_000, us, 3.5, 2, 2, 0, 0, 1)  # fmt: skip
+
+    scores = [
+        score("baseline", "baseline", 4.0, 10, 2.0),
+        # most accurate, but over the operation budget: must not be recommended
+        score("GPR", "model", 0.2, 2_000_000, 1500.0),
+        score("poly2:GB", "polynomial", 0.4, 42, 3.0),
+        score("Ridge", "model", 0.9, 30, 300.0),
+    ]
+    T = np.array([[10.0, 5.0], [-20.0, 3.0]])
+    per_target = pd.DataFrame(
+        [
+            {"controller": s.name, "set": "unseen 1", "target_alpha": t[0], "target_beta": t[1],
+             "reachable": True, "error_deg": s.rms_error_deg}
+            for s in scores for t in T
+        ]
+    )  # fmt: skip
+    reference = Reference(np.zeros((2, 3)), T.copy(), np.zeros((2, 3)), np.ones(2, bool),
+                          np.zeros(2))  # fmt: skip
+    targets = ClosedLoopTargets(T, np.array(["unseen 1"] * 2))
+    ClosedLoopResult(scores, per_target, targets, reference).save(folder)
+    (folder / "figures").mkdir(parents=True)
 
 
 def test_equations_and_closed_loop_sections_read_their_stage_files(full_report):
@@ -178,8 +199,12 @@ def test_equations_and_closed_loop_sections_read_their_stage_files(full_report):
     )
     assert rows == ["baseline", "GPR", "poly2:GB", "Ridge"]
     rec = text.split('id="recommendation"')[1].split("</section>")[0]
-    assert "Use poly2:GB" in rec and "RMS 0.4°" in rec and "baseline: 4°" in rec
-    assert "GPR comes closer (0.2°) but needs 1,500 µs per command" in rec
+    assert "Use poly2:GB" in rec and "unseen targets 0.4°" in rec and "baseline: 4°" in rec
+    assert "GPR comes closer (0.2°) but costs 2,000,000 operations per command" in rec
+    assert "The best controller is the one with the lowest mean RMS" in rec
+    # the leaderboard is ranked by the same rule: within the budget first (Ridge), then by CV
+    lb = text.split('id="leaderboard-table"')[1].split("</table>")[0]
+    assert re.findall(r'<tr[^>]*data-key="([^"]+)"', lb)[0] == "Ridge"
     csv = (out / "tables" / "closed_loop.csv").read_text().splitlines()
     assert len(csv) == 1 + len(rows)
 

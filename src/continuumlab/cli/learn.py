@@ -197,14 +197,14 @@ def identify_command(
     ),
     sparse: bool = typer.Option(False, "--sparse", help="Select terms (OMP with CV)."),
     grid_step: float = typer.Option(2.0, help="Step of the distillation grid [deg]."),
-    seed: int = typer.Option(0, help="Split seed, when no leaderboard.json is beside models/."),
+    seed: int = typer.Option(0, help="Seed of the term selection and the degree search."),
     figures: bool = typer.Option(True, help="Write the figures into OUT/figures."),
 ) -> None:
-    """Identify polynomial transfer functions: direct, one per model, and a compact one.
+    """Identify polynomial transfer functions: direct, one per model, and a compact one of each.
 
     Writes OUT/transfer_functions.json, OUT/equations.md, OUT/equations.tex,
-    OUT/c/<name>.h and OUT/figures/. The held-out targets are the benchmark's
-    (split settings read from the leaderboard.json beside the models folder).
+    OUT/c/<name>.h and OUT/figures/. The training and held-out rows are exactly
+    the benchmark's (its split.csv beside the models folder, after its leakage guard).
     """
     from continuumlab.data.dataset import Dataset
     from continuumlab.pipeline.config import check_option
@@ -232,20 +232,20 @@ def identify_command(
 
         ds = Dataset.from_csv(data) if data.suffix.lower() == ".csv" else Dataset.load(data)
         board = _leaderboard_beside(models)
-        fitted = _load_models(models, board.models if board else [])
-        split = {"folds": 5, "test_size": 0.2, "seed": seed}
-        if board is not None:
-            split = {k: board.info.get(k, v) for k, v in split.items()}
+        if board is None or board.split is None:
+            raise fail(
+                f"--models {models}: no leaderboard.json with its split.csv beside this folder; "
+                "identify needs the benchmark's split (run 'continuumlab benchmark' again)"
+            )
+        fitted = _load_models(models, board.models)
         ident = identify(
             ds,
             fitted,
+            split=board.split,
             degree=deg,
             sparse=sparse,
             grid_step_deg=grid_step,
-            best=board.best if board and board.best in fitted else None,
-            folds=int(split["folds"]),
-            test_size=float(split["test_size"]),
-            seed=int(split["seed"]),
+            seed=seed,
         )
         with staged_folder(out, inputs=[data, models]) as stage:
             written = ident.save(stage)
@@ -290,7 +290,19 @@ def validate_command(
     robot: str = typer.Option("", "--robot", help=ROBOT_HELP),
     refine: int = typer.Option(3, help="Refinement rounds K (0: none)."),
     random_targets: int = typer.Option(
-        100, "--random", help="Held-out random targets over the reachable workspace."
+        100,
+        "--random",
+        help="Unseen random targets per draw over the reachable workspace (none near a "
+        "training target).",
+    ),
+    draws: int = typer.Option(
+        5, "--draws", help="Independent draws: the RMS is their mean, with a 95 % interval."
+    ),
+    targets_file: Path | None = typer.Option(
+        None,
+        "--data",
+        help="Your validation targets (CSV or Parquet with columns alpha, beta in degrees, or "
+        "target_alpha, target_beta): scored on these instead of random draws.",
     ),
     seed: int = typer.Option(1, help="Seed of the random targets."),
     threads: int = typer.Option(1, help="Simulator threads (results do not depend on it)."),
@@ -309,9 +321,11 @@ def validate_command(
     """Close the loop: drive the robot with every controller and measure the tip.
 
     Controllers: the baseline, every function of --tf, and every model of
-    --models. Targets: the paper's yaw and pitch sweeps (-90..90 step 10) and
-    RANDOM held-out targets. Writes OUT/closed_loop.json, OUT/per_target.csv,
-    OUT/reference.csv, OUT/backbones.npz and OUT/figures/ (with --variants:
+    --models. Scored on DRAWS x RANDOM unseen targets (none near a target the
+    benchmark trained on), or on the targets of --data; the paper's yaw and pitch
+    sweeps (-90..90 step 10, on the training grid) are shown, not scored. Writes
+    OUT/closed_loop.json, OUT/per_target.csv, OUT/reference.csv, OUT/backbones.npz
+    and OUT/figures/ (with --variants:
     OUT/<slug>/ per variant and OUT/summary.csv).
     """
     from continuumlab.pipeline.config import check_option
@@ -320,6 +334,7 @@ def validate_command(
         check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
         check_option("closed_loop", "refine", refine, "--refine")
         check_option("closed_loop", "random_targets", random_targets, "--random")
+        check_option("closed_loop", "draws", draws, "--draws")
     if not 1 <= threads <= 256:
         raise fail(f"--threads must be from 1 to 256; got {threads}")
     if variants is None and not Path(tf).exists():
@@ -347,8 +362,8 @@ def validate_command(
                 if name:
                     typer.echo(f"variant {name}:")
                 result = _validate_one(
-                    tf_v, models_v, folder, design, threads, refine, random_targets, seed,
-                    figures, where.workers,
+                    tf_v, models_v, folder, design, threads, refine,
+                    (random_targets, draws, seed, targets_file), figures, where.workers,
                 )  # fmt: skip
                 rows.append({"variant": name, **_closed_loop_row(result)})
     except ContinuumLabError as exc:
@@ -379,17 +394,62 @@ def _closed_loop_row(result) -> dict:
         "best_rms_deg": best.rms_error_deg,
         "best_rms_position_mm": best.rms_position_error_mm,
         "baseline_rms_deg": base.rms_error_deg if base else float("nan"),
-        "n_reachable": result.info["n_reachable"],
+        "best_ci95_low_deg": best.rms_ci95_low_deg,
+        "best_ci95_high_deg": best.rms_ci95_high_deg,
+        "n_reachable": best.n_reachable,
     }
 
 
-def _validate_one(tf, models, out, design, threads, refine, random_targets, seed, figures, workers):
-    """The closed loop of one robot: run, save, print its table; the result."""
-    from continuumlab.experiments.closed_loop import (
-        closed_loop,
-        standard_controllers,
-        workspace_targets,
+def _validation_targets(doc, how):
+    """The closed loop's targets: the paper's sweeps, then unseen draws or the user's targets."""
+    from continuumlab.experiments.targets import (
+        MIN_DISTANCE_DEG,
+        ClosedLoopTargets,
+        paper_targets,
+        validation_targets,
     )
+
+    random_targets, draws, seed, targets_file = how
+    if targets_file is None:
+        return validation_targets(
+            doc.get("reachable_hull_deg"),
+            doc.get("training_targets_deg"),
+            n=random_targets,
+            draws=draws,
+            seed=seed,
+            min_distance_deg=max(MIN_DISTANCE_DEG, float(doc.get("grouping_tolerance_deg") or 0)),
+        )
+    import numpy as np
+    import pandas as pd
+
+    if not Path(targets_file).is_file():
+        raise fail(f"--data {targets_file}: no such file")
+    try:
+        if Path(targets_file).suffix.lower() == ".parquet":
+            table = pd.read_parquet(targets_file)
+        else:
+            table = pd.read_csv(targets_file)
+    except (ValueError, OSError, pd.errors.ParserError) as exc:
+        raise fail(f"--data {targets_file}: not a readable CSV or Parquet table ({exc})") from None
+    for cols in (("target_alpha", "target_beta"), ("alpha", "beta")):
+        if all(c in table.columns for c in cols):
+            break
+    else:
+        raise fail(
+            f"--data {targets_file}: needs columns alpha, beta (or target_alpha, target_beta) "
+            f"in degrees; it has {', '.join(map(str, table.columns))[:200]}"
+        )
+    values = table[list(cols)].apply(pd.to_numeric, errors="coerce").to_numpy(float)
+    if not len(values) or not np.all(np.isfinite(values)):
+        raise fail(f"--data {targets_file}: columns {', '.join(cols)} must hold finite numbers")
+    values = np.unique(values, axis=0)
+    mine = ClosedLoopTargets(values, np.array(["your targets"] * len(values)))
+    return paper_targets() + mine
+
+
+def _validate_one(tf, models, out, design, threads, refine, how, figures, workers):
+    """The closed loop of one robot: run, save, print its table; the result."""
+    from continuumlab.experiments.closed_loop import closed_loop, standard_controllers
     from continuumlab.identify.export import load_transfer_functions
     from continuumlab.robot.simulator import Simulator
 
@@ -400,8 +460,7 @@ def _validate_one(tf, models, out, design, threads, refine, random_targets, seed
         fitted = _load_models(models, board.models if board else [])
     controllers = standard_controllers(functions, fitted)
     sim = Simulator(design, threads=threads)
-    hull = doc.get("reachable_hull_deg")
-    targets = workspace_targets(hull, n_random=random_targets, seed=seed)
+    targets = _validation_targets(doc, how)
     result = closed_loop(sim, controllers, targets, refine=refine, workers=workers)
     with staged_folder(out, inputs=[tf, models]) as stage:
         written = result.save(stage)
@@ -413,23 +472,28 @@ def _validate_one(tf, models, out, design, threads, refine, random_targets, seed
     from rich.table import Table
     from rich.text import Text
 
+    first = result.scores[0]
     table = Table(
-        title=f"Closed loop: {result.info['n_reachable']} reachable targets, N = {design.segments}"
+        title=f"Closed loop on unseen targets: {first.n_reachable} reachable of {first.n_targets} "
+        f"({first.n_draws} draws), N = {design.segments}"
     )
-    cols = ("controller", "RMS [deg]", "max [deg]", "RMS position [mm]", "µs/command")
+    cols = ("controller", "RMS [deg]", "95 % [deg]", "max [deg]", "on-grid RMS", "operations")
     for k, col in enumerate(cols):
         table.add_column(Text(col), justify="left" if k == 0 else "right")
     for s in sorted(result.scores, key=lambda s: s.rms_error_deg):
         table.add_row(
             s.name,
             f"{s.rms_error_deg:.3g}",
+            f"{s.rms_ci95_low_deg:.3g}–{s.rms_ci95_high_deg:.3g}",
             f"{s.max_error_deg:.3g}",
-            f"{s.rms_position_error_mm:.3g}",
-            f"{s.us_per_command:.3g}",
+            f"{s.on_grid_rms_error_deg:.3g}",
+            f"{s.operations_per_command:,}" + ("" if s.within_budget else " (over budget)"),
         )
     Console().print(table)
     for name, rounds in result.refinement.items():
         trail = " -> ".join(f"{r['rms_error_deg']:.3g}" for r in rounds)
         typer.echo(f"refinement of {name}: RMS {trail} deg")
+    for note in result.info.get("notes", []):
+        typer.echo(note)
     typer.echo(f"best: {result.best}; wrote {len(written)} files in {out}")
     return result

@@ -36,11 +36,19 @@ Protocol
 6. Warnings follow (:mod:`continuumlab.evaluate.diagnostics`): a low best R²,
    outputs not determined by the inputs, a probabilistic model's coverage far
    from 95 %, a GP noise level at its bound.
-7. The best model is chosen by cross-validated MSE (training part only), so the
-   choice does not peek at the test set; its test MSE is then an honest estimate.
-   Models whose CV MSE is not finite rank last. With ``tune=True`` the search
-   selects on folds drawn with ``seed + 1`` and the table's CV is on the folds of
-   ``seed``, so a tuned model's CV MSE is not the search's (optimistic) minimum.
+7. The rows are ranked by cross-validated MSE (training part only), so the
+   order does not peek at the test set; the leading model's test MSE is then an
+   honest estimate. Models whose CV MSE is not finite rank last. With
+   ``tune=True`` the search selects on folds drawn with ``seed + 1`` and the
+   table's CV is on the folds of ``seed``, so a tuned model's CV MSE is not the
+   search's (optimistic) minimum. This is the
+   benchmark's order, not the final choice: "best" is decided in closed loop on
+   unseen targets (:data:`continuumlab.experiments.cost.BEST_RULE`), and
+   :meth:`Leaderboard.ranked_by_closed_loop` re-ranks the table by it.
+8. The leaderboard keeps the split (``Leaderboard.split``: the row positions of
+   both parts and the target ids after the leakage guard's merging); the
+   transfer functions, their compact forms, the closed loop's choice of unseen
+   targets and the report all use that split and no other.
 
 The steps live beside this module: the fits and their timing in
 :mod:`~continuumlab.evaluate.fitting`, the results in
@@ -79,6 +87,7 @@ from continuumlab.evaluate.fitting import (
     FitKey,
     FitResult,
     fit_and_predict,
+    machine_state,
     run_fits,
 )
 from continuumlab.evaluate.leaderboard import (
@@ -219,6 +228,7 @@ def benchmark(
     models = to_fit
     fit_phase = time.perf_counter() - start  # fits, predictions and latencies, wall time
 
+    split = TargetSplit(split.train, split.test, split.folds, groups=groups)
     board = _leaderboard(data, models, results, X, Y, split, floor, notes, skipped)
     board.notes.extend(diagnose(board, data, X, Y, groups))
     board.info = {
@@ -236,6 +246,7 @@ def benchmark(
         "n_trials": n_trials if tune else 0,
         "workers": workers,
         "fit_phase_seconds": fit_phase,
+        "cores": machine_state()["cores"],
         "grouping": str(data.meta.get("grouping", "")),
         "tuning": {
             name: {
@@ -381,6 +392,7 @@ def _leaderboard(
                 fit_seconds=final.fit_seconds,
                 batched_us=batched_us,
                 single_us=single_us,
+                load_average=final.load_average,
             )
         )
     for name, reason in skipped.items():
@@ -407,6 +419,7 @@ def _leaderboard(
         notes=notes,
         units=dict(data.units),
         skipped=dict(skipped),
+        split=split,
     )
 
 

@@ -8,12 +8,16 @@ The final fit's prediction latency is timed in the process that fitted it:
 batched (``predict`` over all rows divided by their number, median of 3) and
 one query at a time (the median of up to :data:`SINGLE_QUERIES` calls of one
 row each, input checks included: what a control loop pays per step).
+Every timing carries the machine's state when it was taken
+(:func:`machine_state`: the 1-minute load average and the core count), since a
+wall time on a shared machine varies many-fold with the load.
 """
 
 from __future__ import annotations
 
 import inspect
 import math
+import os
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -56,6 +60,8 @@ class FitResult:
     error : str or None
         Why the model could not be fitted on these data (one line), else None;
         the benchmark then skips the model and says why.
+    load_average : float
+        1-minute load average of the machine when the fit and its timing ended.
     """
 
     fit_seconds: float
@@ -65,6 +71,29 @@ class FitResult:
     model: Any
     latency_us: tuple[float, float]
     error: str | None = None
+    load_average: float = math.nan
+
+
+def machine_state() -> dict[str, float | int]:
+    """The machine's load when a timing is taken: what a wall time must be read with.
+
+    Returns
+    -------
+    dict
+        ``load_average`` (1-minute load average, processes; NaN where the
+        platform has none) and ``cores`` (``os.cpu_count()``).
+
+    Examples
+    --------
+    >>> state = machine_state()
+    >>> sorted(state), state["cores"] >= 1
+    (['cores', 'load_average'], True)
+    """
+    try:
+        load = float(os.getloadavg()[0])
+    except (AttributeError, OSError):  # not on a Unix
+        load = math.nan
+    return {"load_average": load, "cores": int(os.cpu_count() or 1)}
 
 
 def accepts(method: Any, name: str) -> bool:
@@ -166,6 +195,7 @@ def _fit_and_predict(
         errors=output_errors(Y[eval_rows], pred),
         model=est if keep_model else None,
         latency_us=latency,
+        load_average=float(machine_state()["load_average"]),
     )
 
 

@@ -1,11 +1,16 @@
 """The results of a benchmark: the :class:`Leaderboard`, its rows and its files.
 
-One row per model, ranked by cross-validated MSE; test figures (overall and per
-output), CV means and spreads, the ratio to the noise floor, timings and, for
-the probabilistic models, coverage and negative log-likelihood. The leaderboard
-writes and reads its data files (CSV, JSON, test predictions, histories, fitted
-models); the Markdown and LaTeX tables are rendered by
-:mod:`continuumlab.report.tables`.
+One row per model, ranked by cross-validated MSE until the closed loop has
+measured the models on the robot (:meth:`Leaderboard.ranked_by_closed_loop` then
+ranks them by the one definition of "best",
+:data:`continuumlab.experiments.cost.BEST_RULE`); test figures (overall and per
+output), CV means and spreads, the ratio to the noise floor, timings with the
+machine's load when they were taken and, for the probabilistic models, coverage
+and negative log-likelihood. The leaderboard carries the split it was measured
+on (:class:`~continuumlab.evaluate.splits.TargetSplit`, after the leakage
+guard), which every later stage uses. It writes and reads its data files (CSV,
+JSON, the split, test predictions, histories, fitted models); the Markdown and
+LaTeX tables are rendered by :mod:`continuumlab.report.tables`.
 """
 
 from __future__ import annotations
@@ -26,8 +31,16 @@ from continuumlab.data.units import common_unit, default_unit
 from continuumlab.errors import DatasetError, ModelError
 from continuumlab.evaluate.fitting import FitResult
 from continuumlab.evaluate.metrics import ERROR_METRICS, calibration
+from continuumlab.evaluate.splits import TargetSplit
 from continuumlab.io import atomic_path, jsonable
 from continuumlab.stats import NoiseFloor
+
+#: Version of ``leaderboard.json``'s layout; :meth:`Leaderboard.load` reads this one
+#: (and version 1, the files written before the split was saved, without their split).
+SCHEMA_VERSION = 2
+
+#: How a leaderboard's rows are ordered before and after the closed loop.
+RANKINGS = ("cv_mse", "closed_loop_rms_unseen")
 
 #: Protocol figures a leaderboard keeps in ``info`` (and in ``leaderboard.json``).
 INFO_KEYS: tuple[str, ...] = (
@@ -47,6 +60,7 @@ INFO_KEYS: tuple[str, ...] = (
     "fit_phase_seconds",
     "tuning",
     "grouping",
+    "cores",
 )
 
 
@@ -66,6 +80,8 @@ class ModelScore:
         Test MSE over the noise floor (1 is as good as the data allow).
     fit_seconds, predict_us_per_sample, predict_us_single : float
         Final fit on one thread (s); batched and single-query prediction (µs).
+    load_average : float
+        1-minute load average of the machine when those were timed.
     coverage_95, nll : float
         Calibration of a probabilistic model (share inside its 95 % interval; nats).
     """
@@ -82,6 +98,7 @@ class ModelScore:
     fit_seconds: float
     predict_us_per_sample: float
     predict_us_single: float
+    load_average: float
     coverage_95: float
     nll: float
 
@@ -93,7 +110,7 @@ class Leaderboard:
     Attributes
     ----------
     rows : list of dict
-        One dict per model, ranked by cross-validated MSE (best first); the keys
+        One dict per model, ranked by ``ranked_by`` (best first); the keys
         are the columns of :meth:`to_frame`.
     noise_floor : NoiseFloor or None
         The floor estimated from the repeats of the held-out test targets (from
@@ -123,6 +140,14 @@ class Leaderboard:
         Unit of every input and output column ('' when unknown).
     skipped : dict of str to str
         Models that could not run on these data, each with its reason.
+    split : TargetSplit or None
+        The split the benchmark trained and tested on (row positions among the
+        usable rows, target ids after the leakage guard); None only for a
+        version-1 file.
+    ranked_by : {"cv_mse", "closed_loop_rms_unseen"}
+        What orders ``rows``: cross-validated MSE (the benchmark's own order),
+        or the one definition of "best" once the closed loop has measured the
+        models (:meth:`ranked_by_closed_loop`).
     """
 
     rows: list[dict[str, Any]]
@@ -141,6 +166,8 @@ class Leaderboard:
     info: dict[str, Any] = field(default_factory=dict)
     units: dict[str, str] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)
+    split: TargetSplit | None = None
+    ranked_by: str = "cv_mse"
 
     def unit(self, column: str) -> str:
         """Unit of one column ('' when unknown)."""
@@ -158,13 +185,65 @@ class Leaderboard:
 
     @property
     def models(self) -> list[str]:
-        """Model names, best (lowest cross-validated MSE) first."""
+        """Model names in the order of ``ranked_by``, best first."""
         return [r["model"] for r in self.rows]
 
     @property
     def best(self) -> str:
-        """Name of the model with the lowest cross-validated MSE."""
+        """The first model under ``ranked_by``.
+
+        Before the closed loop this is the lowest cross-validated MSE (the
+        benchmark cannot drive a robot); after :meth:`ranked_by_closed_loop` it is
+        the model with the lowest closed-loop error on unseen targets among those
+        within the operation budget: the one definition of "best".
+        """
         return self.rows[0]["model"]
+
+    def ranked_by_closed_loop(
+        self, rms_deg: Mapping[str, float], within_budget: Mapping[str, bool]
+    ) -> Leaderboard:
+        """The same leaderboard ranked by the one definition of "best".
+
+        Parameters
+        ----------
+        rms_deg : mapping of str to float
+            Each model's mean closed-loop RMS tip-angle error on unseen targets
+            (deg), e.g. from
+            :meth:`continuumlab.experiments.loop_result.ClosedLoopResult.model_scores`.
+        within_budget : mapping of str to bool
+            Whether the model's command fits the operation budget.
+
+        Returns
+        -------
+        Leaderboard
+            A copy whose rows carry ``closed_loop_rms_deg`` and
+            ``within_budget`` and are ordered: within the budget with a finite
+            closed-loop error first (lowest first), then the rest by CV MSE.
+
+        Examples
+        --------
+        >>> board = Leaderboard([{"model": "A", "cv_mse": 1.0}, {"model": "B", "cv_mse": 2.0}],
+        ...                     None, ("alpha", "beta"), ("L1",), np.empty((0, 2)),
+        ...                     np.empty((0, 1)), np.empty(0, dtype=np.intp), {})
+        >>> ranked = board.ranked_by_closed_loop({"A": 0.3, "B": 0.2}, {"A": True, "B": True})
+        >>> board.best, ranked.best
+        ('A', 'B')
+        """
+        rows = []
+        for r in self.rows:
+            m = str(r["model"])
+            rms = float(rms_deg.get(m, math.nan))
+            rows.append(
+                r | {"closed_loop_rms_deg": rms, "within_budget": bool(within_budget.get(m))}
+            )
+
+        def key(r: Mapping[str, Any]) -> tuple[bool, float, tuple[bool, float, str]]:
+            ok = r["within_budget"] and math.isfinite(r["closed_loop_rms_deg"])
+            return (not ok, r["closed_loop_rms_deg"] if ok else math.inf, rank_key(r))
+
+        from dataclasses import replace
+
+        return replace(self, rows=sorted(rows, key=key), ranked_by="closed_loop_rms_unseen")
 
     def score(self, name: str) -> ModelScore:
         """The main figures of one model (what the printed and rendered tables show)."""
@@ -203,8 +282,9 @@ class Leaderboard:
                     if nf is None
                     else {o: float(v) for o, v in zip(self.outputs, nf.per_output_mse, strict=True)}
                 ),
+                "schema_version": SCHEMA_VERSION,
                 "best": self.best,
-                "ranked_by": "cv_mse",
+                "ranked_by": self.ranked_by,
                 "inputs": list(self.inputs),
                 "outputs": list(self.outputs),
                 "units": {c: self.unit(c) for c in (*self.inputs, *self.outputs)},
@@ -220,7 +300,9 @@ class Leaderboard:
         """Write the leaderboard files (and the fitted models) into ``out_dir``.
 
         Files: ``leaderboard.csv`` (every column), ``leaderboard.json`` (see
-        :meth:`to_json_dict`), ``test_predictions.csv`` (test inputs, outputs and
+        :meth:`to_json_dict`), ``split.csv`` (the split,
+        :meth:`~continuumlab.evaluate.splits.TargetSplit.to_frame`),
+        ``test_predictions.csv`` (test inputs, outputs and
         every model's prediction, for figures and the report), ``histories.json``
         and, when ``models`` and the fits are at hand, ``models/<NAME>.*`` through
         :func:`continuumlab.models.zoo.save_model`. Every file is written atomically.
@@ -245,6 +327,10 @@ class Leaderboard:
             frame.to_csv(tmp, float_format="%.6g")
         written.append(out / "leaderboard.csv")
         write_text("leaderboard.json", json.dumps(self.to_json_dict(), indent=2) + "\n")
+        if self.split is not None:
+            with atomic_path(out / "split.csv") as tmp:
+                self.split.to_frame().to_csv(tmp, index=False)
+            written.append(out / "split.csv")
         with atomic_path(out / "test_predictions.csv") as tmp:
             self.predictions_frame().to_csv(tmp, index=False, float_format="%.9g")
         written.append(out / "test_predictions.csv")
@@ -266,20 +352,32 @@ class Leaderboard:
         Raises
         ------
         DatasetError
-            If ``leaderboard.json`` is missing or not a leaderboard.
+            If ``leaderboard.json`` is missing, damaged, of another schema
+            version, or its ``split.csv`` does not match it (one line naming the file).
         """
         out = Path(out_dir)
         path = out / "leaderboard.json"
         try:
             doc = json.loads(path.read_text(encoding="utf-8"))
-            rows = [
-                {k: (math.nan if v is None else v) for k, v in r.items()} for r in doc["models"]
-            ]
-            inputs, outputs = tuple(doc["inputs"]), tuple(doc["outputs"])
         except FileNotFoundError:
             raise DatasetError(f"{path}: no leaderboard.json in this folder") from None
-        except (json.JSONDecodeError, KeyError, TypeError, UnicodeDecodeError) as exc:
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise DatasetError(f"{path}: not a continuumlab leaderboard ({exc})") from None
+        rows, inputs, outputs, version = _checked_document(doc, path)
+        split = None
+        if version >= 2:
+            split_path = out / "split.csv"
+            try:
+                split = TargetSplit.from_frame(pd.read_csv(split_path), str(split_path))
+            except FileNotFoundError:
+                raise DatasetError(f"{split_path}: missing (the benchmark's split)") from None
+            except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+                raise DatasetError(f"{split_path}: not a split table ({exc})") from None
+            n_test = doc.get("n_test")
+            if isinstance(n_test, int) and n_test != len(split.test):
+                raise DatasetError(
+                    f"{split_path}: {len(split.test)} test rows, leaderboard.json says {n_test}"
+                )
         nf = None
         if doc.get("noise_floor_per_output"):
             per = np.array([doc["noise_floor_per_output"][o] for o in outputs])
@@ -321,6 +419,8 @@ class Leaderboard:
             info={k: doc[k] for k in INFO_KEYS if k in doc},
             units={str(k): str(v) for k, v in (doc.get("units") or {}).items()},
             skipped={str(k): str(v) for k, v in (doc.get("skipped") or {}).items()},
+            split=split,
+            ranked_by=str(doc.get("ranked_by", "cv_mse")),
         )
 
     def predictions_frame(self) -> pd.DataFrame:
@@ -350,6 +450,19 @@ class Leaderboard:
             else f"noise floor {floor:.4g} {self.mse_unit}"
         )
         n_test, n_targets = info.get("n_test", "?"), info.get("n_test_targets", "?")
+        ranked = (
+            "ranked by closed-loop error on unseen targets (within the operation budget)"
+            if self.ranked_by == "closed_loop_rms_unseen"
+            else "ranked by CV MSE"
+        )
+        loads = [float(r.get("load_average", math.nan)) for r in self.rows]
+        loads = [v for v in loads if math.isfinite(v)]
+        machine = (
+            f"; timed at load average {min(loads):.2g}–{max(loads):.2g} on "
+            f"{info.get('cores', '?')} cores"
+            if loads
+            else ""
+        )
         share, folds, seed = (
             info.get("test_size", "?"),
             info.get("folds", "?"),
@@ -357,7 +470,7 @@ class Leaderboard:
         )
         text = (
             f"{n_test} held-out test rows of {n_targets} unseen targets (test share {share}), "
-            f"{folds}-fold CV by target on the rest; {floor_txt}; ranked by CV MSE; seed {seed}."
+            f"{folds}-fold CV by target on the rest; {floor_txt}; {ranked}; seed {seed}{machine}."
         )
         if self.skipped:
             text += f" Skipped: {', '.join(self.skipped)} (see the notes)."
@@ -375,6 +488,7 @@ def leaderboard_row(
     fit_seconds: float,
     batched_us: float,
     single_us: float,
+    load_average: float = math.nan,
 ) -> dict[str, Any]:
     """One leaderboard row: overall figures, then per-output ones beside them."""
     row: dict[str, Any] = {"model": name}
@@ -390,6 +504,7 @@ def leaderboard_row(
     row["cv_fit_seconds"] = float(np.mean([f.fit_seconds for f in cv]))
     row["predict_us_per_sample"] = batched_us
     row["predict_us_single"] = single_us
+    row["load_average"] = load_average
     for metric in ERROR_METRICS:
         per_fold = np.array([f.errors[metric] for f in cv])  # (folds, outputs)
         overall = per_fold.max(axis=1) if metric == "max_error" else per_fold.mean(axis=1)
@@ -429,3 +544,33 @@ def jsonable_params(params: Mapping[str, Any]) -> dict[str, Any]:
         v = v.item() if isinstance(v, np.generic) else v
         out[k] = v if isinstance(v, bool | int | float | str | type(None)) else repr(v)
     return out
+
+
+def _checked_document(
+    doc: Any, path: Path
+) -> tuple[list[dict[str, Any]], tuple[str, ...], tuple[str, ...], int]:
+    """The rows, inputs, outputs and schema version of ``leaderboard.json``, checked."""
+    if not isinstance(doc, Mapping):
+        raise DatasetError(f"{path}: not a continuumlab leaderboard (not a JSON object)")
+    version = doc.get("schema_version", 1)
+    if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= 2:
+        raise DatasetError(
+            f"{path}: schema_version {version!r:.20} is not one this version reads "
+            f"(1 or {SCHEMA_VERSION}); run the benchmark again"
+        )
+    names = doc.get("inputs"), doc.get("outputs")
+    if not all(isinstance(n, list) and n and all(isinstance(c, str) for c in n) for n in names):
+        raise DatasetError(f"{path}: inputs and outputs must be lists of column names")
+    models = doc.get("models")
+    if not isinstance(models, list) or not models:
+        raise DatasetError(f"{path}: 'models' must be a non-empty list of rows")
+    rows = []
+    for k, r in enumerate(models):
+        if not isinstance(r, Mapping) or not isinstance(r.get("model"), str):
+            raise DatasetError(f"{path}: models[{k}] must be an object with a 'model' name")
+        for key, v in r.items():
+            if key != "model" and v is not None and not isinstance(v, int | float | str):
+                raise DatasetError(f"{path}: models[{k}].{key} must be a number or null")
+        rows.append({k2: (math.nan if v is None else v) for k2, v in r.items()})
+    inputs, outputs = (tuple(str(c) for c in n or ()) for n in names)
+    return rows, inputs, outputs, int(version)

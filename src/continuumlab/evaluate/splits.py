@@ -11,12 +11,17 @@ does that).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 from sklearn.model_selection import GroupKFold, GroupShuffleSplit
 
 from continuumlab.errors import DatasetError
+
+#: The parts a row of a split can be in (``split.csv``'s ``part`` column).
+PARTS = ("train", "test")
 
 
 @dataclass(frozen=True)
@@ -32,16 +37,72 @@ class TargetSplit:
     folds : list of (ndarray, ndarray)
         ``(fit_rows, validation_rows)`` of each cross-validation fold, as row
         indices into the full data (subsets of ``train``), sorted.
+    groups : ndarray of shape (n,), optional
+        The target id of every row the split was drawn on: after the
+        benchmark's leakage guard these are the merged targets, so the noise
+        floor and any later fit group the rows exactly as the split did.
     """
 
     train: NDArray[np.intp]
     test: NDArray[np.intp]
     folds: list[tuple[NDArray[np.intp], NDArray[np.intp]]]
+    groups: NDArray[Any] | None = None
 
     @property
     def n_folds(self) -> int:
         """Number of cross-validation folds."""
         return len(self.folds)
+
+    @property
+    def n_rows(self) -> int:
+        """Rows the split was drawn on (train + test)."""
+        return len(self.train) + len(self.test)
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per data row: ``row``, ``target`` (its group id), ``part``
+        (``"train"``/``"test"``) and ``fold`` (the CV fold it validates; -1 for test rows)."""
+        n = self.n_rows
+        part = np.full(n, "train", dtype=object)
+        part[self.test] = "test"
+        fold = np.full(n, -1, dtype=int)
+        for k, (_, val) in enumerate(self.folds):
+            fold[val] = k
+        groups = self.groups if self.groups is not None else np.arange(n)
+        return pd.DataFrame(
+            {"row": np.arange(n), "target": np.asarray(groups), "part": part, "fold": fold}
+        )
+
+    @classmethod
+    def from_frame(cls, frame: pd.DataFrame, where: str = "split") -> TargetSplit:
+        """The split of :meth:`to_frame`'s table, checked.
+
+        Raises
+        ------
+        DatasetError
+            A missing column, a row number out of order, a part other than
+            train/test, a fold that is not one of the training rows', or a
+            target on both sides.
+        """
+        missing = [c for c in ("row", "target", "part", "fold") if c not in frame]
+        if missing:
+            raise DatasetError(f"{where}: missing column(s) {', '.join(missing)}")
+        rows = pd.to_numeric(frame["row"], errors="coerce").to_numpy()
+        if not np.array_equal(rows, np.arange(len(frame))):
+            raise DatasetError(f"{where}: column 'row' must number the rows 0, 1, 2, ...")
+        part = frame["part"].astype(str).to_numpy()
+        bad = sorted(set(part) - set(PARTS))
+        if bad:
+            raise DatasetError(f"{where}: part must be train or test, got {bad[0][:40]!r}")
+        fold = pd.to_numeric(frame["fold"], errors="coerce").to_numpy()
+        if not np.all(np.isfinite(fold)) or np.any((part == "test") != (fold < 0)):
+            raise DatasetError(f"{where}: fold must be -1 for test rows and >= 0 for training rows")
+        groups = frame["target"].to_numpy()
+        train, test = np.flatnonzero(part == "train"), np.flatnonzero(part == "test")
+        if np.intersect1d(groups[train], groups[test]).size:
+            raise DatasetError(f"{where}: a target is on both sides of the split")
+        n_folds = int(fold.max()) + 1 if len(train) else 0
+        folds = [(train[fold[train] != k], train[fold[train] == k]) for k in range(max(n_folds, 0))]
+        return cls(train=train, test=test, folds=folds, groups=groups)
 
 
 def split_by_target(
@@ -109,7 +170,7 @@ def split_by_target(
         (np.sort(train[fit]), np.sort(train[val]))
         for fit, val in inner.split(train, groups=groups[train])
     ]
-    return TargetSplit(train=train, test=test, folds=cv)
+    return TargetSplit(train=train, test=test, folds=cv, groups=groups)
 
 
 def refold(split: TargetSplit, groups: ArrayLike, seed: int) -> TargetSplit:
@@ -151,4 +212,4 @@ def refold(split: TargetSplit, groups: ArrayLike, seed: int) -> TargetSplit:
         (np.sort(train[fit]), np.sort(train[val]))
         for fit, val in inner.split(train, groups=groups[train])
     ]
-    return TargetSplit(train=train, test=split.test, folds=cv)
+    return TargetSplit(train=train, test=split.test, folds=cv, groups=groups)

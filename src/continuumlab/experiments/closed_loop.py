@@ -6,11 +6,17 @@ polynomial, the compact controller and every raw model
 (:class:`~continuumlab.controllers.ModelController`). Each commands tendon lengths
 for every target; the robot settles; the pose source measures the tip.
 
+Targets
+    Scored on unseen targets only (:func:`~continuumlab.experiments.targets.unseen_targets`:
+    independent draws, none near a training target); the paper's sweeps lie on
+    the training grid and are reported apart as on-grid figures, never scored.
 Errors
     Tip-angle error: the distance in the (α, β) plane between target and reached
     angles (deg), the quantity the collection's inverse solve drives to zero. RMS
     and max are over the *reachable* targets only (an unreachable target has no
-    right answer). Tip-position error (mm): the distance from the tip position
+    right answer). ``rms_error_deg`` is the mean over the draws of each draw's RMS,
+    with a 95 % interval across the draws (Student's t). Tip-position error (mm):
+    the distance from the tip position
     reached with the *exact* command, found for each target by the data
     collection's inverse solver (:func:`continuumlab.data.solve_targets`, to
     0.01°): the same robot, the same target, the right tendon lengths; so the
@@ -18,7 +24,11 @@ Errors
     assumption in between.
 Commands
     Tendon commands beyond the actuator stroke are clipped to it (a real motor
-    saturates); how many were clipped is reported.
+    saturates); how many were clipped is reported. Each controller's cost is its
+    operation count (:mod:`continuumlab.experiments.cost`), load-independent; the
+    Python time per command is reported beside the machine's load average.
+Best
+    :data:`~continuumlab.experiments.cost.BEST_RULE`.
 Refinement (``refine=K``)
     Command ``f(t + d(t))`` (d = 0 at first), measure the remaining error
     e = t − reached, correct the command (ask for d(t) + e: more where the tip
@@ -33,13 +43,9 @@ Refinement (``refine=K``)
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -48,6 +54,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from continuumlab.controllers.polynomial import PolynomialTransferFunction
 from continuumlab.errors import ContinuumLabError
+from continuumlab.evaluate.fitting import machine_state
+from continuumlab.experiments.cost import OPERATION_BUDGET, operation_count
+from continuumlab.experiments.loop_result import (
+    BEND_BINS_DEG,
+    SCHEMA_VERSION,
+    ClosedLoopResult,
+    ControllerScore,
+    polynomial_notes,
+)
 from continuumlab.experiments.pose_source import (
     Measurement,
     PoseSource,
@@ -58,16 +73,20 @@ from continuumlab.experiments.pose_source import (
 )
 from continuumlab.experiments.refinement import CorrectedController, refine_controller
 from continuumlab.experiments.targets import (
+    ON_GRID_SETS,
     ClosedLoopTargets,
     paper_targets,
     random_targets,
     tip_axis,
+    unseen_targets,
+    validation_targets,
     workspace_targets,
 )
-from continuumlab.io import atomic_path
 from continuumlab.parallel import current_client, pmap
 
 __all__ = [
+    "BEND_BINS_DEG",
+    "SCHEMA_VERSION",
     "ClosedLoopResult",
     "ClosedLoopTargets",
     "ControllerScore",
@@ -82,211 +101,57 @@ __all__ = [
     "reference_poses",
     "standard_controllers",
     "tip_axis",
+    "unseen_targets",
+    "validation_targets",
     "workspace_targets",
 ]
 
 FloatArray = NDArray[np.float64]
 
 
-# ---------------------------------------------------------------------------
-# results
-# ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class ControllerScore:
-    """One row of ``closed_loop.json``: a controller's closed-loop figures.
+def _kind(controller: Any) -> str:
+    from continuumlab.controllers.decoupled import DecoupledTransferFunction
+    from continuumlab.controllers.model import ModelController
 
-    Attributes
-    ----------
-    name : str
-    rms_error_deg, max_error_deg : float
-        Tip-angle error over the reachable targets (deg).
-    rms_position_error_mm : float
-        Tip-position error against the exact solve's tip over the reachable targets (mm).
-    us_per_command : float
-        Median time of one command (one target at a time, µs, this machine).
-    n_targets, n_reachable, n_saturated, n_bad : int
-        Targets, reachable ones, commands clipped to the stroke, untrustworthy poses.
-    rms_error_deg_by_set : dict of str to float
-        RMS tip-angle error over the reachable targets of each target set
-        (``"yaw sweep"``, ``"pitch sweep"``, ``"random"``).
-    """
-
-    name: str
-    rms_error_deg: float
-    max_error_deg: float
-    rms_position_error_mm: float
-    us_per_command: float
-    n_targets: int
-    n_reachable: int
-    n_saturated: int
-    n_bad: int
-    rms_error_deg_by_set: dict[str, float] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__)
+    if isinstance(controller, DecoupledTransferFunction):
+        return "baseline"
+    if isinstance(controller, PolynomialTransferFunction):
+        return "polynomial"
+    if isinstance(controller, ModelController):
+        return "model"
+    return "other"
 
 
-@dataclass
-class ClosedLoopResult:
-    """Result of :func:`closed_loop`.
+def _draw_scores(
+    err: FloatArray, pos: FloatArray, tset: ClosedLoopTargets, reachable: NDArray[np.bool_]
+) -> tuple[float, float, float, float, float, float, int]:
+    """Mean of the draws' RMS, its 95 % interval, max, position RMS, on-grid RMS, draws."""
+    from scipy import stats
 
-    Attributes
-    ----------
-    scores : list of ControllerScore
-        One per controller, in the order given.
-    per_target : DataFrame
-        One row per controller and target: set, target, reachable, reached
-        angles, angle error (deg), tip position and its error (mm), commands (mm).
-    targets : ClosedLoopTargets
-    reference : Reference
-    refinement : dict of str to list of dict
-        Per refined controller, each round's ``rms_error_deg`` and ``max_error_deg``.
-    refined : dict of str to PolynomialTransferFunction
-        The target correction after the last refinement round, by controller
-        name: the refined controller is ``CorrectedController(controller, it)``.
-    backbones : dict of str to ndarray of shape (n, n_vertebrae + 1, 3)
-        Backbone shapes (mm) of the baseline and the best controller, per target.
-    info : dict
-    """
-
-    scores: list[ControllerScore]
-    per_target: pd.DataFrame
-    targets: ClosedLoopTargets
-    reference: Reference
-    refinement: dict[str, list[dict[str, float]]] = field(default_factory=dict)
-    refined: dict[str, PolynomialTransferFunction] = field(default_factory=dict)
-    backbones: dict[str, FloatArray] = field(default_factory=dict)
-    info: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def best(self) -> str:
-        """Controller with the lowest RMS tip-angle error over the reachable targets."""
-        finite = [s for s in self.scores if math.isfinite(s.rms_error_deg)]
-        return min(finite or self.scores, key=lambda s: (s.rms_error_deg, s.name)).name
-
-    def score(self, name: str) -> ControllerScore:
-        for s in self.scores:
-            if s.name == name:
-                return s
-        raise KeyError(name)
-
-    def to_frame(self) -> pd.DataFrame:
-        """The scores, one row per controller (index ``name``)."""
-        return pd.DataFrame([s.to_dict() for s in self.scores]).set_index("name")
-
-    def to_json_dict(self) -> dict[str, Any]:
-        """The content of ``closed_loop.json``."""
-        return _clean(
-            {
-                "controllers": [s.to_dict() for s in self.scores],
-                "best": self.best,
-                "refinement": self.refinement,
-                "refined": {k: tf.to_dict() for k, tf in self.refined.items()},
-                **self.info,
-            }
-        )
-
-    def save(self, out_dir: str | os.PathLike[str]) -> list[Path]:
-        """Write ``closed_loop.json``, ``per_target.csv``, ``reference.csv`` and
-        ``backbones.npz`` into ``out_dir``, each atomically."""
-        out = Path(out_dir)
-        written = []
-        with atomic_path(out / "closed_loop.json") as tmp:
-            tmp.write_text(json.dumps(self.to_json_dict(), indent=2) + "\n", encoding="utf-8")
-        written.append(out / "closed_loop.json")
-        with atomic_path(out / "per_target.csv") as tmp:
-            self.per_target.to_csv(tmp, index=False, float_format="%.9g")
-        written.append(out / "per_target.csv")
-        ref = self.reference
-        frame = pd.DataFrame(
-            {
-                "set": self.targets.sets,
-                "target_alpha": self.targets.targets[:, 0],
-                "target_beta": self.targets.targets[:, 1],
-                "reachable": ref.reachable,
-                "solve_error_deg": ref.error_deg,
-                **{f"L{k + 1}": ref.L[:, k] for k in range(ref.L.shape[1])},
-                **{f"reached_{c}": ref.reached_deg[:, j] for j, c in enumerate(("alpha", "beta"))},
-                **{f"tip_{c}_mm": ref.tip_mm[:, j] for j, c in enumerate("xyz")},
-            }
-        )
-        with atomic_path(out / "reference.csv") as tmp:
-            frame.to_csv(tmp, index=False, float_format="%.9g")
-        written.append(out / "reference.csv")
-        if self.backbones:
-            with atomic_path(out / "backbones.npz") as tmp:
-                with open(tmp, "wb") as fh:
-                    arrays: dict[str, Any] = dict(self.backbones)
-                    np.savez_compressed(fh, **arrays)
-            written.append(out / "backbones.npz")
-        return written
-
-    @classmethod
-    def load(cls, out_dir: str | os.PathLike[str]) -> ClosedLoopResult:
-        """Read a folder written by :meth:`save`.
-
-        Raises
-        ------
-        ContinuumLabError
-            Missing or malformed ``closed_loop.json``.
-        """
-        out = Path(out_dir)
-        try:
-            doc = json.loads((out / "closed_loop.json").read_text(encoding="utf-8"))
-            rows: list[dict[str, Any]] = [
-                {k: (math.nan if v is None else v) for k, v in s.items()}
-                for s in doc["controllers"]
-            ]
-            scores = [ControllerScore(**row) for row in rows]
-            per_target = pd.read_csv(out / "per_target.csv")
-            ref_frame = pd.read_csv(out / "reference.csv")
-        except FileNotFoundError as exc:
-            raise ContinuumLabError(f"{out}: not a closed-loop folder ({exc.filename})") from None
-        except (json.JSONDecodeError, KeyError, TypeError) as exc:
-            raise ContinuumLabError(f"{out}/closed_loop.json: malformed ({exc})") from None
-        targets = ClosedLoopTargets(
-            ref_frame[["target_alpha", "target_beta"]].to_numpy(float),
-            ref_frame["set"].to_numpy(str),
-        )
-        reference = Reference(
-            L=ref_frame[[c for c in ref_frame.columns.astype(str) if c.startswith("L")]].to_numpy(
-                float
-            ),
-            reached_deg=ref_frame[["reached_alpha", "reached_beta"]].to_numpy(float),
-            tip_mm=ref_frame[["tip_x_mm", "tip_y_mm", "tip_z_mm"]].to_numpy(float),
-            reachable=ref_frame["reachable"].to_numpy(bool),
-            error_deg=ref_frame["solve_error_deg"].to_numpy(float),
-        )
-        backbones: dict[str, FloatArray] = {}
-        if (out / "backbones.npz").exists():
-            with np.load(out / "backbones.npz") as npz:
-                backbones = {k: npz[k] for k in npz.files}
-        refined = {
-            k: PolynomialTransferFunction.from_dict(v) for k, v in doc.get("refined", {}).items()
-        }
-        known = {"controllers", "best", "refinement", "refined"}
-        return cls(
-            scores=scores,
-            per_target=per_target,
-            targets=targets,
-            reference=reference,
-            refinement=doc.get("refinement", {}),
-            refined=refined,
-            backbones=backbones,
-            info={k: v for k, v in doc.items() if k not in known},
-        )
-
-
-def _clean(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, Mapping):
-        return {str(k): _clean(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_clean(x) for x in v]
-    if isinstance(v, np.generic):
-        return _clean(v.item())
-    return v
+    scored = tset.scored & reachable
+    per_draw = []
+    for name in tset.draws:
+        sel = scored & (tset.sets == name)
+        if sel.any():
+            per_draw.append(float(np.sqrt(np.mean(err[sel] ** 2))))
+    on_grid = ~tset.scored & reachable
+    grid_rms = float(np.sqrt(np.mean(err[on_grid] ** 2))) if on_grid.any() else math.nan
+    if not per_draw:
+        return (math.nan, math.nan, math.nan, math.nan, math.nan, grid_rms, 0)
+    mean = float(np.mean(per_draw))
+    low = high = math.nan
+    if len(per_draw) > 1:
+        half = float(stats.t.ppf(0.975, len(per_draw) - 1) * stats.sem(per_draw))
+        low, high = mean - half, mean + half
+    return (
+        mean,
+        low,
+        high,
+        float(np.max(err[scored])),
+        float(np.sqrt(np.mean(pos[scored] ** 2))),
+        grid_rms,
+        len(per_draw),
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -421,6 +286,7 @@ def closed_loop(
     stroke_mm: float | None = None,
     timing: bool = True,
     workers: int = 1,
+    operation_budget: int = OPERATION_BUDGET,
 ) -> ClosedLoopResult:
     """Drive the robot with every controller to every target and measure the tip.
 
@@ -450,6 +316,9 @@ def closed_loop(
         Commands are clipped to ±this (default the design's ``max_stroke_mm``).
     timing : bool
         Time one command per controller (``us_per_command``; NaN when False).
+    operation_budget : int
+        Operations one command may cost to be a candidate for "best"
+        (default :data:`~continuumlab.experiments.cost.OPERATION_BUDGET`).
     workers : int
         Local processes for the settles and the reference solve (1: this
         process); inside :func:`continuumlab.parallel.backend` with a scheduler
@@ -496,24 +365,29 @@ def closed_loop(
         L, clipped = command(ctrl, T)
         m = source(L)
         measured[name] = m
-        err, pos, rms, mx, rms_pos = tip_errors(T, m, ref)
+        err, pos, *_ = tip_errors(T, m, ref)
+        rms, low, high, mx, rms_pos, grid_rms, n_draws = _draw_scores(err, pos, tset, ref.reachable)
         us = us_per_command(ctrl, T) if timing else math.nan
+        ops = operation_count(ctrl)
         scores.append(
             ControllerScore(
-                name,
-                rms,
-                mx,
-                rms_pos,
-                us,
-                len(T),
-                int(ref.reachable.sum()),
-                clipped,
-                int((~m.ok).sum()),
-                {
-                    str(st): float(np.sqrt(np.mean(err[sel] ** 2))) if sel.any() else math.nan
-                    for st in dict.fromkeys(tset.sets.tolist())
-                    for sel in [(tset.sets == st) & ref.reachable]
-                },
+                name=name,
+                kind=_kind(ctrl),
+                rms_error_deg=rms,
+                rms_ci95_low_deg=low,
+                rms_ci95_high_deg=high,
+                max_error_deg=mx,
+                rms_position_error_mm=rms_pos,
+                on_grid_rms_error_deg=grid_rms,
+                operations_per_command=ops,
+                within_budget=ops <= operation_budget,
+                us_per_command=us,
+                load_average=float(machine_state()["load_average"]),
+                n_targets=int(tset.scored.sum()),
+                n_reachable=int((tset.scored & ref.reachable).sum()),
+                n_saturated=clipped,
+                n_bad=int((~m.ok).sum()),
+                n_draws=n_draws,
             )
         )
         frames.append(
@@ -546,13 +420,17 @@ def closed_loop(
                 "tip position reached with the exact command of each target "
                 "(continuumlab.data.solve_targets, tolerance 0.01 deg)"
             ),
-            "error_over": "reachable targets",
+            "error_over": "reachable unseen targets (mean over the draws of each draw's RMS)",
+            "on_grid_sets": [st for st in ON_GRID_SETS if st in set(tset.sets.tolist())],
+            "cores": machine_state()["cores"],
+            "operation_budget": operation_budget,
             "stroke_mm": stroke,
             "n_targets": len(T),
             "n_reachable": int(ref.reachable.sum()),
             "sets": {s: int(np.sum(tset.sets == s)) for s in dict.fromkeys(tset.sets.tolist())},
         },
     )
+    result.info["notes"] = polynomial_notes(result)
     best = result.best
     keep = [n for n in dict.fromkeys(("baseline", best)) if n in measured]
     for n in keep:

@@ -1,4 +1,4 @@
-"""Identify transfer functions from every model, and a compact controller from the best.
+"""Identify transfer functions from every model, and a compact controller of each.
 
 :func:`identify` does the paper's "transfer function identification" honestly:
 
@@ -6,13 +6,17 @@
 * one polynomial per model, *distilled* from that model's own predictions on a
   dense grid over the reachable domain (so different models give different
   equations), with its fidelity (R² against the model on the grid);
-* ``compact``: the best model distilled into the lowest-degree polynomial whose
-  squared difference from the model is a small share of the noise floor, so it
-  is as accurate as the model and cheap enough for a microcontroller.
+* ``compact:<model>``: each model distilled into the lowest-degree polynomial
+  whose squared difference from the model is a small share of the noise floor,
+  so it is as accurate as the model and cheap enough for a microcontroller.
+  Which one is *the* compact controller is decided in closed loop, by the one
+  definition of "best" (:data:`continuumlab.experiments.cost.BEST_RULE`): the
+  compact of the best raw model. Identification runs before the closed loop,
+  so it distils every candidate.
 
-Every function is scored on the benchmark's held-out targets (the same split:
-:func:`continuumlab.evaluate.split_by_target` with the benchmark's folds, test
-share and seed), as test MSE and as a multiple of the noise floor of those rows.
+Every function is scored on the benchmark's held-out targets, through the
+benchmark's own split (``Leaderboard.split``: the rows after the leakage guard's
+merging), as test MSE and as a multiple of the noise floor of those rows.
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ from numpy.typing import NDArray
 
 from continuumlab.controllers.model import ModelController
 from continuumlab.controllers.polynomial import PolynomialTransferFunction, TransferFunctionError
+from continuumlab.errors import DatasetError
+from continuumlab.evaluate.splits import TargetSplit
 from continuumlab.identify.export import (
     equations_latex,
     equations_markdown,
@@ -91,9 +97,11 @@ class Identification:
     noise_floor_mse : float or None
         Noise floor of the held-out rows (mm²).
     best : str
-        Key of the paper-form (``degree``) function with the lowest test MSE.
-    compact : str or None
-        Key of the compact controller (``"compact"``), None if not made.
+        Key of the paper-form (``degree``) function with the lowest test MSE
+        (the identification's own ranking; the controller to use is chosen in
+        closed loop).
+    compacts : dict of str to str
+        Source model -> key of its compact controller (``"compact:GPR"``).
     info : dict
         Degree, split, grid, degree selection, the reachable hull (deg).
     """
@@ -102,7 +110,7 @@ class Identification:
     reports: dict[str, FunctionReport]
     noise_floor_mse: float | None
     best: str
-    compact: str | None = None
+    compacts: dict[str, str] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -150,7 +158,7 @@ class Identification:
         extra = {
             "noise_floor_mse": self.noise_floor_mse,
             "best": self.best,
-            "compact": self.compact,
+            "compacts": dict(self.compacts),
             **self.info,
         }
         return transfer_functions_document(self.functions, reports, extra)
@@ -190,16 +198,18 @@ class Identification:
         functions, doc = load_transfer_functions(path)
         where = str(path)
         reports = {key: _report_from(entry, key, where) for key, entry in doc["functions"].items()}
-        known = {"terms", "inputs", "outputs", "functions", "noise_floor_mse", "best", "compact"}
-        best, compact = doc.get("best"), doc.get("compact")
+        known = {"terms", "inputs", "outputs", "functions", "noise_floor_mse", "best", "compacts"}
+        best, compacts = doc.get("best"), doc.get("compacts")
         best = best if isinstance(best, str) and best in functions else next(iter(functions))
-        compact = compact if isinstance(compact, str) and compact in functions else None
+        if not isinstance(compacts, Mapping):
+            compacts = {}
+        compacts = {str(m): k for m, k in compacts.items() if isinstance(k, str) and k in functions}
         return cls(
             functions=functions,
             reports=reports,
             noise_floor_mse=_number_or_none(doc.get("noise_floor_mse"), "noise_floor_mse", where),
             best=best,
-            compact=compact,
+            compacts=compacts,
             info={k: v for k, v in doc.items() if k not in known},
         )
 
@@ -264,13 +274,11 @@ def identify(
     data: Any,
     models: Mapping[str, Any],
     *,
+    split: TargetSplit,
     degree: int | str = 2,
     sparse: bool = False,
     seed: int = 0,
-    folds: int = 5,
-    test_size: float = 0.2,
     grid_step_deg: float = 2.0,
-    best: str | None = None,
     compact: bool = True,
     compact_max_degree: int = 10,
     compact_fidelity_share: float = 0.1,
@@ -285,20 +293,23 @@ def identify(
     models : mapping of str to estimator
         Fitted models by leaderboard name (e.g. from the benchmark's ``models/``
         folder, fitted on the training part only).
+    split : TargetSplit
+        The benchmark's split (``Leaderboard.split``): positions among the
+        usable rows of the training and held-out parts, and the target id of
+        every row after the leakage guard. The direct fit and the degree search
+        use its training rows, every score its held-out rows, the noise floor
+        its target ids.
     degree : int or "cv"
         Degree of the paper-form functions (2: terms 1, α, β, α², αβ, β²); "cv"
         picks it by cross-validation by target on the training measurements.
     sparse : bool
         Select terms (orthogonal matching pursuit with CV) instead of keeping all.
-    seed, folds, test_size : int, int, float
-        The benchmark's split settings: the held-out targets are the benchmark's.
+    seed : int
+        Seed of the sparse term selection and of the degree search's folds.
     grid_step_deg : float
         Step of the distillation grid over the reachable domain (deg).
-    best : str, optional
-        Model to distil the compact controller from (the leaderboard's best);
-        default the model with the lowest held-out MSE.
     compact : bool
-        Make the compact controller.
+        Make a compact controller of every model (``compact:<model>``).
     compact_max_degree : int
         Highest degree tried for it.
     compact_fidelity_share : float
@@ -315,27 +326,35 @@ def identify(
     Raises
     ------
     TransferFunctionError
-        Unknown ``best``, bad ``degree``.
+        Bad ``degree``.
     DatasetError
-        Too little data for the split.
+        A split that was not drawn on these data's usable rows.
     """
     from continuumlab.evaluate.metrics import noise_floor
-    from continuumlab.evaluate.splits import split_by_target
 
     clean = data.usable()
     X = np.asarray(clean.X, dtype=float)
     Y = np.asarray(clean.Y, dtype=float)
-    groups = np.asarray(clean.groups)
     inputs, outputs = tuple(clean.inputs), tuple(clean.outputs)
-    split = split_by_target(groups, folds=folds, test_size=test_size, seed=seed)
+    groups = _split_groups(split, clean)
     tr, te = split.train, split.test
     nf = noise_floor(X[te], Y[te], groups[te]) or noise_floor(X, Y, groups)
     floor = None if nf is None else nf.mse
     info: dict[str, Any] = {
-        "split": {"folds": folds, "test_size": test_size, "seed": seed, "n_test": len(te)},
+        "split": {
+            "source": "the benchmark's split (after its leakage guard)",
+            "n_train": len(tr),
+            "n_test": len(te),
+            "n_test_targets": len(np.unique(groups[te])),
+        },
         "sparse": bool(sparse),
+        # The commanded neighbourhood the models were fitted on: the closed loop keeps
+        # its validation targets away from these (one point per training target, deg).
+        "training_targets_deg": _target_means(X[tr], groups[tr]).round(6).tolist(),
+        "grouping_tolerance_deg": _tolerance_deg(X),
     }
     if degree == "cv":
+        folds = max(2, split.n_folds)
         sel = select_degree(X[tr], Y[tr], groups[tr], degrees=cv_degrees, folds=folds, seed=seed)
         deg = sel.degree
         info["degree_selection"] = {"degree": deg, "cv_mse": sel.cv_mse}
@@ -379,13 +398,8 @@ def identify(
             "distilled", name, d.fidelity_r2, d.fidelity_mse, mse, per, ratio, model_mse[name]
         )
     best_key = min(functions, key=lambda k: reports[k].test_mse)
-    compact_key = None
-    if compact and models:
-        source = best if best is not None else min(model_mse, key=model_mse.__getitem__)
-        if source not in models:
-            raise TransferFunctionError(
-                f"best model {source!r} is not among the models ({', '.join(models)})"
-            )
+    compacts: dict[str, str] = {}
+    for source in models if compact else ():
         budget = compact_fidelity_share * (floor if floor else model_mse[source])
         chosen = None
         for d_c in range(max(deg, 2), compact_max_degree + 1):
@@ -401,10 +415,11 @@ def identify(
             if chosen.fidelity_mse <= budget:
                 break
         assert chosen is not None
-        compact_key = "compact"
-        functions[compact_key] = chosen.function
+        key = f"compact:{source}"
+        compacts[source] = key
+        functions[key] = chosen.function
         mse, per, ratio = _test_scores(chosen.function, X[te], Y[te], outputs, floor)
-        reports[compact_key] = FunctionReport(
+        reports[key] = FunctionReport(
             "compact",
             source,
             chosen.fidelity_r2,
@@ -414,16 +429,45 @@ def identify(
             ratio,
             model_mse[source],
         )
+    if compacts:
         info["compact_rule"] = (
             f"lowest degree <= {compact_max_degree} whose mean squared difference from "
-            f"{source} on the grid is <= {compact_fidelity_share:g} x "
-            + ("the noise floor" if floor else f"{source}'s test MSE")
+            f"its model on the grid is <= {compact_fidelity_share:g} x "
+            + ("the noise floor" if floor else "the model's test MSE")
         )
     return Identification(
         functions=functions,
         reports=reports,
         noise_floor_mse=floor,
         best=best_key,
-        compact=compact_key,
+        compacts=compacts,
         info=info,
     )
+
+
+def _split_groups(split: TargetSplit, clean: Any) -> NDArray[Any]:
+    """The target id of every usable row under ``split``, after checking it fits the data."""
+    n = len(clean)
+    if split.n_rows != n or (len(split.test) and int(split.test.max()) >= n):
+        raise DatasetError(
+            f"the benchmark's split covers {split.n_rows} rows but these data have {n} usable "
+            "rows: identify the models on the data the benchmark ran on"
+        )
+    return np.asarray(split.groups) if split.groups is not None else np.asarray(clean.groups)
+
+
+def _tolerance_deg(X: NDArray[np.float64]) -> float | None:
+    """The repeat tolerance of the inputs (:mod:`continuumlab.data.grouping`) in their units."""
+    from continuumlab.data.grouping import estimate_tolerance, standardise
+
+    tol = estimate_tolerance(standardise(X)) if len(X) > 1 else None
+    return None if tol is None else float(tol * np.max(X.std(axis=0)))
+
+
+def _target_means(X: NDArray[np.float64], groups: NDArray[Any]) -> NDArray[np.float64]:
+    """The mean inputs of each target (one row per distinct group), in first-seen order."""
+    _, first, inverse = np.unique(groups, return_index=True, return_inverse=True)
+    sums = np.zeros((len(first), X.shape[1]))
+    np.add.at(sums, inverse.ravel(), X)
+    counts = np.bincount(inverse.ravel(), minlength=len(first))[:, None]
+    return np.asarray(sums / counts, dtype=float)[np.argsort(first)]

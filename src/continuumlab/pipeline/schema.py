@@ -352,10 +352,20 @@ SCHEMA: tuple[Section, ...] = (
             _s(
                 "random_targets",
                 100,
-                "held-out random targets over the reachable workspace (besides the sweeps)",
+                "unseen random targets per draw over the reachable workspace, none near a "
+                "training target (the sweeps are on-grid and shown, not scored)",
                 "int",
                 low=0,
                 high=10000,
+            ),
+            _s(
+                "draws",
+                5,
+                "independent draws of the unseen targets: the closed-loop RMS is their mean, "
+                "with a 95 % interval",
+                "int",
+                low=1,
+                high=100,
             ),
             _s("refine", 3, "closed-loop refinement rounds (0: none)", "int", low=0, high=20),
         ),
@@ -407,6 +417,6 @@ QUICK: dict[str, dict[str, Any]] = {
     "collect": {"step_deg": 10.0, "limit_deg": 40.0, "repeats": 3},
     "benchmark": {"folds": 2},
     "identify": {"grid_step_deg": 5.0},
-    "closed_loop": {"random_targets": 20, "refine": 0},
+    "closed_loop": {"random_targets": 20, "draws": 3, "refine": 0},
     "report": {"surface_points": 21},
 }

@@ -126,11 +126,13 @@ def write_json(obj: Any, path: Path) -> Path:
 
 def fitted_models(out: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     """The leaderboard (as JSON) and every saved final fit, in its order."""
+    from continuumlab.evaluate.leaderboard import Leaderboard
     from continuumlab.models.zoo import load_model
 
-    board = json.loads((out / "benchmark" / "leaderboard.json").read_text(encoding="utf-8"))
-    names = [m["model"] for m in board["models"]]
-    return board, {n: load_model(out / "benchmark" / "models" / n) for n in names}
+    # Read through the leaderboard's own loader (its schema is checked there).
+    board = Leaderboard.load(out / "benchmark")
+    fitted = {n: load_model(out / "benchmark" / "models" / n) for n in board.models}
+    return board.to_json_dict(), fitted
 
 
 def target_design(config: RunConfig) -> Any:

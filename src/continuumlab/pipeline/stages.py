@@ -13,11 +13,10 @@ e.g. for the transfer functions, between ``benchmark`` and ``animation``::
 
     def run_identify(ctx):
         ds = Dataset.load(ctx.out / "data.parquet")
-        names = json.loads((ctx.out / "benchmark" / "leaderboard.json").read_text())["models"]
-        models = {m["model"]: load_model(ctx.out / "benchmark" / "models" / m["model"])
-                  for m in names}
-        ident = identify(ds, models, degree=ctx.config.get("identify", "degree"),
-                         seed=ctx.config.get("run", "seed"))
+        board = Leaderboard.load(ctx.out / "benchmark")  # its schema, checked; its split
+        models = {m: load_model(ctx.out / "benchmark" / "models" / m) for m in board.models}
+        ident = identify(ds, models, split=board.split,
+                         degree=ctx.config.get("identify", "degree"))
         return StageOutput(ident.save(ctx.out / "identify"))
 
     Stage("identify", "Transfer functions", sections=("identify",),
@@ -41,7 +40,6 @@ from continuumlab.pipeline.stage import (
     StageContext,
     StageOutput,
     collection_noise,
-    fitted_models,
     target_design,
     write_csv,
     write_json,
@@ -217,12 +215,13 @@ def run_benchmark(ctx: StageContext) -> StageOutput:
     files = save_leaderboard(board, folder)
     ctx.progress(1, 1, "figures")
     files += write_benchmark_figures(board, folder / "figures")
-    best = board.rows[0]
-    ratio = best["mse_ratio_to_noise_floor"]
-    text = f"{board.best}: test MSE {best['mse']:.3g} mm²"
+    lead = board.rows[0]
+    ratio = lead["mse_ratio_to_noise_floor"]
+    text = f"{board.best}: test MSE {lead['mse']:.3g} mm²"
     if isinstance(ratio, float) and math.isfinite(ratio):
         text += f" ({ratio:.2f}× the noise floor)"
-    return StageOutput(files, {"best model": text})
+    # Not "best": that is decided in closed loop on unseen targets (BEST_RULE).
+    return StageOutput(files, {"lowest CV MSE": text})
 
 
 # ---------------------------------------------------------------------------
@@ -231,22 +230,20 @@ def run_benchmark(ctx: StageContext) -> StageOutput:
 
 
 def run_identify(ctx: StageContext) -> StageOutput:
-    """Polynomial transfer functions for every model: ``DIR/identify/``."""
+    """Transfer functions of every model on the benchmark's split: ``DIR/identify/``."""
     from continuumlab.data.dataset import Dataset
     from continuumlab.identify import identify
     from continuumlab.report.figures.identify import write_identify_figures
 
-    cfg, bench = ctx.config["identify"], ctx.config["benchmark"]
-    board, fitted = fitted_models(ctx.out)
+    cfg = ctx.config["identify"]
+    board, fitted = _board_and_models(ctx.out)
     ident = identify(
         Dataset.load(ctx.out / "data.parquet"),
         fitted,
+        split=_saved_split(board, ctx.out),
         degree=cfg["degree"],
         sparse=cfg["sparse"],
         grid_step_deg=cfg["grid_step_deg"],
-        best=board["best"],
-        folds=bench["folds"],
-        test_size=bench["test_size"],
         seed=ctx.config.get("run", "seed"),
     )
     folder = ctx.out / "identify"
@@ -256,24 +253,54 @@ def run_identify(ctx: StageContext) -> StageOutput:
     return StageOutput(files, {"transfer functions": f"{len(ident.functions)} identified"})
 
 
+def _board_and_models(out: Path) -> tuple[Any, dict[str, Any]]:
+    """The benchmark's Leaderboard (through its own loader) and its saved final fits."""
+    from continuumlab.evaluate.leaderboard import Leaderboard
+    from continuumlab.models.zoo import load_model
+
+    board = Leaderboard.load(out / "benchmark")
+    return board, {n: load_model(out / "benchmark" / "models" / n) for n in board.models}
+
+
+def _saved_split(board: Any, out: Path) -> Any:
+    from continuumlab.errors import DatasetError
+
+    if board.split is None:
+        raise DatasetError(
+            f"{out / 'benchmark'}: the leaderboard has no split (written by an older "
+            "version); run the benchmark stage again"
+        )
+    return board.split
+
+
 def run_closed_loop(ctx: StageContext) -> StageOutput:
-    """Every controller driven on the robot to every target: ``DIR/closed_loop/``."""
+    """Every controller driven on the robot to unseen targets: ``DIR/closed_loop/``.
+
+    The targets: the paper's sweeps (on-grid, for its figure) and ``draws`` x
+    ``random_targets`` random targets off the benchmark's training targets. The
+    best controller, the best raw model and the compact controller (the best
+    raw model's compact polynomial) follow :data:`continuumlab.experiments.cost.BEST_RULE`.
+    """
     from continuumlab.experiments.closed_loop import (
         closed_loop,
         standard_controllers,
-        workspace_targets,
+        validation_targets,
     )
+    from continuumlab.experiments.targets import MIN_DISTANCE_DEG
     from continuumlab.identify.export import load_transfer_functions
     from continuumlab.report.figures.closed_loop import write_closed_loop_figures
     from continuumlab.robot.simulator import Simulator
 
     cfg = ctx.config["closed_loop"]
     functions, doc = load_transfer_functions(ctx.out / "identify")
-    _, fitted = fitted_models(ctx.out)
-    targets = workspace_targets(
+    _, fitted = _board_and_models(ctx.out)
+    targets = validation_targets(
         doc.get("reachable_hull_deg"),
-        n_random=cfg["random_targets"],
+        doc.get("training_targets_deg"),
+        n=cfg["random_targets"],
+        draws=cfg.get("draws", 5),
         seed=ctx.config.get("run", "seed"),
+        min_distance_deg=max(MIN_DISTANCE_DEG, float(doc.get("grouping_tolerance_deg") or 0.0)),
     )
     result = closed_loop(
         Simulator(ctx.design()),
@@ -285,7 +312,11 @@ def run_closed_loop(ctx: StageContext) -> StageOutput:
     files = result.save(folder)
     ctx.progress(1, 1, "figures")
     files += write_closed_loop_figures(result, folder / "figures")
-    return StageOutput(files, {"closed loop": f"best {result.best}"})
+    best = result.score(result.best)
+    text = f"{result.best}: {best.rms_error_deg:.3g}° RMS on unseen targets"
+    if math.isfinite(best.rms_ci95_low_deg):
+        text += f" (95 % {best.rms_ci95_low_deg:.3g}–{best.rms_ci95_high_deg:.3g}°)"
+    return StageOutput(files, {"best controller": text})
 
 
 # ---------------------------------------------------------------------------
@@ -402,7 +433,9 @@ def default_stages() -> list[Stage]:
             outputs=("closed_loop",),
             run=run_closed_loop,
             simulated=True,
-            estimate_s=lambda config: 5.0 + 0.1 * config["closed_loop"]["random_targets"],
+            estimate_s=lambda config: (
+                5.0 + 0.1 * config["closed_loop"]["random_targets"] * config["closed_loop"]["draws"]
+            ),
             input_files=_data_files,
         ),
         Stage(

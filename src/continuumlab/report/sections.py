@@ -21,9 +21,6 @@ import numpy as np
 
 from continuumlab.io import atomic_path
 
-#: Latency of one command a 1 kHz control loop can afford, µs.
-LOOP_BUDGET_US = 1000.0
-
 
 def run_record(root: Path) -> dict[str, Any]:
     """``DIR/run.json`` (what ran, in which mode); a plain simulated run when it is missing."""
@@ -157,11 +154,30 @@ def data_section(root: Path, files: list[Path]) -> dict[str, Any]:
 
 
 def load_leaderboard(root: Path) -> Any:
+    """The benchmark's Leaderboard, ranked by the closed loop when that stage ran.
+
+    With ``DIR/closed_loop/`` the rows are ordered by the one definition of
+    "best" (:data:`continuumlab.experiments.cost.BEST_RULE`), so the
+    leaderboard's best is the closed loop's best raw model; without it, by CV MSE.
+    """
     if not (root / "benchmark" / "leaderboard.json").is_file():
         return None
     from continuumlab.evaluate.benchmark import Leaderboard
 
-    return Leaderboard.load(root / "benchmark")
+    board = Leaderboard.load(root / "benchmark")
+    loop = load_closed_loop(root)
+    if loop is not None:
+        board = board.ranked_by_closed_loop(*loop.model_scores())
+    return board
+
+
+def load_closed_loop(root: Path) -> Any:
+    """``DIR/closed_loop/`` through :meth:`ClosedLoopResult.load`, or None without it."""
+    if not (root / "closed_loop" / "closed_loop.json").is_file():
+        return None
+    from continuumlab.experiments.loop_result import ClosedLoopResult
+
+    return ClosedLoopResult.load(root / "closed_loop")
 
 
 def leaderboard_section(root: Path, board: Any, files: list[Path]) -> dict[str, Any]:
@@ -170,8 +186,13 @@ def leaderboard_section(root: Path, board: Any, files: list[Path]) -> dict[str, 
     from continuumlab.report.tables import HEADER, summary_rows
 
     header, body = list(HEADER), summary_rows(board)
+    if board.ranked_by == "closed_loop_rms_unseen":
+        header.append("closed-loop RMS, unseen [deg]")
+        frame = board.to_frame()
+        for row in body:
+            row.append(_fmt_num(frame.loc[row[0], "closed_loop_rms_deg"], 3))
     files.append(_write_table(root, "leaderboard", header, body))
-    raw = json.loads((root / "benchmark" / "leaderboard.json").read_text(encoding="utf-8"))
+    raw = board.to_json_dict()
     return {
         "present": True,
         "header": header,
@@ -271,27 +292,64 @@ def equations_section(root: Path, files: list[Path]) -> dict[str, Any]:
 
 
 def closed_loop_section(root: Path, files: list[Path]) -> dict[str, Any]:
+    """Every controller on unseen targets (mean RMS and its 95 % interval over the draws),
+    the on-grid sweeps apart, the operation count and the timing with the machine's load."""
     section: dict[str, Any] = {"present": False}
-    doc = _read_json(root / "closed_loop" / "closed_loop.json")
-    if doc is not None:
-        keys = ("rms_error_deg", "max_error_deg", "rms_position_error_mm", "us_per_command")
+    result = load_closed_loop(root)
+    if result is not None:
+        from continuumlab.experiments.cost import BEST_RULE
+
         header = [
             "controller",
-            "RMS error [deg]",
+            "RMS error, unseen [deg]",
+            "95 % interval [deg]",
             "max error [deg]",
             "RMS position error [mm]",
-            "µs per command",
+            "on-grid RMS [deg]",
+            "operations per command",
+            "µs per command (load)",
         ]
-        rows = [[c["name"], *(_fmt_num(c.get(k), 4) for k in keys)] for c in doc["controllers"]]
+        rows = [
+            [
+                s.name,
+                _fmt_num(s.rms_error_deg, 4),
+                f"{_fmt_num(s.rms_ci95_low_deg, 3)}–{_fmt_num(s.rms_ci95_high_deg, 3)}",
+                _fmt_num(s.max_error_deg, 4),
+                _fmt_num(s.rms_position_error_mm, 4),
+                _fmt_num(s.on_grid_rms_error_deg, 4),
+                f"{s.operations_per_command:,}" + ("" if s.within_budget else " (over budget)"),
+                f"{_fmt_num(s.us_per_command, 4)} ({_fmt_num(s.load_average, 2)})",
+            ]
+            for s in sorted(result.scores, key=lambda s: _sort_key(s.rms_error_deg))
+        ]
         files.append(_write_table(root, "closed_loop", header, rows))
+        bend = result.by_bend()
+        files.append(
+            _write_table(
+                root,
+                "closed_loop_by_bend",
+                list(bend.columns),
+                [[str(v) for v in r] for r in bend.itertuples(index=False)],
+            )
+        )
+        first = result.scores[0]
+        caption = (
+            f"Scored on {first.n_targets} unseen targets ({first.n_draws} independent draws, none "
+            f"near a training target; {first.n_reachable} reachable), mean RMS over the draws "
+            "with its 95 % interval; the paper's sweeps lie on the training grid and are shown "
+            f"as on-grid figures only. {BEST_RULE} Times are Python's, on "
+            f"{result.info.get('cores', '?')} cores at the load average in brackets."
+        )
         figs = sorted((root / "closed_loop" / "figures").glob("*.png"))
         section.update(
             present=True,
             header=header,
             rows=rows,
-            best=doc.get("best"),
+            best=result.best,
+            caption=caption,
+            notes=list(result.info.get("notes", [])),
             csv="tables/closed_loop.csv",
-            figures=[_img(root, p, p.stem.replace("_", " ")) for p in figs],
+            figures=[_img(root, p, _closed_loop_caption(p.stem)) for p in figs],
         )
     anim = _read_json(root / "animation" / "animation.json")
     if anim is not None:
@@ -359,80 +417,62 @@ def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
 def recommendation(
     board: Any, ctx: dict[str, Any], files: list[Path], root: Path
 ) -> dict[str, Any]:
-    """One recommendation from accuracy, closed-loop error and latency."""
+    """One recommendation: the best controller by :data:`~continuumlab.experiments.cost.BEST_RULE`.
+
+    With a closed loop it is ``closed_loop.json``'s best; without one (no robot
+    to drive), the model with the lowest cross-validated MSE, and the reasons
+    say that the rule could not be applied.
+    """
     if board is None:
         return {"present": False}
+    from continuumlab.experiments.cost import BEST_RULE
+
     frame = board.to_frame()
     floor = board.noise_floor_mse
-    cl = ctx["closed_loop"]
+    result = load_closed_loop(root)
     reasons: list[str] = []
-    choice = board.best
-    loop_rms = None
-    if cl.get("present"):
-        doc = _read_json(root / "closed_loop" / "closed_loop.json") or {}
-        entries = [c for c in doc.get("controllers", []) if _finite(c.get("rms_error_deg"))]
-        fast = [
-            c
-            for c in entries
-            if _finite(c.get("us_per_command")) and c["us_per_command"] <= LOOP_BUDGET_US
-        ]
-        pool = fast or entries
-        if pool:
-            pick = min(pool, key=lambda c: c["rms_error_deg"])
-            choice, loop_rms = pick["name"], pick["rms_error_deg"]
-            where = "of the controllers that fit a 1 kHz loop" if fast else "of all controllers"
-            text = f"lowest closed-loop error {where}: RMS {pick['rms_error_deg']:.3g}°"
-            base = next((c for c in entries if c["name"] == "baseline"), None)
-            if base is not None and choice != "baseline":
-                text += f" (the paper's baseline: {base['rms_error_deg']:.3g}°)"
-            reasons.append(text)
-            slow = [
-                c for c in entries if c not in pool and c["rms_error_deg"] < pick["rms_error_deg"]
-            ]
-            for c in slow:
+    if result is not None:
+        choice = result.best
+        pick = result.score(choice)
+        reasons.append(BEST_RULE)
+        text = f"closed-loop RMS on unseen targets {pick.rms_error_deg:.3g}°"
+        if math.isfinite(pick.rms_ci95_low_deg):
+            text += f" (95 % {pick.rms_ci95_low_deg:.3g}–{pick.rms_ci95_high_deg:.3g}°)"
+        names = {s.name for s in result.scores}
+        if "baseline" in names and choice != "baseline":
+            base = result.score("baseline").rms_error_deg
+            text += f"; the paper's baseline: {base:.3g}°"
+            if pick.rms_error_deg > 0:
+                text += f", {base / pick.rms_error_deg:.3g}× more"
+        reasons.append(text)
+        reasons.append(
+            f"{pick.operations_per_command:,} operations per command; "
+            f"{_us(pick.us_per_command)} µs in Python at load average {pick.load_average:.2g}"
+        )
+        for s in result.scores:
+            if not s.within_budget and s.rms_error_deg < pick.rms_error_deg:
                 reasons.append(
-                    f"{c['name']} comes closer ({c['rms_error_deg']:.3g}°) but needs "
-                    f"{_us(c['us_per_command'])} µs per command"
+                    f"{s.name} comes closer ({s.rms_error_deg:.3g}°) but costs "
+                    f"{s.operations_per_command:,} operations per command, over the budget"
                 )
-            if _finite(pick.get("us_per_command")):
-                reasons.append(f"{_us(pick['us_per_command'])} µs per command")
+        if result.best_model is not None:
+            reasons.append(
+                f"best raw model: {result.best_model}; compact controller: "
+                f"{result.compact or 'none'}"
+            )
+    else:
+        choice = board.best
+        reasons.append(
+            "no closed loop ran, so the rule (" + BEST_RULE + ") could not be applied: "
+            "this is the model with the lowest cross-validated MSE"
+        )
     model = choice.split(":", 1)[-1] if ":" in choice else choice
     if model in frame.index:
         r = frame.loc[model]
-        text = f"test MSE {r['mse']:.3g} mm²"
+        text = f"test MSE {r['mse']:.3g} {board.mse_unit}"
         if floor:
             text += f" ({r['mse'] / floor:.3g}× the noise floor)"
-        if model == choice:
-            best = (
-                f"the lowest cross-validated MSE of the {len(frame)} models"
-                if model == board.best
-                else f"the lowest cross-validated MSE is {board.best}'s"
-            )
-            reasons.insert(0, f"{text}; {best}")
-        else:
-            reasons.append(f"distilled from {model}: {text}")
-        if loop_rms is None:
-            lat = float(r["predict_us_single"])
-            anim = dict((cl.get("animation") or {}).get("rows") or [])
-            if model in anim:
-                rms = float(anim[model])
-                text = f"on the robot, through the validation sweep: RMS deviation {rms:.3g}°"
-                if "baseline" in anim:
-                    text += f" (the paper's baseline: {float(anim['baseline']):.3g}°)"
-                reasons.append(text)
-            fits = "fits" if lat <= LOOP_BUDGET_US else "does not fit"
-            reasons.append(f"{_us(lat)} µs per query ({fits} a 1 kHz loop)")
-            if lat > LOOP_BUDGET_US:
-                best_mse = float(r["mse"])
-                ok = frame[
-                    (frame["mse"] <= 2 * best_mse) & (frame["predict_us_single"] <= LOOP_BUDGET_US)
-                ]
-                if len(ok):
-                    alt = ok["predict_us_single"].idxmin()
-                    reasons.append(
-                        f"for a 1 kHz loop use {alt} ({_us(ok.loc[alt, 'predict_us_single'])} µs, "
-                        f"test MSE {ok.loc[alt, 'mse']:.3g} mm²)"
-                    )
+        reasons.append(text if model == choice else f"distilled from {model}: {text}")
     rows = [["use", choice], *(["because", r] for r in reasons)]
     files.append(_write_table(root, "recommendation", ["what", "text"], rows))
     return {
@@ -477,8 +517,12 @@ def summary_lines(ctx: dict[str, Any]) -> list[str]:
     if lb.get("present"):
         floor = f"; noise floor {lb['floor']:.3g} mm²" if lb["floor"] else ""
         lines.append(
-            f"{len(lb['models'])} models compared on held-out targets; best by CV: "
-            f"{lb['best']}{floor}."
+            f"{len(lb['models'])} models compared on held-out targets{floor}; "
+            + (
+                f"best raw model in closed loop on unseen targets: {lb['best']}."
+                if ctx["closed_loop"].get("present")
+                else f"lowest CV MSE: {lb['best']} (no closed loop ran)."
+            )
         )
     rec = ctx["recommendation"]
     if rec.get("present"):
@@ -593,6 +637,19 @@ def _finite(v: Any) -> bool:
 def _us(v: float) -> str:
     """Microseconds as a reader counts them: ``1,500``, ``606``, ``3.2``."""
     return f"{v:,.0f}" if v >= 100 else f"{v:.2g}"
+
+
+def _sort_key(v: float) -> float:
+    return v if math.isfinite(v) else math.inf
+
+
+def _closed_loop_caption(stem: str) -> str:
+    captions = {
+        "error_vs_angle": "Tip-angle error along the paper's sweeps (on-grid: training targets)",
+        "error_vs_bend": "Tip-angle error on unseen targets against the total bend",
+        "errors": "RMS tip-angle error of every controller on unseen targets (95 % interval)",
+    }
+    return captions.get(stem, stem.replace("_", " "))
 
 
 def _fmt_num(v: Any, digits: int) -> str:

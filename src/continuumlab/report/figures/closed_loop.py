@@ -6,9 +6,14 @@
     controller, with the target directions drawn (dashed, from the exact
     solve's tip) beside where the tip actually points (solid).
 ``error_vs_angle``
-    Tip-angle error along the paper's yaw and pitch sweeps, baseline vs best.
+    Tip-angle error along the paper's yaw and pitch sweeps, baseline vs best
+    (on-grid: the sweeps are training targets).
+``error_vs_bend``
+    RMS tip-angle error on the unseen targets against the total bend
+    sqrt(α² + β²): baseline, best, the best raw model and its compact controller.
 ``errors``
-    RMS and max tip-angle error of every controller over the reachable targets.
+    RMS (mean over the draws, with its 95 % interval) and max tip-angle error of
+    every controller over the reachable unseen targets.
 ``refinement``
     RMS error after each refinement round.
 Every figure is written as PNG and SVG.
@@ -28,6 +33,7 @@ from continuumlab.report.figures.style import COLORS, new_figure
 __all__ = [
     "before_after_figure",
     "error_vs_angle_figure",
+    "error_vs_bend_figure",
     "errors_figure",
     "refinement_figure",
     "write_closed_loop_figures",
@@ -38,8 +44,9 @@ SHOWN_TARGETS = ((-60.0, 0.0), (-30.0, 0.0), (30.0, 0.0), (60.0, 0.0), (0.0, -60
 
 
 def _pick(result: ClosedLoopResult, wanted=SHOWN_TARGETS) -> list[int]:
+    """The unseen targets nearest to ``wanted`` (on-grid ones only when there are none)."""
     T = result.targets.targets
-    reach = result.reference.reachable
+    reach = result.reference.reachable & result.targets.scored
     idx = []
     for t in wanted:
         d = np.hypot(*(T - np.asarray(t)).T)
@@ -85,7 +92,7 @@ def before_after_figure(result: ClosedLoopResult, stem: str | os.PathLike[str]) 
         ax.plot([], [], "k-", lw=0.9, marker="o", ms=3, label="actual tip (•) and its direction")
         score = result.score(name)
         which = "original (baseline)" if name == "baseline" else f"best: {name}"
-        ax.set_title(f"({'ab'[p]}) {which}, RMS {score.rms_error_deg:.3g}° over reachable targets")
+        ax.set_title(f"({'ab'[p]}) {which}, RMS {score.rms_error_deg:.3g}° on unseen targets")
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
         ax.set_zlabel("z [mm]")
@@ -95,7 +102,10 @@ def before_after_figure(result: ClosedLoopResult, stem: str | os.PathLike[str]) 
         ax.set_zlim(0, lim)
         ax.view_init(elev=20, azim=-70)
         ax.legend(loc="upper left", fontsize=7.5)
-    fig.suptitle("Before and after: the robot driven by the original and by the best controller")
+    fig.suptitle(
+        "Before and after: the robot driven by the original and by the best controller "
+        "(unseen targets near the directions shown)"
+    )
     return save_both(fig, stem)
 
 
@@ -121,23 +131,55 @@ def error_vs_angle_figure(result: ClosedLoopResult, stem: str | os.PathLike[str]
     axes[0].set_ylabel("tip-angle error [deg]")
     axes[0].plot([], [], "kx", label="unreachable target")
     axes[0].legend()
-    fig.suptitle("Closed-loop tip-angle error against the target angle")
+    fig.suptitle(
+        "Closed-loop tip-angle error along the paper's sweeps (on-grid: training targets, "
+        "not scored)"
+    )
     return save_both(fig, stem)
 
 
 def errors_figure(result: ClosedLoopResult, stem: str | os.PathLike[str]) -> list[Path]:
-    """RMS and max tip-angle error of every controller (reachable targets)."""
+    """RMS (with its 95 % interval over the draws) and max tip-angle error of every
+    controller, over the reachable unseen targets."""
     scores = sorted(result.scores, key=lambda s: s.rms_error_deg)
     fig, ax = new_figure(width=7.5, height=0.32 * len(scores) + 1.6)
     y = np.arange(len(scores))
+    rms = np.array([s.rms_error_deg for s in scores])
+    low = np.array([s.rms_ci95_low_deg for s in scores])
+    high = np.array([s.rms_ci95_high_deg for s in scores])
+    spread = np.where(np.isfinite(low), [np.maximum(rms - low, 0), np.maximum(high - rms, 0)], 0)
     ax.barh(y + 0.2, [s.max_error_deg for s in scores], 0.4, color=COLORS["error"], label="max")
-    ax.barh(y - 0.2, [s.rms_error_deg for s in scores], 0.4, color=COLORS["actual"], label="RMS")
-    ax.set_yticks(y, [s.name for s in scores])
+    ax.barh(y - 0.2, rms, 0.4, color=COLORS["actual"], label="RMS (mean of the draws)")
+    ax.errorbar(rms, y - 0.2, xerr=spread, fmt="none", ecolor="k", capsize=2, label="95 % interval")
+    ax.set_yticks(y, [s.name + ("" if s.within_budget else " *") for s in scores])
     ax.invert_yaxis()
     ax.set_xscale("log")
-    ax.set_xlabel("tip-angle error over the reachable targets [deg]")
-    ax.set_title(f"Closed loop, {result.info.get('n_reachable', '?')} reachable targets")
+    ax.set_xlabel("tip-angle error over the reachable unseen targets [deg]")
+    first = scores[0] if scores else None
+    what = f"{first.n_reachable} reachable unseen targets, {first.n_draws} draws" if first else ""
+    ax.set_title(f"Closed loop, {what} (* over the operation budget)")
     ax.legend(loc="upper right")
+    return save_both(fig, stem)
+
+
+def error_vs_bend_figure(result: ClosedLoopResult, stem: str | os.PathLike[str]) -> list[Path]:
+    """RMS tip-angle error on the unseen targets against the total bend sqrt(α² + β²)."""
+    bend = result.by_bend()
+    wanted = ["baseline", result.best, result.best_model, result.compact]
+    names = [n for n in dict.fromkeys(wanted) if n is not None and n in set(bend["controller"])]
+    fig, ax = new_figure(width=7.2, height=4.2)
+    for c, name in enumerate(names):
+        rows = bend[(bend["controller"] == name) & (bend["n_reachable"] > 0)]
+        hi = np.minimum(rows["bend_to_deg"].to_numpy(float), 120.0)
+        mid = 0.5 * (rows["bend_from_deg"].to_numpy(float) + hi)
+        ax.plot(mid, rows["rms_error_deg"], "o-", color=f"C{c}", label=name)
+    edges = sorted(set(bend["bend_from_deg"]) | {min(120.0, float(bend["bend_to_deg"].max()))})
+    ax.set_xticks(edges)
+    ax.set_yscale("log")
+    ax.set_xlabel("total bend √(α² + β²) of the target [deg] (bins between the ticks)")
+    ax.set_ylabel("RMS tip-angle error [deg]")
+    ax.set_title("Closed-loop error on unseen targets against the total bend")
+    ax.legend()
     return save_both(fig, stem)
 
 
@@ -170,6 +212,7 @@ def write_closed_loop_figures(
         written += before_after_figure(result, out / "before_after")
     written += error_vs_angle_figure(result, out / "error_vs_angle")
     written += errors_figure(result, out / "errors")
+    written += error_vs_bend_figure(result, out / "error_vs_bend")
     if result.refinement:
         written += refinement_figure(result, out / "refinement")
     return written

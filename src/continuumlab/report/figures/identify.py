@@ -151,11 +151,14 @@ def write_identify_figures(
         A,
         B,
         out / "surfaces_best",
-        title=f"Best identified transfer function {best.name} (reachable domain)",
+        title=f"{best.name}: the paper-form function with the lowest test MSE (reachable domain)",
         outputs=best.outputs,
     )
-    if ident.compact is not None:
-        comp = ident.functions[ident.compact]
+    # The compact of the first model (the leaderboard's order); which compact is the
+    # controller to use is decided in closed loop.
+    compact = next(iter(ident.compacts.values()), None)
+    if compact is not None:
+        comp = ident.functions[compact]
         written += surface_figure(
             np.where(inside[:, None], comp(P), np.nan).reshape(shape),
             A,
