@@ -140,7 +140,14 @@ def test_saved_config_is_the_quick_config(quick_run):
 
 
 def test_report_leaderboard_equals_leaderboard_json(quick_run):
-    board = json.loads((quick_run / "benchmark" / "leaderboard.json").read_text())
+    """The page's leaderboard is leaderboard.json ranked by the closed loop (the one "best")."""
+    from continuumlab.evaluate.leaderboard import Leaderboard
+    from continuumlab.experiments.loop_result import ClosedLoopResult
+
+    loop = ClosedLoopResult.load(quick_run / "closed_loop")
+    ranked = Leaderboard.load(quick_run / "benchmark").ranked_by_closed_loop(*loop.model_scores())
+    board = json.loads(json.dumps(ranked.to_json_dict()))
+    assert board["best"] == loop.best_model and board["ranked_by"] == "closed_loop_rms_unseen"
     page = parse(quick_run / "report.html")
     rows = page.tables["leaderboard-table"]
     header, body = rows[0], rows[1:]
@@ -187,9 +194,11 @@ def test_report_equations_and_closed_loop_equal_their_files(quick_run):
     assert len(equations) == sum(len(f["coefficients"]) for f in doc["functions"].values())
     loop = json.loads((quick_run / "closed_loop" / "closed_loop.json").read_text())
     rows = parse(quick_run / "report.html").tables["closed-loop-table"][1:]
-    assert [r[0] for r in rows] == [c["name"] for c in loop["controllers"]]
-    for r, c in zip(rows, loop["controllers"], strict=True):
-        assert float(r[1]) == pytest.approx(c["rms_error_deg"], rel=1e-3)
+    shown = {r[0]: float(r[1]) for r in rows}
+    assert shown == pytest.approx({c["name"]: c["rms_error_deg"] for c in loop["controllers"]},
+                                  rel=1e-3)  # fmt: skip
+    assert [r[0] for r in rows] == sorted(shown, key=shown.__getitem__)  # lowest error first
+    assert loop["best"] in shown and "lowest mean RMS tip-angle error in closed loop" in text
 
 
 def test_the_best_model_sweeps_no_worse_than_the_baseline(quick_run):

@@ -151,7 +151,11 @@ def benchmark_command(
 
                     written += write_benchmark_figures(board, staged / "figures")
                 print_leaderboard(board)
-                typer.echo(f"best: {board.best}; wrote {len(written)} files in {folder}")
+                typer.echo(
+                    f"lowest CV MSE: {board.best} (the best controller is chosen in closed loop "
+                    f"on unseen targets: continuumlab validate); wrote {len(written)} files in "
+                    f"{folder}"
+                )
     except ContinuumLabError as exc:
         raise fail(str(exc)) from None
 

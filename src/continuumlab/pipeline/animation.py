@@ -3,7 +3,6 @@ controller, side by side (``DIR/animation/``)."""
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,18 +30,19 @@ def best_controller(out: Path) -> tuple[str, Any]:
     loop = out / "closed_loop" / "closed_loop.json"
     if loop.is_file():
         from continuumlab.experiments.closed_loop import standard_controllers
+        from continuumlab.experiments.loop_result import ClosedLoopResult
         from continuumlab.identify.export import load_transfer_functions
 
-        best = str(json.loads(loop.read_text(encoding="utf-8"))["best"])
+        best = ClosedLoopResult.load(loop.parent).best  # through its schema-checked loader
         functions, _ = load_transfer_functions(out / "identify")
         controllers = standard_controllers(functions, fitted_models(out)[1])
         if best in controllers and best != "baseline":
             return best, controllers[best]
+    from continuumlab.evaluate.leaderboard import Leaderboard
     from continuumlab.models.zoo import load_model
     from continuumlab.report.surfaces import FittedModelCommand
 
-    board = json.loads((out / "benchmark" / "leaderboard.json").read_text(encoding="utf-8"))
-    name = str(board["best"])
+    name = Leaderboard.load(out / "benchmark").best
     return name, FittedModelCommand(load_model(out / "benchmark" / "models" / name), name)
 
 

@@ -25,7 +25,9 @@ def environment() -> dict[str, Any]:
         ``continuumlab`` (version), ``python``, ``platform``, ``cores``
         (``os.cpu_count()``), ``usable_cores`` (the cores this process may run
         on), ``packages`` (name -> installed version, or None if missing),
-        ``threads`` (the thread caps in the environment), ``started``.
+        ``threads`` (the thread caps in the environment), ``started`` and
+        ``load_average`` (1-, 5- and 15-minute load averages when it started;
+        every timing in the results also carries the load at its own moment).
     """
     from continuumlab import __version__
 
@@ -57,7 +59,15 @@ def environment() -> dict[str, Any]:
         "threads": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")},
         "packages": packages,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "load_average": _load_average(),
     }
+
+
+def _load_average() -> list[float] | None:
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except (AttributeError, OSError):  # not on a Unix
+        return None
 
 
 def write_environment(path: str | os.PathLike[str]) -> Path:
