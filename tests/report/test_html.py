@@ -197,7 +197,7 @@ def test_equations_and_closed_loop_sections_read_their_stage_files(full_report):
     rows = re.findall(
         r'<tr[^>]*data-key="([^"]+)"', text.split('id="closed-loop-table"')[1].split("</table>")[0]
     )
-    assert rows == ["baseline", "GPR", "poly2:GB", "Ridge"]
+    assert rows == ["GPR", "poly2:GB", "Ridge", "baseline"]  # lowest error on unseen targets first
     rec = text.split('id="recommendation"')[1].split("</section>")[0]
     assert "Use poly2:GB" in rec and "unseen targets 0.4°" in rec and "baseline: 4°" in rec
     assert "GPR comes closer (0.2°) but costs 2,000,000 operations per command" in rec

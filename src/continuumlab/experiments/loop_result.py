@@ -378,7 +378,7 @@ def _checked_scores(doc: Any, path: Path) -> list[ControllerScore]:
 def polynomial_notes(result: ClosedLoopResult) -> list[str]:
     """Why a raw model loses to its own degree-d polynomial in closed loop, if one does.
 
-    For each raw model beaten by ``poly<d>:<model>``: the RMS distance (mm) of
+    For each raw model beaten by ``poly<d>:<model>`` (by more than 5 %): the RMS distance (mm) of
     both controllers' commands from the exact commands (the reference solve), on
     the on-grid targets (training targets) and on the unseen ones. A model that
     is close on the grid and far off it interpolates its training targets and
@@ -394,7 +394,8 @@ def polynomial_notes(result: ClosedLoopResult) -> list[str]:
         ]
         polys = [p for p in polys if p.name.startswith("poly")]
         for poly in polys:
-            if not poly.rms_error_deg < model.rms_error_deg:
+            # a clear loss only (5 %): equal maps (a linear model and its polynomial) tie
+            if not poly.rms_error_deg < 0.95 * model.rms_error_deg:
                 continue
             parts = []
             for name in (model.name, poly.name):

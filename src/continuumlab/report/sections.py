@@ -334,8 +334,8 @@ def closed_loop_section(root: Path, files: list[Path]) -> dict[str, Any]:
         )
         first = result.scores[0]
         caption = (
-            f"Scored on {first.n_targets} unseen targets ({first.n_draws} independent draws, none "
-            f"near a training target; {first.n_reachable} reachable), mean RMS over the draws "
+            f"Scored on {first.n_targets} unseen targets ({first.n_draws} independent draw(s), "
+            f"none near a training target; {first.n_reachable} reachable), mean RMS over the draws "
             "with its 95 % interval; the paper's sweeps lie on the training grid and are shown "
             f"as on-grid figures only. {BEST_RULE} Times are Python's, on "
             f"{result.info.get('cores', '?')} cores at the load average in brackets."

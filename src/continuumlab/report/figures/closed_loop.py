@@ -86,7 +86,7 @@ def before_after_figure(result: ClosedLoopResult, stem: str | os.PathLike[str]) 
             ax.scatter(*tip, color=color, marker="o", s=14)
             ax.scatter(*ref_tip[k], color=color, marker="x", s=30)
             error = rows["error_deg"].to_numpy(float)[k]
-            label = f"({T[k, 0]:g}°, {T[k, 1]:g}°): error {error:.2f}°"
+            label = f"({T[k, 0]:.1f}°, {T[k, 1]:.1f}°): error {error:.2f}°"
             ax.plot([], [], color=color, label=label)
         ax.plot([], [], "k--", lw=1.2, label="target direction (at the exact tip ×)")
         ax.plot([], [], "k-", lw=0.9, marker="o", ms=3, label="actual tip (•) and its direction")
