@@ -285,7 +285,14 @@ class ClosedLoopSection(SettingsSection):
     """Stage 5: every controller back on the simulated robot, before and after."""
 
     random_targets: Annotated[Int, Field(ge=0, le=10000)] = Field(
-        100, description="held-out random targets over the reachable workspace (besides the sweeps)"
+        100,
+        description="unseen random targets per draw over the reachable workspace, none near a "
+        "training target (the sweeps are on-grid and shown, not scored)",
+    )
+    draws: Annotated[Int, Field(ge=1, le=100)] = Field(
+        5,
+        description="independent draws of the unseen targets: the closed-loop RMS is their "
+        "mean, with a 95 % interval",
     )
     refine: Annotated[Int, Field(ge=0, le=20)] = Field(
         3, description="closed-loop refinement rounds (0: none)"

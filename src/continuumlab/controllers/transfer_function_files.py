@@ -126,12 +126,14 @@ class TransferFunctionsFile(SavedResult):
         The terms every function uses unless its entry has its own.
     inputs, outputs : list of str
     functions : dict of str to FunctionEntry
-        By key (``"direct"``, a model's name, ``"compact"``).
+        By key (``"direct"``, a model's name, ``"compact:<model>"``).
     noise_floor_mse : float or None
         Noise floor of the held-out rows, mm².
-    best, compact : str or None
-        Keys of the best and the compact function (``Identification.load`` falls
+    best : str or None
+        Key of the function with the lowest test error (``Identification.load`` falls
         back to the first function for anything else, so any JSON value passes here).
+    compacts : dict of str to str, or None
+        Source model -> key of its compact controller (``"GPR": "compact:GPR"``).
     reachable_hull_deg : list of [alpha, beta], optional
         Corners of the reachable domain (the closed loop draws its targets inside).
     """
@@ -150,7 +152,7 @@ class TransferFunctionsFile(SavedResult):
     functions: Annotated[dict[str, FunctionEntry], Field(min_length=1, max_length=10_000)]
     noise_floor_mse: float | None = None
     best: JsonValue = None
-    compact: JsonValue = None
+    compacts: JsonValue = None
     reachable_hull_deg: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None = (
         None
     )

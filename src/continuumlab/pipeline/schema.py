@@ -180,6 +180,6 @@ QUICK: dict[str, dict[str, Any]] = {
     "collect": {"step_deg": 10.0, "limit_deg": 40.0, "repeats": 3},
     "benchmark": {"folds": 2},
     "identify": {"grid_step_deg": 5.0},
-    "closed_loop": {"random_targets": 20, "refine": 0},
+    "closed_loop": {"random_targets": 20, "draws": 3, "refine": 0},
     "report": {"surface_points": 21},
 }
