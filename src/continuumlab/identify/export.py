@@ -21,12 +21,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from continuumlab.controllers.codegen import unique_stems
 from continuumlab.controllers.polynomial import (
     PolynomialTransferFunction,
     TransferFunctionError,
     parse_json,
 )
-from continuumlab.io import atomic_path
+from continuumlab.io import atomic_path, jsonable
 
 __all__ = [
     "equations_latex",
@@ -77,23 +78,11 @@ def transfer_functions_document(
         entry["name"] = tf.name
         entry["degree"] = tf.degree
         for k, v in (reports or {}).get(key, {}).items():
-            entry[k] = _clean(v)
+            entry[k] = jsonable(v)
         doc["functions"][key] = entry
     for k, v in (extra or {}).items():
-        doc[k] = _clean(v)
+        doc[k] = jsonable(v)
     return doc
-
-
-def _clean(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, Mapping):
-        return {str(k): _clean(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_clean(x) for x in v]
-    if hasattr(v, "tolist"):
-        return _clean(v.tolist())
-    return v
 
 
 def read_transfer_functions(
@@ -204,11 +193,17 @@ def equations_latex(functions: Mapping[str, PolynomialTransferFunction]) -> str:
 def write_c_headers(
     functions: Mapping[str, PolynomialTransferFunction], folder: str | os.PathLike[str]
 ) -> list[Path]:
-    """One self-contained C header per function, ``folder/<identifier>.h``; atomic writes."""
+    """One self-contained C header per function, ``folder/<identifier>.h``; atomic writes.
+
+    Two functions whose names give the same identifier (``poly2:GPR`` and
+    ``poly2_GPR``, or ``GPR`` and ``gpr`` on a case-insensitive disk) get distinct
+    files and functions (``poly2_GPR`` and ``poly2_GPR_2``), never one over the other.
+    """
     written = []
-    for tf in functions.values():
-        path = Path(folder) / f"{tf.identifier()}.h"
+    stems = unique_stems([tf.identifier() for tf in functions.values()])
+    for tf, stem in zip(functions.values(), stems, strict=True):
+        path = Path(folder) / f"{stem}.h"
         with atomic_path(path) as tmp:
-            tmp.write_text(tf.to_c(), encoding="utf-8")
+            tmp.write_text(tf.to_c(stem), encoding="utf-8")
         written.append(path)
     return written
