@@ -7,6 +7,8 @@ and count exactly how often each stage ran.
 from __future__ import annotations
 
 import json
+import os
+import shutil
 
 import pytest
 
@@ -136,3 +138,123 @@ def test_the_seed_reruns_only_the_stages_that_draw_random_numbers(tmp_path):
         resolve(overrides={"run": {"seed": 1}}), tmp_path, stages=stages, show_progress=False
     )
     assert c.calls == {"first": 1, "second": 2}
+
+
+# --- outputs that changed behind the cache's back: recomputed, never reused ---------
+
+
+def _tamper_edit(out, target):
+    target.write_text("6")  # same size, other bytes: only the SHA-256 tells
+
+
+def _tamper_grow(out, target):
+    target.write_text("5000")
+
+
+def _tamper_empty(out, target):
+    target.write_bytes(b"")
+
+
+def _tamper_symlink(out, target):
+    # a link to a file of our own with the very same bytes: a link is never reused
+    own = out.parent / f"{out.name}-elsewhere.txt"
+    own.write_text(target.read_text())
+    target.unlink()
+    target.symlink_to(own)
+
+
+def _tamper_folder_link(out, target):
+    copy = out.parent / f"{out.name}-first-copy"
+    shutil.copytree(target.parent, copy)
+    shutil.rmtree(target.parent)
+    target.parent.symlink_to(copy, target_is_directory=True)
+
+
+def _tamper_fifo(out, target):
+    target.unlink()
+    os.mkfifo(target)
+
+
+def _tamper_folder(out, target):
+    target.unlink()
+    target.mkdir()
+
+
+def _tamper_old_manifest(out, target):
+    path = out / ".stages" / "first.json"
+    doc = json.loads(path.read_text())
+    doc["files"] = sorted(doc["files"])  # the former format: names without hashes
+    path.write_text(json.dumps(doc))
+
+
+TAMPERS = {
+    "edited": (_tamper_edit, "SHA-256"),
+    "grown": (_tamper_grow, "size"),
+    "emptied": (_tamper_empty, "size"),
+    "symlink": (_tamper_symlink, "symbolic link"),
+    "folder symlink": (_tamper_folder_link, "its folder first"),
+    "fifo": (_tamper_fifo, "fifo"),
+    "folder": (_tamper_folder, "folder"),
+    "old manifest": (_tamper_old_manifest, "older version"),
+}
+
+
+@pytest.mark.parametrize("tamper", list(TAMPERS))
+def test_a_changed_output_is_recomputed_and_says_why(tmp_path, tamper):
+    out = tmp_path / "out"
+    c = Counter()
+    run(c, out)
+    target = out / "first" / "value.txt"
+    make, why = TAMPERS[tamper]
+    make(out, target)
+    again = run(c, out)
+    first = again.record("first")
+    named = ".stages/first.json" if tamper == "old manifest" else "first/value.txt"
+    assert first.status == "ran" and why in first.reason and named in first.reason
+    assert "\n" not in first.reason
+    assert target.is_file() and not target.is_symlink() and not target.parent.is_symlink()
+    assert target.read_text() == "5"
+    # the same bytes again: the second stage reads nothing new and is reused
+    assert again.record("second").status == "reused"
+    assert c.calls == {"first": 2, "second": 1}
+    # nothing outside DIR was written through a link
+    for own in tmp_path.glob("out-*"):
+        assert own.is_dir() or own.read_text() == "5"
+
+
+def test_a_recomputed_output_that_differs_reruns_what_reads_it(tmp_path):
+    c = Counter()
+    run(c, tmp_path)
+    (tmp_path / "first" / "value.txt").write_text("7")
+    c.first = lambda ctx, f=c.first: _write_other(ctx, f)  # now writes something else
+    again = run(c, tmp_path)
+    assert [r.status for r in again.records] == ["ran", "ran"]
+    assert (tmp_path / "second" / "double.txt").read_text() == "14"
+
+
+def _write_other(ctx, first):
+    result = first(ctx)
+    result.files[0].write_text("7")
+    return result
+
+
+def test_a_manifest_naming_a_path_outside_dir_is_not_followed(tmp_path):
+    out = tmp_path / "out"
+    c = Counter()
+    run(c, out)
+    outside = tmp_path / "outside.txt"
+    outside.write_text("mine")
+    path = out / ".stages" / "second.json"
+    doc = json.loads(path.read_text())
+    doc["files"]["../outside.txt"] = {"sha256": "0" * 64, "bytes": 4}
+    path.write_text(json.dumps(doc))
+    again = run(c, out)
+    assert again.record("second").status == "ran"
+    assert "outside" in again.record("second").reason and outside.read_text() == "mine"
+
+
+def test_an_unchanged_rerun_reports_no_reason(tmp_path):
+    c = Counter()
+    run(c, tmp_path)
+    again = run(c, tmp_path)
+    assert [(r.status, r.reason) for r in again.records] == [("reused", ""), ("reused", "")]

@@ -2,12 +2,16 @@
 
 A stage is finished when ``DIR/.stages/<name>.json`` (its manifest, written
 atomically after the stage's last file) holds the stage's current key and every
-file it lists still exists. The key is a SHA-256 over the stage's configuration
-sections (only values that can change results), the keys of the stages it
-reads, the bytes of its input files outside DIR and the package version, so a
-change anywhere upstream reruns exactly the stages downstream of it. An
-interrupted stage has no manifest and runs again; data collection also keeps
-its finished chunks (``DIR/data.parquet.partial``) and continues from them.
+file it lists is still a regular file (not a symbolic link, under no linked
+folder, not a fifo or device) with the SHA-256 the manifest recorded. The key is
+a SHA-256 over the stage's configuration sections (only values that can change
+results), the keys of the stages it reads, the bytes of its input files outside
+DIR and the package version; a stage's key as seen downstream also covers the
+hashes of its outputs, so a recomputed stage whose files come out different
+reruns everything that reads them. A stage whose outputs were edited, removed or
+replaced is recomputed, and the run says why in one line. An interrupted stage
+has no manifest and runs again; data collection also keeps its finished chunks
+(``DIR/data.parquet.partial``) and continues from them.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import hashlib
 import json
 import os
 import shutil
+import stat
 import threading
 import time
 from collections.abc import Sequence
@@ -23,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from continuumlab.io import atomic_path, check_output_folder
+from continuumlab.io import atomic_path, check_output_folder, file_kind
 from continuumlab.pipeline.config import RunConfig
 from continuumlab.pipeline.environment import write_environment
 from continuumlab.pipeline.stages import Stage, StageContext, StageOutput, default_stages
@@ -153,9 +158,9 @@ def run_pipeline(
                 _write_run(root, config, records, stages)
                 continue
             key = stage_key(stage, config, keys)
-            keys[stage.name] = key
-            finished = _finished(root, stage, key)
+            finished, stale = _finished(root, stage, key)
             if finished is not None:
+                keys[stage.name] = _seen_downstream(key, finished["files"])
                 records.append(
                     StageRecord(
                         stage.name,
@@ -164,7 +169,7 @@ def run_pipeline(
                         seconds=float(finished.get("seconds", 0.0)),
                         key=key,
                         headline=finished.get("headline", {}),
-                        files=finished.get("files", []),
+                        files=sorted(finished["files"]),
                     )
                 )
                 display.done(label, weight, "reused", worked=False)
@@ -172,6 +177,7 @@ def run_pipeline(
                 continue
             for rel in stage.outputs:
                 _remove(root / rel)
+            _remove_replaced(root, finished_files(root, stage))
             t0 = time.perf_counter()
             display.start(label, weight)
             ctx = StageContext(config=config, out=root, progress=display.stage_progress)
@@ -186,14 +192,48 @@ def run_pipeline(
                 "ran",
                 seconds=seconds,
                 key=key,
+                reason=stale,
                 headline=result.headline,
                 files=_relative(root, result),
             )
-            _write_manifest(root, record)
+            hashes = _write_manifest(root, record)
+            keys[stage.name] = _seen_downstream(key, hashes)
             records.append(record)
-            display.done(label, weight, f"{seconds:.1f} s")
+            display.done(
+                label, weight, f"{seconds:.1f} s" + (f" (rerun: {stale})" if stale else "")
+            )
             _write_run(root, config, records, stages)
     return RunSummary(root, records, time.perf_counter() - started)
+
+
+def reuse_plan(
+    config: RunConfig, out: str | os.PathLike[str], stages: Sequence[Stage] | None = None
+) -> dict[str, str]:
+    """What a rerun into ``out`` would do with each stage, without running any.
+
+    Returns
+    -------
+    dict of str to str
+        Stage name -> ``"reuse"``, ``"skip"``, ``"run"`` (no record, or its
+        settings changed) or ``"rerun: <why>"`` (an output changed behind it).
+    """
+    root = Path(out)
+    stages = list(stages) if stages is not None else default_stages()
+    keys: dict[str, str] = {}
+    plan: dict[str, str] = {}
+    for stage in stages:
+        if _why_skipped(stage, config):
+            plan[stage.name] = "skip"
+            continue
+        key = stage_key(stage, config, keys)
+        finished, stale = _finished(root, stage, key)
+        if finished is None:
+            plan[stage.name] = f"rerun: {stale}" if stale else "run"
+            keys[stage.name] = key  # its outputs will be new: everything downstream runs
+        else:
+            plan[stage.name] = "reuse"
+            keys[stage.name] = _seen_downstream(key, finished["files"])
+    return plan
 
 
 def print_summary(summary: RunSummary, console: Any = None) -> None:
@@ -207,8 +247,8 @@ def print_summary(summary: RunSummary, console: Any = None) -> None:
     for col in ("stage", "status", "time", "result"):
         table.add_column(Text(col), justify="right" if col == "time" else "left")
     for r in summary.records:
-        if r.status == "skipped":
-            what = r.reason
+        if r.status == "skipped" or (r.status == "ran" and r.reason):
+            what = r.reason if r.status == "skipped" else f"rerun: {r.reason}"
         else:
             what = "; ".join(f"{k}: {v}" for k, v in r.headline.items() if k != "report")
         time_text = f"{r.seconds:.1f} s" if r.status != "skipped" else ""
@@ -231,30 +271,113 @@ def _why_skipped(stage: Stage, config: RunConfig) -> str:
     return stage.enabled(config)
 
 
-def _finished(root: Path, stage: Stage, key: str) -> dict[str, Any] | None:
+def _finished(root: Path, stage: Stage, key: str) -> tuple[dict[str, Any] | None, str]:
+    """The stage's manifest if it can be reused; else ``None`` and why (one line,
+    empty when there is nothing to say: no manifest yet)."""
     path = root / MANIFESTS / f"{stage.name}.json"
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
-        return None
-    if doc.get("key") != key:
-        return None
-    if not all((root / f).is_file() for f in doc.get("files", [])):
-        return None
-    return doc
+    except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError, IsADirectoryError):
+        return None, ""
+    if not isinstance(doc, dict) or doc.get("key") != key:
+        return None, ""  # its settings or inputs changed: the usual reason to run
+    files = doc.get("files")
+    if not isinstance(files, dict):
+        return (
+            None,
+            f"{MANIFESTS}/{path.name} records no output hashes (written by an older version)",
+        )
+    for rel, recorded in sorted(files.items()):
+        problem = output_problem(root, rel, recorded)
+        if problem:
+            return None, f"{rel} {problem}"
+    return doc, ""
 
 
-def _write_manifest(root: Path, record: StageRecord) -> None:
+def output_problem(root: Path, rel: str, recorded: Any) -> str:
+    """Why the output ``DIR/rel`` is not what its stage wrote (empty when it is).
+
+    The path is checked part by part without following links: a folder or file
+    replaced by a symbolic link, a fifo or a device is refused before anything
+    opens it (opening a fifo would wait forever).
+    """
+    parts = Path(rel).parts
+    if Path(rel).is_absolute() or ".." in parts or not parts:
+        return "is not a path inside the results folder"
+    here = root
+    for k, part in enumerate(parts):
+        here = here / part
+        try:
+            info = os.lstat(here)
+        except FileNotFoundError:
+            return "is missing"
+        except OSError as exc:
+            return f"cannot be read ({exc.strerror or exc})"
+        last = k == len(parts) - 1
+        if stat.S_ISLNK(info.st_mode):
+            return f"{'' if last else f'(its folder {part}) '}was replaced by a symbolic link"
+        if not last and not stat.S_ISDIR(info.st_mode):
+            return f"(its folder {part}) is no longer a folder"
+    if not stat.S_ISREG(info.st_mode):
+        kind = "folder" if stat.S_ISDIR(info.st_mode) else file_kind(info.st_mode)
+        return f"was replaced by a {kind}"
+    if not isinstance(recorded, dict) or info.st_size != recorded.get("bytes"):
+        return "changed since its stage wrote it (size)"
+    if _file_hash(here) != recorded.get("sha256"):
+        return "changed since its stage wrote it (SHA-256)"
+    return ""
+
+
+def finished_files(root: Path, stage: Stage) -> list[str]:
+    """The outputs the stage's last manifest lists (empty if it has none)."""
+    try:
+        doc = json.loads((root / MANIFESTS / f"{stage.name}.json").read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
+        return []
+    files = doc.get("files") if isinstance(doc, dict) else None
+    return [f for f in files if isinstance(f, str)] if isinstance(files, dict | list) else []
+
+
+def _remove_replaced(root: Path, files: list[str]) -> None:
+    """Remove listed outputs that are links or special files: the stage's writers
+    rightly refuse to write through them. Nothing outside DIR is touched."""
+    for rel in files:
+        path = root / rel
+        if ".." in Path(rel).parts or Path(rel).is_absolute():
+            continue
+        try:
+            mode = os.lstat(path).st_mode
+        except OSError:
+            continue
+        if stat.S_ISLNK(mode) or not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+            path.unlink()
+
+
+def _seen_downstream(key: str, files: dict[str, Any]) -> str:
+    """The stage's key as the stages that read it see it: its own key and its
+    outputs' hashes, so different outputs rerun everything downstream."""
+    text = json.dumps({"key": key, "files": files}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _write_manifest(root: Path, record: StageRecord) -> dict[str, Any]:
+    """Write the stage's manifest; returns its outputs' hashes (relative path ->
+    ``{"sha256", "bytes"}``)."""
+    hashes = {
+        rel: {"sha256": _file_hash(root / rel), "bytes": (root / rel).stat().st_size}
+        for rel in record.files
+    }
     doc = {
         "stage": record.name,
         "key": record.key,
         "seconds": round(record.seconds, 3),
         "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "headline": record.headline,
-        "files": record.files,
+        "files": hashes,
     }
     with atomic_path(root / MANIFESTS / f"{record.name}.json") as tmp:
         tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    return hashes
 
 
 def _write_run(root: Path, config: RunConfig, records: list[StageRecord], stages: Sequence[Stage]):
@@ -298,8 +421,12 @@ def _relative(root: Path, result: StageOutput) -> list[str]:
 
 
 def _file_hash(path: Path) -> str:
+    """SHA-256 of a regular file's bytes; ``"missing"`` or ``"special"`` otherwise
+    (a fifo given as an input file is never opened: reading it would wait)."""
     h = hashlib.sha256()
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return "special"
         with open(path, "rb") as fh:
             for block in iter(lambda: fh.read(1 << 20), b""):
                 h.update(block)

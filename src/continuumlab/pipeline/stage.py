@@ -25,7 +25,8 @@ class StageOutput:
     Attributes
     ----------
     files : list of Path
-        Every file it wrote (checked to exist before the stage is reused).
+        Every file it wrote (hashed into the stage's manifest; a rerun reuses the
+        stage only while each is the same regular file with the same SHA-256).
     headline : dict of str to str
         A few figures for the end summary and the report ("best": "GPR").
     """
