@@ -64,8 +64,10 @@ def test_dask_missing_says_what_to_install(monkeypatch):
 def test_no_scheduler_is_serial_or_local_processes():
     with backend(None, 1) as where:
         assert where.client is None and where.workers == 1 and where.describe() == "serial"
-    with backend("", 3) as where:
+    with backend(None, 3) as where:
         assert where.workers == 3 and current_client() is None
+    with pytest.raises(ContinuumLabError, match="empty"):  # "" is a mistake, not "none"
+        backend("", 3).__enter__()
     with pytest.raises(ContinuumLabError, match="scheduler"):
         backend("tcp://host name:1").__enter__()
 
@@ -165,7 +167,7 @@ def test_closed_loop_is_the_same_on_processes_and_dask(dask_client_2):
 def test_a_bad_or_silent_scheduler_is_one_clear_error(address, monkeypatch):
     pytest.importorskip("distributed", reason="the Dask extra is not installed")
     monkeypatch.setattr(parallel, "CONNECT_TIMEOUT_S", 1.0)
-    with pytest.raises(ContinuumLabError, match=r"--scheduler .*(not a scheduler|no Dask)"):
+    with pytest.raises(ContinuumLabError, match=r"--scheduler .*(not supported|cannot connect)"):
         with parallel.backend(address, 1):
             pass
 

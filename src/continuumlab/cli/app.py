@@ -243,9 +243,10 @@ def column_list(option: str, text: str, example: str = "alpha,beta") -> list[str
 
 
 def check_shared_options(
-    *, seed: int | None = None, workers: int | None = None, scheduler: str | None = ""
+    *, seed: int | None = None, workers: int | None = None, scheduler: str | None = None
 ) -> None:
-    """The options many commands share, checked before any work: --seed and --workers.
+    """The options many commands share, checked before any work: --seed, --workers and
+    --scheduler (None: not given; an empty value is refused).
 
     Raises
     ------
@@ -253,13 +254,15 @@ def check_shared_options(
         A seed outside 0..2**31 - 1, or a worker count outside what this machine
         can run (local processes) or any cluster (with ``--scheduler ADDRESS``).
     """
-    from continuumlab.parallel import check_workers
+    from continuumlab.parallel import check_workers, parse_scheduler
     from continuumlab.validation import check_seed
 
     if seed is not None:
         check_seed(seed, "--seed")
+    if scheduler is not None:
+        parse_scheduler(scheduler)
     if workers is not None:
-        check_workers(workers, name="--workers", local=scheduler in (None, "", "local"))
+        check_workers(workers, name="--workers", local=scheduler in (None, "local"))
 
 
 @contextlib.contextmanager

@@ -57,7 +57,7 @@ def collect_command(
     workers: int = typer.Option(
         1, help="Worker processes, or the size of --scheduler local (results do not depend on it)."
     ),
-    scheduler: str = typer.Option("", "--scheduler", help=SCHEDULER_HELP),
+    scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
     vary: list[str] = typer.Option(
         [],
         "--vary",
@@ -205,7 +205,7 @@ def load_dataset(
     return ds
 
 
-def _collect_variants(base, vary, doe, out: Path, *, scheduler: str, **kw) -> None:
+def _collect_variants(base, vary, doe, out: Path, *, scheduler: str | None, **kw) -> None:
     """``collect --vary``: every variant's dataset, the manifest and the summary table."""
     from rich.console import Console
     from rich.table import Table

@@ -67,7 +67,7 @@ def benchmark_command(
     tune: bool = typer.Option(False, "--tune", help="Search hyperparameters with Optuna first."),
     trials: int = typer.Option(20, help="Optuna trials per model with --tune."),
     workers: int = typer.Option(1, help="Processes for the fits (each fit on one thread)."),
-    scheduler: str = typer.Option("", "--scheduler", help=SCHEDULER_HELP),
+    scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
     figures: bool = typer.Option(True, help="Write the figures into OUT/figures."),
     drop_invalid: bool = typer.Option(
         False, "--drop-invalid", help="CSV only: drop bad rows (and say how many), don't fail."
@@ -297,7 +297,7 @@ def validate_command(
     workers: int = typer.Option(
         1, help="Worker processes for the settles, or the size of --scheduler local."
     ),
-    scheduler: str = typer.Option("", "--scheduler", help=SCHEDULER_HELP),
+    scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
     variants: Path | None = typer.Option(
         None,
         "--variants",
