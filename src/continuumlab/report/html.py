@@ -33,7 +33,6 @@ from continuumlab.report.sections import (
     recommendation,
     robot_section,
     run_record,
-    script_safe,
     summary_lines,
     surfaces_section,
     validation_section,
@@ -57,6 +56,37 @@ SECTIONS = (
 )
 
 Progress = Callable[[float, float, str], None]
+
+#: What JSON text inside ``<script type="application/json">`` must not hold as such:
+#: ``<`` (``</script>``, ``<!--`` with ``<script`` switch the parser's script states and
+#: swallow the page), ``>`` and ``&`` (for older parsers), and U+2028/U+2029 (line
+#: ends in JavaScript before ES2019). Each becomes its JSON ``\\uXXXX`` escape, which
+#: JSON.parse reads back as the same character: only possible because in JSON these
+#: characters can only stand inside strings.
+_JSON_SCRIPT_ESCAPES = {
+    ord("<"): "\\u003c",
+    ord(">"): "\\u003e",
+    ord("&"): "\\u0026",
+    0x2028: "\\u2028",
+    0x2029: "\\u2029",
+}
+
+
+def json_script(text: str) -> str:
+    r"""JSON text made safe to sit inside a ``<script>`` element, same value for JSON.parse.
+
+    Examples
+    --------
+    >>> json_script('{"name": "<!--<script>a&b</script>"}')
+    '{"name": "\\u003c!--\\u003cscript\\u003ea\\u0026b\\u003c/script\\u003e"}'
+    """
+    return text.translate(_JSON_SCRIPT_ESCAPES)
+
+
+def code_script(text: str) -> str:
+    """JavaScript source (the plotly bundle) safe inside ``<script>``: no ``</script``
+    and no ``<!--`` (which would change how the parser looks for the end)."""
+    return text.replace("</", "<\\/").replace("<!--", "<\\!--")
 
 
 def write_report(
@@ -118,7 +148,7 @@ def write_report(
         or ctx["validation"].get("shapes_plot")
         or ctx["robot"].get("plot")
     )
-    ctx["plotly_js"] = script_safe(plotly_js()) if needs_js else ""
+    ctx["plotly_js"] = code_script(plotly_js()) if needs_js else ""
     html = _template().render(sections=SECTIONS, **ctx)
     page = root / "report.html"
     with atomic_path(page) as tmp:

@@ -535,8 +535,10 @@ def _read_json(path: Path) -> Any:
 
 
 def script_safe(text: str) -> str:
-    """Text that can sit inside a <script> element (no early ``</script>``)."""
-    return text.replace("</", "<\\/")
+    """JSON text that can sit inside a <script> element (:func:`report.html.json_script`)."""
+    from continuumlab.report.html import json_script
+
+    return json_script(text)
 
 
 _SYMBOLS = (("alpha", "α"), ("beta", "β"), ("^2", "²"), ("^3", "³"), ("^4", "⁴"), ("*", "·"))
