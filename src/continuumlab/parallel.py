@@ -592,8 +592,11 @@ def sigint_blocked() -> Iterator[None]:
 
 def _worker_start() -> None:
     """Initialiser of a local worker process: one thread per library, and Ctrl-C left to
-    the main process (which stops the workers), so a worker never prints a traceback."""
+    the main process (which stops the workers), so a worker never prints a traceback;
+    SIGTERM (how a pool stops its workers) ends it plainly, not as the command line's
+    Ctrl-C that a forked worker would otherwise inherit."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     limit_threads()
 
 

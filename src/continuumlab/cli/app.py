@@ -4,7 +4,9 @@
 stops early: a user error (:class:`~continuumlab.errors.ContinuumLabError`, or a
 usage error of Click's) is one line ``error: ...`` and exit code 2; Ctrl-C is one
 line (``interrupted; rerun to resume`` for the commands that keep their finished
-work) and exit code 130; anything else is a bug, one line ``internal error: ...``
+work) and exit code 130; SIGTERM (what ``timeout``, ``kill`` and batch schedulers
+send) is handled the same way, with exit code 143: staging folders are removed,
+finished work is kept for a rerun; anything else is a bug, one line ``internal error: ...``
 with a hint and exit code 1. A traceback is shown only with
 ``CONTINUUMLAB_DEBUG=1``.
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import signal
 import sys
 import traceback
 from collections.abc import Iterator, Sequence
@@ -30,8 +33,8 @@ DEBUG_VAR = "CONTINUUMLAB_DEBUG"
 #: Commands that keep their finished work when interrupted and continue on a rerun
 #: (collect's checkpoint chunks, run's finished stages).
 RESUMABLE = frozenset({"collect", "run"})
-#: Exit codes: a user error, a bug, Ctrl-C (128 + SIGINT, what shells report).
-EXIT_USER, EXIT_BUG, EXIT_INTERRUPTED = 2, 1, 130
+#: Exit codes: a user error, a bug, Ctrl-C (128 + SIGINT, what shells report), SIGTERM.
+EXIT_USER, EXIT_BUG, EXIT_INTERRUPTED, EXIT_TERMINATED = 2, 1, 130, 128 + signal.SIGTERM
 #: Longest message printed: a bad value can be megabytes long; the line stays readable.
 MAX_MESSAGE = 2000
 #: OSErrors that come from the machine (full disk, read-only folder), not from a bug.
@@ -40,13 +43,20 @@ _ENVIRONMENT_ERRNOS = frozenset(
 )
 
 
-class Interrupted(Exception):
-    """Ctrl-C inside the command ``command`` (raised past Click, which would print
-    a blank line and "Aborted!")."""
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: raised in the main thread by :func:`main`'s handler, so that
+    everything a Ctrl-C unwinds (staging folders, worker pools, checkpoints) unwinds
+    the same way."""
 
-    def __init__(self, command: str) -> None:
+
+class Interrupted(Exception):
+    """Ctrl-C (or SIGTERM: ``terminated``) inside the command ``command`` (raised past
+    Click, which would print a blank line and "Aborted!")."""
+
+    def __init__(self, command: str, terminated: bool = False) -> None:
         super().__init__(command)
         self.command = command
+        self.terminated = terminated
 
 
 class _Group(TyperGroup):
@@ -55,8 +65,15 @@ class _Group(TyperGroup):
     def invoke(self, ctx: Any) -> Any:
         try:
             return super().invoke(ctx)
-        except KeyboardInterrupt:
-            raise Interrupted(ctx.invoked_subcommand or "") from None
+        except KeyboardInterrupt as exc:
+            terminated = isinstance(exc, Terminated)
+            raise Interrupted(ctx.invoked_subcommand or "", terminated) from None
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    # once is enough: a second SIGTERM while unwinding must not cut the clean-up short
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise Terminated()
 
 
 app = typer.Typer(
@@ -115,8 +132,10 @@ def run_cli(argv: Sequence[str] | None = None) -> int:
     except (Interrupted, KeyboardInterrupt, typer.Abort) as exc:
         _debug(debug)
         command = exc.command if isinstance(exc, Interrupted) else ""
-        _say("interrupted; rerun to resume" if command in RESUMABLE else "interrupted")
-        return EXIT_INTERRUPTED
+        terminated = isinstance(exc, Terminated) or getattr(exc, "terminated", False)
+        word = "terminated" if terminated else "interrupted"
+        _say(f"{word}; rerun to resume" if command in RESUMABLE else word)
+        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except BrokenPipeError:
@@ -145,8 +164,13 @@ def main(argv: Sequence[str] | None = None) -> NoReturn:
     """Entry point of the ``continuumlab`` script: :func:`run_cli`, then exit with its code."""
     # Figures are files: no window, unless the user chose a backend.
     os.environ.setdefault("MPLBACKEND", "Agg")
+    # SIGTERM as Ctrl-C (unless the parent chose to ignore it, as nohup does for SIGHUP)
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         code = run_cli(argv)
+    except Terminated:  # while the first interruption was being handled
+        code = EXIT_TERMINATED
     except KeyboardInterrupt:  # a second Ctrl-C while the first one was being handled
         code = EXIT_INTERRUPTED
     sys.exit(code)

@@ -125,7 +125,9 @@ def run_command(
     cfg = resolve(quick=quick, file=config, overrides=overrides)
     # Everything a stage would refuse late is checked now, before the first stage.
     run = cfg["run"]
-    check_shared_options(seed=run["seed"], workers=run["workers"], scheduler=run["scheduler"])
+    # --scheduler "" is refused; [run] scheduler = "" (the default) means none
+    given = scheduler if scheduler is not None else (run["scheduler"] or None)
+    check_shared_options(seed=run["seed"], workers=run["workers"], scheduler=given)
     if cfg.measured:
         if not Path(cfg.get("data", "path")).is_file():
             raise ConfigError(f"[data] path {cfg.get('data', 'path')}: no such file")
