@@ -30,6 +30,15 @@ from continuumlab.io import (
     check_output_file,
     check_output_folder,
 )
+from continuumlab.jobsize import (
+    FIX,
+    MAX_ROWS_HELP,
+    JobSize,
+    check_job,
+    check_table_file,
+    design_targets,
+    vary_count,
+)
 from continuumlab.report.console import (
     print_dataset_summary,
 )
@@ -70,6 +79,7 @@ def collect_command(
     ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
     force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
+    max_rows: int | None = typer.Option(None, "--max-rows", help=MAX_ROWS_HELP),
 ) -> None:
     """Collect a dataset: reach every target, measure it REPEATS times, save Parquet.
 
@@ -97,6 +107,8 @@ def collect_command(
     }
     if design not in makers:
         raise fail(f"--design must be one of {', '.join(makers)}, got {design!r}")
+    targets = design_targets(design, step_deg=step, limit_deg=limit, samples=samples)
+    check_job(JobSize(targets, repeats, vary_count(vary)), "collect", max_rows=max_rows, fix=FIX)
     out_path = Path(out)
     noise = Noise(angle_deg=angle_noise, length_mm=length_noise)
     if vary:
@@ -186,6 +198,7 @@ def load_dataset(
     """A Dataset from collect's Parquet or a user's CSV, grouped, ordered and with units."""
     from continuumlab.data.reading import read_measurements
 
+    check_table_file(path, f"{option} {path}".strip())
     order_cols = column_list("--order", order, "trajectory,step") if order.strip() else None
     ds = read_measurements(
         path,

@@ -17,6 +17,7 @@ from continuumlab.cli.app import (
     robot_design,
 )
 from continuumlab.io import check_output_folder
+from continuumlab.jobsize import MAX_ROWS_HELP
 
 
 @app.command("run")
@@ -71,6 +72,7 @@ def run_command(
         "every combination is collected and benchmarked into OUT/variants/.",
     ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress."),
+    max_rows: int | None = typer.Option(None, "--max-rows", help=MAX_ROWS_HELP),
 ) -> None:
     """The whole workflow, in the paper's order, into one folder with a report.
 
@@ -128,6 +130,9 @@ def run_command(
     # --scheduler "" is refused; [run] scheduler = "" (the default) means none
     given = scheduler if scheduler is not None else (run["scheduler"] or None)
     check_shared_options(seed=run["seed"], workers=run["workers"], scheduler=given)
+    from continuumlab.jobsize import check_run
+
+    check_run(cfg["collect"], cfg.get("variants", "vary"), measured=cfg.measured, max_rows=max_rows)
     if cfg.measured:
         if not Path(cfg.get("data", "path")).is_file():
             raise ConfigError(f"[data] path {cfg.get('data', 'path')}: no such file")

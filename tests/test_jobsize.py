@@ -1,0 +1,146 @@
+"""Job sizes: every command estimates its job before starting and refuses one too big.
+
+Each hostile job here would run for hours or exhaust memory; the command must stop
+at once (exit 2, one line with the estimate and the option that raises the limit)
+and write nothing.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from continuumlab.collection.designs import GridDesign
+from continuumlab.errors import ContinuumLabError
+from continuumlab.jobsize import (
+    DEFAULT_MAX_ROWS,
+    MAX_ROWS_VAR,
+    JobSize,
+    JobTooLarge,
+    check_job,
+    check_table_file,
+    grid_targets,
+    vary_count,
+)
+
+SCRIPT = [sys.executable, "-m", "continuumlab.cli"]
+MANY = ",".join(str(30 + k / 1000) for k in range(1280))  # 1,280 tendon radii
+
+
+@pytest.mark.parametrize(("step", "limit"), [(10, 90), (0.1, 90), (7, 40), (45, 90), (180, 90)])
+def test_grid_estimate_is_the_designs_own_count(step, limit):
+    if step >= 1:
+        assert grid_targets(step, limit) == len(
+            GridDesign(step, (-limit, limit), (-limit, limit)).targets()
+        )
+    else:  # too big to build: the axis formula alone
+        assert grid_targets(step, limit) == 1801**2
+
+
+def test_estimate_and_limit():
+    job = JobSize(targets=3_272_481, repeats=100)
+    with pytest.raises(JobTooLarge) as info:
+        check_job(job, "collect", max_rows=DEFAULT_MAX_ROWS)
+    text = str(info.value)
+    assert "327,248,100 rows" in text and "--max-rows 327248100" in text and "GB" in text
+    assert "\n" not in text
+    assert check_job(job, "collect", max_rows=job.rows) is job  # the user raised it
+    assert vary_count(["segments=2,3,4", "tendon_radius_mm=30,38.2"]) == 6
+
+
+@pytest.mark.parametrize("bad", [0, -5, True, 1.5])
+def test_a_bad_limit_is_refused(bad):
+    with pytest.raises(ContinuumLabError, match="--max-rows"):
+        check_job(JobSize(1), "collect", max_rows=bad)
+
+
+@pytest.mark.parametrize("value", ["abc", "0", "-3", "1e6"])
+def test_a_bad_environment_limit_is_refused(value, monkeypatch):
+    monkeypatch.setenv(MAX_ROWS_VAR, value)
+    with pytest.raises(ContinuumLabError, match=MAX_ROWS_VAR):
+        check_job(JobSize(1), "collect")
+
+
+def _refused(args, tmp_path, needle, env=None):
+    started = time.monotonic()
+    done = subprocess.run(
+        [*SCRIPT, *args], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+        env=env,
+    )  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and "rows" in lines[0], done.stderr
+    assert "--max-rows" in lines[0] or MAX_ROWS_VAR in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "big.csv") == []
+    assert time.monotonic() - started < 120  # refused at once (imports only)
+
+
+HOSTILE = {
+    "grid 0.1 x 100": (["collect", "--step", "0.1", "--repeats", "100"], "3,243,601 targets"),
+    "sobol 1e9": (["collect", "--design", "sobol", "--samples", "1000000000"], "1,000,000,000"),
+    "lhs 1e8": (["collect", "--design", "lhs", "--samples", "100000000", "--repeats", "1"], "lhs"),
+    "trajectory 0.2": (["collect", "--design", "trajectory", "--step", "0.2"], "targets"),
+    "vary 1.28M": (
+        [
+            "collect",
+            "--vary",
+            f"tendon_radius_mm={MANY}",
+            "--vary",
+            "segments=" + ",".join(str(k % 8 + 1) for k in range(1000)),
+            "--out",
+            "sweep",
+        ],
+        "1,280,000 variants",
+    ),
+    "run quick, tiny limit": (["run", "--quick", "--out", "r", "--max-rows", "10"], "run:"),
+    "run vary": (
+        [
+            "run",
+            "--quick",
+            "--out",
+            "r",
+            "--vary",
+            f"tendon_radius_mm={MANY}",
+            "--vary",
+            "segments=" + ",".join(str(k % 8 + 1) for k in range(1000)),
+        ],
+        "sweep",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(HOSTILE))
+def test_a_hostile_job_is_refused_before_any_work(tmp_path, case):
+    args, needle = HOSTILE[case]
+    if case == "lhs 1e8":
+        needle = "100,000,000 targets"
+    _refused([*args, "--no-progress"] if args[0] == "collect" else args, tmp_path, needle)
+
+
+def test_the_environment_lowers_the_limit_for_collect(tmp_path):
+    import os
+
+    env = {**os.environ, MAX_ROWS_VAR: "100"}
+    _refused(["collect", "--step", "10", "--no-progress"], tmp_path, "1,805 rows", env=env)
+
+
+def test_benchmark_on_a_huge_csv_is_refused_before_reading_it(tmp_path):
+    big = tmp_path / "big.csv"
+    with open(big, "wb") as fh:  # a sparse 200 MB file: reading it would take minutes
+        fh.write(b"alpha,beta,L1,L2,L3\n")
+        fh.truncate(200_000_000)
+    _refused(["benchmark", "--data", str(big), "--out", "b"], tmp_path, "5,000,000 rows")
+
+
+def test_a_parquet_file_is_sized_from_its_footer(tmp_path, monkeypatch):
+    path = tmp_path / "d.parquet"
+    pd.DataFrame(np.zeros((1000, 5)), columns=["alpha", "beta", "L1", "L2", "L3"]).to_parquet(path)
+    assert check_table_file(path, "--data") == 1000
+    monkeypatch.setenv(MAX_ROWS_VAR, "999")
+    with pytest.raises(JobTooLarge, match="1,000 rows"):
+        check_table_file(path, "--data")
