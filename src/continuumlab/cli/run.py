@@ -94,7 +94,6 @@ def run_command(
     from rich.console import Console
 
     from continuumlab.pipeline import print_summary, resolve, run_pipeline
-    from continuumlab.pipeline.config import ConfigError
 
     def names(option: str, text: str | None) -> list[str] | None:
         return None if text is None else column_list(option, text, "GB,GPR")
@@ -125,20 +124,7 @@ def run_command(
     }
     check_output_folder(out, create=False)
     cfg = resolve(quick=quick, file=config, overrides=overrides)
-    # Everything a stage would refuse late is checked now, before the first stage.
-    run = cfg["run"]
-    # --scheduler "" is refused; [run] scheduler = "" (the default) means none
-    given = scheduler if scheduler is not None else (run["scheduler"] or None)
-    check_shared_options(seed=run["seed"], workers=run["workers"], scheduler=given)
-    from continuumlab.jobsize import check_run
-
-    check_run(cfg["collect"], cfg.get("variants", "vary"), measured=cfg.measured, max_rows=max_rows)
-    if cfg.measured:
-        if not Path(cfg.get("data", "path")).is_file():
-            raise ConfigError(f"[data] path {cfg.get('data', 'path')}: no such file")
-    else:
-        rob = cfg["robot"]
-        robot_design(rob["preset"], rob["design_file"], rob["segments"])
+    preflight(cfg, scheduler=scheduler, max_rows=max_rows)
     console = Console()
     from continuumlab.cli.robot import warnings_as_lines
     from continuumlab.parallel import backend
@@ -152,6 +138,34 @@ def run_command(
     ):
         summary = run_pipeline(cfg, out, force=force, console=console, show_progress=progress)
     print_summary(summary, console)
+
+
+def preflight(cfg, *, scheduler: str | None = None, max_rows: int | None = None) -> None:
+    """Everything ``run`` refuses, checked before any work (``config --check`` too).
+
+    Raises
+    ------
+    ContinuumLabError
+        Shared options, the job's size, the data file or robot, and every check a
+        stage that will run makes (e.g. ``[variants] vary``: an empty value, nan,
+        a dunder key, a key given twice).
+    """
+    from continuumlab.jobsize import check_run
+    from continuumlab.pipeline.config import ConfigError
+    from continuumlab.pipeline.runner import check_stages
+
+    run = cfg["run"]
+    # --scheduler "" is refused; [run] scheduler = "" (the default) means none
+    given = scheduler if scheduler is not None else (run["scheduler"] or None)
+    check_shared_options(seed=run["seed"], workers=run["workers"], scheduler=given)
+    check_run(cfg["collect"], cfg.get("variants", "vary"), measured=cfg.measured, max_rows=max_rows)
+    if cfg.measured:
+        if not Path(cfg.get("data", "path")).is_file():
+            raise ConfigError(f"[data] path {cfg.get('data', 'path')}: no such file")
+    else:
+        rob = cfg["robot"]
+        robot_design(rob["preset"], rob["design_file"], rob["segments"])
+    check_stages(cfg)
 
 
 @app.command("config")
@@ -174,7 +188,9 @@ def config_command(
     from continuumlab.pipeline.config import default_toml, resolve
 
     if check is not None:
-        typer.echo(resolve(quick=quick, file=check).to_toml(), nl=False)
+        cfg = resolve(quick=quick, file=check)
+        preflight(cfg)  # exactly what 'run' refuses before its first stage
+        typer.echo(cfg.to_toml(), nl=False)
     elif default or quick:
         typer.echo(resolve(quick=True).to_toml() if quick else default_toml(), nl=False)
     else:

@@ -130,10 +130,7 @@ def run_pipeline(
     console = console or Console()
     stages = list(stages) if stages is not None else default_stages()
     plan = [_why_skipped(stage, config) for stage in stages]
-    # settings only a stage can judge fail now, not after the stages before it
-    for stage, why in zip(stages, plan, strict=True):
-        if not why:
-            stage.check(config)
+    check_stages(config, stages)
     root = check_output_folder(out)
     started = time.perf_counter()
     with atomic_path(root / "config.toml") as tmp:
@@ -204,6 +201,14 @@ def run_pipeline(
             )
             _write_run(root, config, records, stages)
     return RunSummary(root, records, time.perf_counter() - started)
+
+
+def check_stages(config: RunConfig, stages: Sequence[Stage] | None = None) -> None:
+    """Settings only a stage can judge (``Stage.check``), for every stage that will
+    run: they fail before the first stage starts, and ``config --check`` fails alike."""
+    for stage in list(stages) if stages is not None else default_stages():
+        if not _why_skipped(stage, config):
+            stage.check(config)
 
 
 def reuse_plan(
