@@ -32,6 +32,15 @@ from continuumlab.io import (
     check_output_file,
     check_output_folder,
 )
+from continuumlab.jobsize import (
+    FIX,
+    MAX_ROWS_HELP,
+    JobSize,
+    check_job,
+    check_table_file,
+    design_targets,
+    vary_count,
+)
 from continuumlab.report.console import (
     print_dataset_summary,
 )
@@ -58,7 +67,7 @@ def collect_command(
     workers: int = typer.Option(
         1, help="Worker processes, or the size of --scheduler local (results do not depend on it)."
     ),
-    scheduler: str = typer.Option("", "--scheduler", help=SCHEDULER_HELP),
+    scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
     vary: list[str] = typer.Option(
         [],
         "--vary",
@@ -71,6 +80,7 @@ def collect_command(
     ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
     force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
+    max_rows: int | None = typer.Option(None, "--max-rows", help=MAX_ROWS_HELP),
 ) -> None:
     """Collect a dataset: reach every target, measure it REPEATS times, save Parquet.
 
@@ -104,6 +114,8 @@ def collect_command(
         "lhs": lambda: LatinHypercubeDesign(samples, box, box, seed),
         "trajectory": lambda: TrajectoryDesign(step, box, box, order, seed),
     }
+    targets = design_targets(design, step_deg=step, limit_deg=limit, samples=samples)
+    check_job(JobSize(targets, repeats, vary_count(vary)), "collect", max_rows=max_rows, fix=FIX)
     out_path = Path(out)
     noise = Noise(angle_deg=angle_noise, length_mm=length_noise)
     if vary:
@@ -193,6 +205,7 @@ def load_dataset(
     """A Dataset from collect's Parquet or a user's CSV, grouped, ordered and with units."""
     from continuumlab.data.reading import read_measurements
 
+    check_table_file(path, f"{option} {path}".strip())
     order_cols = column_list("--order", order, "trajectory,step") if order.strip() else None
     ds = read_measurements(
         path,
@@ -212,7 +225,7 @@ def load_dataset(
     return ds
 
 
-def _collect_variants(base, vary, doe, out: Path, *, scheduler: str, **kw) -> None:
+def _collect_variants(base, vary, doe, out: Path, *, scheduler: str | None, **kw) -> None:
     """``collect --vary``: every variant's dataset, the manifest and the summary table."""
     from rich.console import Console
     from rich.table import Table
