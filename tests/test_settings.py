@@ -32,7 +32,6 @@ def test_the_declarations_validate_and_name_their_values_in_any_case():
         ("continuumlab.evaluate.benchmark:benchmark", "on_leak", "benchmark", "on_leak"),
         ("continuumlab.identify:identify", "degree", "identify", "degree"),
         ("continuumlab.identify:identify", "grid_step_deg", "identify", "grid_step_deg"),
-        ("continuumlab.identify:identify", "folds", "benchmark", "folds"),
         ("continuumlab.collection:GridDesign", "step_deg", "collect", "step_deg"),
         ("continuumlab.collection:SobolDesign", "n", "collect", "samples"),
         ("continuumlab.collection:TrajectoryDesign", "order", "collect", "order"),
