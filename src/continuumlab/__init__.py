@@ -16,7 +16,8 @@ The workflow is one namespace, in its order (``import continuumlab as cl``):
   :class:`Leaderboard`), :func:`identify` transfer functions (an
   :class:`Identification`);
 - validation: :func:`closed_loop` of :func:`standard_controllers` on
-  :func:`workspace_targets` (a :class:`ClosedLoopResult`);
+  :func:`unseen_targets` (none near a training target; :func:`validation_targets`
+  adds the paper's on-grid sweeps for its figure), a :class:`ClosedLoopResult`;
 - the page: :func:`report`; every setting's default: :data:`DEFAULTS`.
 
 The names load on first use, so ``import continuumlab`` stays fast (no NumPy,
@@ -52,7 +53,11 @@ if TYPE_CHECKING:
         standard_controllers,
     )
     from continuumlab.experiments.sweep import sweep
-    from continuumlab.experiments.targets import workspace_targets
+    from continuumlab.experiments.targets import (
+        unseen_targets,
+        validation_targets,
+        workspace_targets,
+    )
     from continuumlab.identify.identification import Identification, identify
     from continuumlab.models.zoo import default_zoo
     from continuumlab.report.html import write_report
@@ -85,6 +90,8 @@ _WHERE = {
     "Identification": "identify.identification",
     "closed_loop": "experiments.closed_loop",
     "standard_controllers": "experiments.closed_loop",
+    "unseen_targets": "experiments.targets",
+    "validation_targets": "experiments.targets",
     "workspace_targets": "experiments.targets",
     "ClosedLoopResult": "experiments.closed_loop",
     "report": "report.notebook",
@@ -120,6 +127,8 @@ __all__ = [
     "report",
     "standard_controllers",
     "sweep",
+    "unseen_targets",
+    "validation_targets",
     "workspace_targets",
     "write_report",
 ]
