@@ -35,3 +35,8 @@ class ModelError(ContinuumLabError, ValueError):
 class OutputError(ContinuumLabError, OSError):
     """An output path cannot be written (a folder where a file should go, a file in
     the way of a folder, no permission)."""
+
+
+class HardwareError(ContinuumLabError, RuntimeError):
+    """A servo or tracker did not answer, answered wrongly, or a safety limit stopped the
+    robot; the message names the device (port, id, address) and what to check."""

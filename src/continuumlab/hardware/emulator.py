@@ -1,0 +1,258 @@
+"""An emulated robot that speaks the real bytes: a Dynamixel bus on a pseudo-terminal
+and a UDP tracker, both backed by the simulator with real dynamics.
+
+:class:`Emulator` opens a pseudo-terminal (``os.openpty``); its slave side is the
+"serial port" the driver opens with ROBOTIS' ``dynamixel-sdk``, unchanged. Behind
+it, one emulated X-series servo per tendon (:mod:`.emulated_bus`) answers
+Protocol 2.0 packets. A physics thread moves each spool toward its goal position
+(at most ``servo_speed_rpm``, only with the torque on), turns the spool angles
+into tendon lengths with the hardware file's radius, sign and zero offset, and
+steps :class:`~continuumlab.robot.interface.SimulatedRobot` (real dynamics,
+friction) in step with the wall clock; it writes back present position, velocity
+and current (the tendon tension through a torque constant). A tracker thread
+sends the tip pose ``tracker_hz`` times a second as the UDP JSON-lines stream of
+:mod:`.tracker`, with Gaussian noise on the swing angles and the base registered
+at a fixed, non-trivial pose in the tracker's frame (so the client must undo it).
+
+:meth:`Emulator.config` is the hardware file that points at it. Everything the bus
+receives is logged as JSON lines (:mod:`.emulated_bus`); ``tracker_paused`` and the
+bus's ``mute``/``corrupt`` sets inject the faults tests need.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import select
+import socket
+import threading
+import time
+import tty
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from continuumlab.hardware.config import (
+    BusConfig,
+    HardwareConfig,
+    Limits,
+    ServoConfig,
+    TrackerConfig,
+)
+from continuumlab.hardware.control_table import TICKS_PER_REV, VELOCITY_UNIT_RPM
+from continuumlab.hardware.emulated_bus import EmulatedBus, EmulatedServo
+from continuumlab.hardware.tracker import pose_message
+from continuumlab.robot.design import RobotDesign
+from continuumlab.robot.interface import SimulatedRobot
+
+__all__ = ["Emulator", "free_udp_port"]
+
+#: Longest simulated time stepped at once, s (the physics catches up in pieces, so the
+#: bus thread always gets its turn).
+MAX_CHUNK_S = 0.005
+#: Torque constant of an XM430 at 12 V, N·m/A, and its no-load current, mA.
+TORQUE_CONSTANT_NM_PER_A = 1.78
+IDLE_CURRENT_MA = 40.0
+CURRENT_UNIT_MA = 2.69
+#: Where the emulated tracker sees the robot's base: rotated and shifted, as a rig is.
+BASE_ROTATION = Rotation.from_euler("xyz", [180.0, 0.0, 30.0], degrees=True).as_matrix()
+BASE_MM = np.array([250.0, -120.0, 900.0])
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port on ``host`` that nothing listens on right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+class Emulator:
+    """Emulated servos and tracker for one robot design (see the module's docstring).
+
+    Parameters
+    ----------
+    design : RobotDesign
+    log : text file, optional
+        JSON-lines log of every instruction the bus receives.
+    angle_noise_deg : float
+        Tracker noise on α and β, deg.
+    tracker_port : int, optional
+        UDP port the tracker stream goes to (default: a free one).
+    tracker_hz : float
+        Frames per second.
+    servo_speed_rpm : float
+        Top spool speed of the servos, rev/min.
+    seed : int
+        Seed of the tracker noise.
+    limits : Limits, optional
+        The limits written into :meth:`config`.
+    """
+
+    def __init__(
+        self,
+        design: RobotDesign,
+        *,
+        log: IO[str] | None = None,
+        angle_noise_deg: float = 0.1,
+        tracker_port: int | None = None,
+        tracker_hz: float = 100.0,
+        servo_speed_rpm: float = 50.0,
+        seed: int = 0,
+        limits: Limits | None = None,
+    ) -> None:
+        self.robot = SimulatedRobot(design)
+        self.design = self.robot.design
+        # signs and zero offsets that are not trivial, so the driver must apply them
+        self.servo_configs = tuple(
+            ServoConfig(
+                id=k + 1,
+                spool_radius_mm=10.0,
+                sign=(1, -1, 1)[k],
+                zero_offset_ticks=2048 + 1000 * k,
+            )
+            for k in range(3)
+        )
+        self.servos = [EmulatedServo(s.id, s.zero_offset_ticks) for s in self.servo_configs]
+        self.bus = EmulatedBus(self.servos, log)
+        self.position = np.array([float(s.zero_offset_ticks) for s in self.servo_configs])
+        self.angle_noise_deg = float(angle_noise_deg)
+        self.rng = np.random.default_rng(seed)
+        self.tracker_port = free_udp_port() if tracker_port is None else int(tracker_port)
+        self.tracker_hz = float(tracker_hz)
+        self.max_ticks_per_s = servo_speed_rpm / 60.0 * TICKS_PER_REV
+        self.limits = limits or Limits(stroke_mm=min(30.0, self.design.max_stroke_mm))
+        #: Set to stop the tracker stream (a marker hidden, a tracker switched off).
+        self.tracker_paused = threading.Event()
+        self._stop = threading.Event()
+        self.sim_lock = threading.Lock()
+        self._threads: list[threading.Thread] = []
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        self.port_name = os.ttyname(self.slave)
+        self._udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._frame = 0
+
+    # ------------------------------------------------------------------ life
+    def start(self) -> Emulator:
+        """Start the bus, physics and tracker threads."""
+        for name, target in (("bus", self._serve), ("physics", self._physics),
+                             ("tracker", self._track)):  # fmt: skip
+            t = threading.Thread(target=target, name=f"emulator-{name}", daemon=True)
+            t.start()
+            self._threads.append(t)
+        return self
+
+    def close(self) -> None:
+        """Stop every thread and close the pseudo-terminal and the socket."""
+        self._stop.set()
+        for t in self._threads:
+            t.join(timeout=5.0)
+        self._threads.clear()
+        for fd in (self.master, self.slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self._udp.close()
+
+    def __enter__(self) -> Emulator:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def config(self, path: str | os.PathLike[str] = "hw.toml") -> HardwareConfig:
+        """The hardware file that points at this emulator."""
+        return HardwareConfig(
+            path=Path(path),
+            design=self.design,
+            bus=BusConfig(port=self.port_name, baud_rate=57600, current_unit_mA=CURRENT_UNIT_MA),
+            servos=self.servo_configs,
+            tracker=TrackerConfig(host="127.0.0.1", port=self.tracker_port, max_age_s=0.2),
+            limits=self.limits,
+        )
+
+    # ------------------------------------------------------------------ threads
+    def _serve(self) -> None:
+        while not self._stop.is_set():
+            ready, _, _ = select.select([self.master], [], [], 0.05)
+            if not ready:
+                continue
+            try:
+                data = os.read(self.master, 4096)
+            except OSError:
+                return
+            answer = self.bus.receive(data)
+            if answer:
+                os.write(self.master, answer)
+
+    def _physics(self) -> None:
+        last = time.monotonic()
+        while not self._stop.is_set():
+            now = time.monotonic()
+            # behind the wall clock, the robot moves in slow motion rather than jumping
+            dt = min(now - last, MAX_CHUNK_S)
+            last = now
+            if dt <= 0:
+                time.sleep(0.001)
+                continue
+            self._move_servos(dt)
+            time.sleep(0.0005)
+
+    def _move_servos(self, dt: float) -> None:
+        with self.bus.lock:
+            L = np.empty(3)
+            for k, (servo, cfg) in enumerate(zip(self.servos, self.servo_configs, strict=True)):
+                vmax = self.max_ticks_per_s
+                profile = servo.get("profile_velocity")
+                if profile > 0:
+                    vmax = min(vmax, profile * VELOCITY_UNIT_RPM / 60.0 * TICKS_PER_REV)
+                if servo.torque:
+                    step = float(np.clip(servo.get("goal_position") - self.position[k],
+                                         -vmax * dt, vmax * dt))  # fmt: skip
+                else:
+                    step = 0.0
+                self.position[k] += step
+                L[k] = cfg.length_mm(round(self.position[k]))
+                servo.set("present_position", round(self.position[k]))
+                rpm = step / dt / TICKS_PER_REV * 60.0
+                servo.set("present_velocity", round(rpm / VELOCITY_UNIT_RPM))
+                servo.set("moving", int(abs(step) > 0.5))
+        stroke = self.design.max_stroke_mm
+        with self.sim_lock:
+            self.robot.command(np.clip(L, -stroke, stroke))
+            self.robot.advance(dt)
+            tension = self.robot.tensions_N()
+        with self.bus.lock:
+            for k, servo in enumerate(self.servos):
+                r_m = self.servo_configs[k].spool_radius_mm * 1e-3
+                mA = IDLE_CURRENT_MA + 1e3 * tension[k] * r_m / TORQUE_CONSTANT_NM_PER_A
+                servo.set("present_current", round(mA / CURRENT_UNIT_MA) if servo.torque else 0)
+
+    def _track(self) -> None:
+        period = 1.0 / self.tracker_hz
+        while not self._stop.wait(period):
+            if self.tracker_paused.is_set():
+                continue
+            with self.sim_lock:
+                pose = self.robot.pose()
+            # noise on where the tip points, as a camera's marker fit gives
+            da, db = self.rng.standard_normal(2) * self.angle_noise_deg
+            a, b = math.radians(pose.alpha + da), math.radians(pose.beta + db)
+            swing = Rotation.from_rotvec([b, a, 0.0]).as_matrix()
+            R_tip = swing @ Rotation.from_euler("z", pose.twist_deg, degrees=True).as_matrix()
+            self._frame += 1
+            msg = pose_message(
+                time.time(),
+                self._frame,
+                BASE_ROTATION @ R_tip,
+                BASE_MM + BASE_ROTATION @ pose.tip_mm,
+                BASE_ROTATION,
+                BASE_MM,
+            )
+            try:
+                self._udp.sendto(msg, ("127.0.0.1", self.tracker_port))
+            except OSError:
+                pass  # nobody listening yet: a tracker streams regardless

@@ -1,0 +1,275 @@
+"""The robot as hardware sees it: one pose at a time.
+
+:class:`Robot` is the contract every robot meets, the physical one
+(:class:`continuumlab.hardware.robot.HardwareRobot`: servos, a tracker and the
+safety envelope) and the simulated one (:class:`SimulatedRobot`):
+
+``command(L_mm)``
+    Set the tendon length changes L1, L2, L3 (mm, from the straight pretensioned
+    state; negative = pulled in). Returns at once; the robot moves.
+``wait_still(timeout_s)``
+    Wait until the tip has stopped moving (or the timeout passes); True when still.
+``measure()``
+    One :class:`Measurement`: α, β (deg), the tip position (mm) when the tracker
+    gives one, the tendon lengths the encoders read (mm), a timestamp (s) and ``ok``.
+``home()``
+    Back to L = 0 and wait until still.
+``stop()``
+    Hold where it is now (no further motion); a hardware robot also turns its
+    torque off when closed.
+
+:class:`SimulatedRobot` steps the real dynamics (the model of
+:meth:`Simulator.run <continuumlab.robot.simulator.Simulator.run>`: realistic
+damping, the bend cones, capstan friction every step) in one persistent state,
+so, unlike ``settle``, the pose depends on everything commanded before: history
+and friction show, as on a real robot.
+
+Examples
+--------
+>>> from continuumlab.robot.design import RobotDesign
+>>> robot = SimulatedRobot(RobotDesign.preset("ideal", segments=1))
+>>> robot.command([-10.0, 5.0, 5.0])
+>>> robot.wait_still(timeout_s=2.0)
+True
+>>> m = robot.measure()
+>>> m.ok, round(m.alpha) < -10, m.tip_mm is not None
+(True, True, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from continuumlab.errors import CommandError
+from continuumlab.robot.design import RobotDesign
+from continuumlab.robot.dynamics import CapstanFriction
+from continuumlab.robot.health import check_health
+from continuumlab.robot.poses import Pose
+from continuumlab.robot.simulator import Simulator
+from continuumlab.validation import as_numbers
+
+__all__ = ["Measurement", "Robot", "SimulatedRobot", "check_lengths"]
+
+FloatArray = NDArray[np.float64]
+
+#: Simulated time stepped between two stillness checks, s.
+CHECK_INTERVAL_S = 0.01
+#: The tip counts as still when no joint turns faster than this, deg/s.
+STILL_DEG_PER_S = 0.05
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One measured pose of the robot.
+
+    Attributes
+    ----------
+    alpha, beta : float
+        Where the tip points, deg (the project's swing angles: α > 0 toward +x,
+        β > 0 toward −y). NaN when the tracker gave nothing.
+    tip_mm : ndarray of shape (3,) or None
+        Tip position in the base frame, mm, when the tracker gives one.
+    L_mm : ndarray of shape (3,)
+        Tendon length changes the encoders read, mm.
+    load : ndarray of shape (3,)
+        Tendon tension or its proxy (a simulator: N; servos: present current, mA).
+    timestamp_s : float
+        When the pose was taken, s (the tracker's clock on hardware, simulated time
+        in a simulation).
+    ok : bool
+        The pose is trustworthy: the tracker saw the tip and the robot was still.
+    """
+
+    alpha: float
+    beta: float
+    tip_mm: FloatArray | None
+    L_mm: FloatArray
+    load: FloatArray
+    timestamp_s: float
+    ok: bool
+
+    @property
+    def angles(self) -> FloatArray:
+        """(alpha, beta) in degrees, shape (2,)."""
+        return np.array([self.alpha, self.beta])
+
+
+@runtime_checkable
+class Robot(Protocol):
+    """A robot driven one pose at a time (see the module's docstring)."""
+
+    @property
+    def design(self) -> RobotDesign: ...
+
+    @property
+    def path_dependent(self) -> bool: ...
+
+    def command(self, L_mm: ArrayLike) -> None: ...
+
+    def wait_still(self, timeout_s: float = 2.0) -> bool: ...
+
+    def measure(self) -> Measurement: ...
+
+    def home(self) -> None: ...
+
+    def stop(self) -> None: ...
+
+
+def check_lengths(L_mm: ArrayLike, stroke_mm: float) -> FloatArray:
+    """One command L1, L2, L3 (mm) as a float array of shape (3,), or CommandError.
+
+    Parameters
+    ----------
+    L_mm : array_like of shape (3,)
+    stroke_mm : float
+        Largest |L| accepted, mm.
+    """
+    L = as_numbers(L_mm, "L", "(L1, L2, L3 in mm)")
+    if L.shape != (3,):
+        raise CommandError(f"L must have shape (3,) (L1, L2, L3 in mm), got {L.shape}")
+    for i, v in enumerate(L):
+        if not math.isfinite(v):
+            raise CommandError(f"L{i + 1} is not a finite number")
+        if abs(v) > stroke_mm:
+            raise CommandError(
+                f"L{i + 1} = {v:.6g} mm is outside the actuator range ±{stroke_mm:g} mm"
+            )
+    return L
+
+
+class SimulatedRobot:
+    """The simulator behind the :class:`Robot` contract, with real dynamics.
+
+    Parameters
+    ----------
+    design : RobotDesign
+    angle_noise_deg : float
+        Standard deviation of the tracker noise added to α and β, deg (0: exact).
+    length_noise_mm : float
+        Standard deviation of the encoder noise added to the measured lengths, mm.
+    seed : int
+        Seed of the noise.
+    still_deg_per_s : float
+        The tip counts as still when no joint turns faster than this, deg/s.
+
+    Attributes
+    ----------
+    time_s : float
+        Simulated time since the start, s.
+    """
+
+    def __init__(
+        self,
+        design: RobotDesign,
+        *,
+        angle_noise_deg: float = 0.0,
+        length_noise_mm: float = 0.0,
+        seed: int = 0,
+        still_deg_per_s: float = STILL_DEG_PER_S,
+    ) -> None:
+        for name, v in (("angle_noise_deg", angle_noise_deg), ("length_noise_mm", length_noise_mm)):
+            if not (isinstance(v, int | float) and math.isfinite(v) and 0 <= v <= 100):
+                raise CommandError(f"{name} must be a number in [0, 100], got {v!r}")
+        self.sim = Simulator(design)
+        self._design = self.sim.design
+        self.angle_noise_deg = float(angle_noise_deg)
+        self.length_noise_mm = float(length_noise_mm)
+        self.still_rad_per_s = math.radians(still_deg_per_s)
+        self.rng = np.random.default_rng(seed)
+        self.model = self.sim.model
+        self.data = mujoco.MjData(self.model)
+        self.friction = (
+            CapstanFriction(self.model, self._design)
+            if self._design.tendon_friction_coefficient
+            else None
+        )
+        self.steps = 0
+        self.L_mm = np.zeros(3)
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def design(self) -> RobotDesign:
+        """The simulated robot's design."""
+        return self._design
+
+    @property
+    def path_dependent(self) -> bool:
+        """Whether the pose depends on the path (tendon friction)."""
+        return self._design.path_dependent
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time, s."""
+        return float(self.data.time)
+
+    def command(self, L_mm: ArrayLike) -> None:
+        """Set the tendon lengths, mm (held until the next command)."""
+        self.L_mm = check_lengths(L_mm, self._design.max_stroke_mm)
+        self.data.ctrl[:3] = self.L_mm * 1e-3
+
+    def advance(self, seconds: float) -> None:
+        """Step the dynamics ``seconds`` of simulated time (at least one step)."""
+        m, d = self.model, self.data
+        n = max(1, round(seconds / m.opt.timestep))
+        if self.friction is not None:
+            self.friction.step(m, d, n)
+        else:
+            mujoco.mj_step(m, d, nstep=n)
+        self.steps += n
+        check_health(d, 0, self.steps)
+
+    def is_still(self) -> bool:
+        """No joint turns faster than ``still_deg_per_s``."""
+        return bool(np.abs(self.data.qvel).max() < self.still_rad_per_s)
+
+    def wait_still(self, timeout_s: float = 2.0) -> bool:
+        """Step until every joint is still or ``timeout_s`` of simulated time passed."""
+        end = self.time_s + float(timeout_s)
+        while True:
+            self.advance(CHECK_INTERVAL_S)
+            if self.is_still():
+                return True
+            if self.time_s >= end:
+                return False
+
+    def pose(self) -> Pose:
+        """The exact pose now (no noise): what a perfect tracker would see."""
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        q = self.sim.jmap.bends(d.qpos.copy())
+        return self.sim.reader.pose(
+            d, q, -d.actuator_force[:3], self.L_mm, self.is_still(), self.steps
+        )
+
+    def tensions_N(self) -> FloatArray:
+        """Tendon tensions at the actuators now, N (>= 0)."""
+        return np.maximum(-np.asarray(self.data.actuator_force[:3], dtype=float), 0.0)
+
+    def measure(self) -> Measurement:
+        """The pose now, with the tracker's and the encoders' noise."""
+        pose = self.pose()
+        da = self.rng.standard_normal(2) * self.angle_noise_deg
+        dL = self.rng.standard_normal(3) * self.length_noise_mm
+        return Measurement(
+            alpha=pose.alpha + float(da[0]),
+            beta=pose.beta + float(da[1]),
+            tip_mm=pose.tip_mm.copy(),
+            L_mm=self.L_mm + dL,
+            load=self.tensions_N(),
+            timestamp_s=self.time_s,
+            ok=bool(pose.converged and not pose.buckled),
+        )
+
+    def home(self) -> None:
+        """Command L = 0 and wait until still."""
+        self.command(np.zeros(3))
+        self.wait_still()
+
+    def stop(self) -> None:
+        """Hold the present command (a simulation has nothing to switch off)."""
