@@ -55,6 +55,7 @@ from continuumlab.collection.checkpoint import Checkpoint, remove_checkpoint
 from continuumlab.collection.designs import ForwardDesign, GridDesign, TargetDesign
 from continuumlab.collection.inverse import BASELINE, InverseSolution, check_solver, solve_targets
 from continuumlab.collection.noise import Noise
+from continuumlab.collection.on_robot import collect_on_robot
 from continuumlab.collection.seeding import near_reached, neighbour_seeds, seeding_levels
 from continuumlab.collection.tasks import (
     Arrays,
@@ -71,6 +72,7 @@ from continuumlab.data.dataset import Dataset
 from continuumlab.errors import ContinuumLabError
 from continuumlab.parallel import capped_threads, check_workers, current_client, imap
 from continuumlab.progress import Progress
+from continuumlab.robot.interface import Robot
 from continuumlab.validation import check_count, check_targets
 
 __all__ = [
@@ -125,8 +127,12 @@ def collect(
 
     Parameters
     ----------
-    sim : Simulator
+    sim : Simulator or Robot
         The robot (``settle_many(L, start=None)``; its ``design`` goes into the metadata).
+        A :class:`~continuumlab.robot.interface.Robot` (hardware, one pose at a time) is
+        collected by :func:`~continuumlab.collection.on_robot.collect_on_robot`: the same
+        design, repeats and checkpoint; ``noise``, ``workers`` and ``approach`` do not
+        apply (its sensors bring their own noise; it is one robot, moving along paths).
     design : GridDesign, SobolDesign, LatinHypercubeDesign or TrajectoryDesign
         The targets (deg) and the path of each repeat through them.
     repeats : int
@@ -191,6 +197,12 @@ def collect(
     >>> len(ds), ds.summary()["reachable_share"] < 1.0   # the corners are out of reach
     (98, True)
     """
+    if isinstance(sim, Robot):
+        # a robot driven one pose at a time (hardware): its own collector
+        return collect_on_robot(
+            sim, design, repeats=repeats, seed=seed, checkpoint=checkpoint,
+            progress=progress, tol_deg=tol_deg, max_iter=max_iter,
+        )  # fmt: skip
     use_path = _check_run(sim, workers, repeats, approach)
     check_solver(tol_deg, max_iter)
     targets, _ = check_targets(design.targets(), allow_single=False)

@@ -297,7 +297,7 @@ def _parse(path: Path, raw: dict[str, Any]) -> HardwareConfig:
         ("stroke_mm", "speed_mm_per_s", "current_limit_mA", "settle_timeout_s", "still_deg"),
     )
     limits = Limits(
-        stroke_mm=lim_t.number("stroke_mm", 30.0, 0.0, design.max_stroke_mm),
+        stroke_mm=lim_t.number("stroke_mm", 30.0, 1.0, design.max_stroke_mm),
         speed_mm_per_s=lim_t.number("speed_mm_per_s", 20.0, 1e-3, 1000.0),
         current_limit_mA=lim_t.number("current_limit_mA", 1000.0, 1.0, 1e5),
         settle_timeout_s=lim_t.number("settle_timeout_s", 3.0, 0.01, 600.0),

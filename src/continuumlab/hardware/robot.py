@@ -144,6 +144,11 @@ class HardwareRobot:
         return self.config.design
 
     @property
+    def stroke_mm(self) -> float:
+        """Largest |L| the envelope lets through, mm."""
+        return self.config.limits.stroke_mm
+
+    @property
     def path_dependent(self) -> bool:
         """A physical robot's pose always depends on its history (friction, hysteresis)."""
         return True
@@ -236,6 +241,7 @@ class HardwareRobot:
             load=reading.current_mA,
             timestamp_s=sample.t,
             ok=True,
+            twist_deg=sample.twist_deg,
         )
 
     def home(self) -> None:

@@ -84,6 +84,8 @@ class Measurement:
         in a simulation).
     ok : bool
         The pose is trustworthy: the tracker saw the tip and the robot was still.
+    twist_deg : float
+        Twist of the tip about its own axis, deg (NaN when the tracker gives none).
     """
 
     alpha: float
@@ -93,6 +95,7 @@ class Measurement:
     load: FloatArray
     timestamp_s: float
     ok: bool
+    twist_deg: float = math.nan
 
     @property
     def angles(self) -> FloatArray:
@@ -264,6 +267,7 @@ class SimulatedRobot:
             load=self.tensions_N(),
             timestamp_s=self.time_s,
             ok=bool(pose.converged and not pose.buckled),
+            twist_deg=pose.twist_deg,
         )
 
     def home(self) -> None:

@@ -1,0 +1,229 @@
+"""Commands for the physical robot: ``emulate`` and ``hardware check | move | collect``.
+
+The same commands run on the emulator and on real servos; only the hardware file
+differs. Motion on a real serial port needs ``--confirm-hardware``; a command
+beyond a limit is refused (exit 2) before anything is sent.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import typer
+
+from continuumlab.cli.app import ROBOT_HELP, SEGMENTS_HELP, app, fail, refuse_existing, robot_design
+
+hardware_app = typer.Typer(
+    name="hardware",
+    help="Drive the physical robot (or the emulator) through its hardware file.",
+    no_args_is_help=True,
+    add_completion=False,
+    rich_markup_mode=None,
+)
+app.add_typer(hardware_app, name="hardware")
+
+HARDWARE_HELP = "The hardware file (TOML): servos, tracker, limits (see docs/real-robot.md)."
+CONFIRM_HELP = "Allow motion on a real serial port (not needed for the emulator's)."
+
+
+def _load(hardware: str):
+    from continuumlab.hardware.config import HardwareConfig
+
+    return HardwareConfig.load(hardware)
+
+
+@app.command("emulate")
+def emulate_command(
+    robot: str = typer.Option("", "--robot", help=ROBOT_HELP),
+    preset: str = typer.Option("tensegrity-spine", help="Robot preset: tensegrity-spine or ideal."),
+    segments: int | None = typer.Option(None, "--segments", "-n", help=SEGMENTS_HELP),
+    hardware_out: str = typer.Option(
+        "hw.toml", "--hardware-out", help="Write the hardware file pointing at the emulator here."
+    ),
+    log: str = typer.Option(
+        "", "--log", help="JSON-lines log of every instruction the emulated bus receives."
+    ),
+    angle_noise: float = typer.Option(0.1, help="Tracker noise on yaw and pitch, std [deg]."),
+    seed: int = typer.Option(0, help="Seed of the tracker noise."),
+    force: bool = typer.Option(False, "--force", help="Overwrite --hardware-out if it exists."),
+) -> None:
+    """Emulate the robot: a Dynamixel bus on a pseudo-terminal and a UDP tracker, backed by
+    the simulator with real dynamics. Runs until Ctrl-C (or SIGTERM)."""
+    import contextlib
+
+    from continuumlab.hardware.emulator import Emulator
+    from continuumlab.hardware.envelope import signals_interrupt
+    from continuumlab.io import atomic_path
+
+    out = Path(hardware_out)
+    refuse_existing(out, force, "--hardware-out")
+    design = robot_design(preset, robot, segments)
+    with contextlib.ExitStack() as stack:
+        log_file = stack.enter_context(open(log, "w", encoding="utf-8")) if log else None
+        em = stack.enter_context(Emulator(design, log=log_file, angle_noise_deg=angle_noise,
+                                          seed=seed))  # fmt: skip
+        with atomic_path(out) as tmp:
+            tmp.write_text(em.config(out).to_toml(), encoding="utf-8")
+        typer.echo(
+            f"emulating {design.segments}-segment robot: servo bus {em.port_name}, tracker "
+            f"udp://127.0.0.1:{em.tracker_port}; wrote {out}; Ctrl-C to stop"
+        )
+        try:
+            with signals_interrupt():
+                while True:
+                    time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+    typer.echo("emulator stopped")
+
+
+@hardware_app.command("check")
+def check_command(
+    hardware: str = typer.Option(..., "--hardware", help=HARDWARE_HELP),
+) -> None:
+    """Ping every servo, read every sensor, print the limits. Moves nothing."""
+    from continuumlab.hardware.dynamixel import DynamixelBus
+    from continuumlab.hardware.tracker import UdpJsonTracker
+
+    cfg = _load(hardware)
+    bus = DynamixelBus(cfg.bus, cfg.servos)
+    bus.open()
+    try:
+        models = bus.ping()
+        reading = bus.read_sensors()
+        mode = [bus.read(k, "operating_mode") for k in range(3)]
+    finally:
+        bus.close()
+    for k, s in enumerate(cfg.servos):
+        L = s.length_mm(int(reading.position_ticks[k]))
+        typer.echo(
+            f"tendon {k + 1}: servo id {s.id}, model {models[k]}, mode {mode[k]}, position "
+            f"{reading.position_ticks[k]} ticks (L = {L:+.2f} mm), current "
+            f"{reading.current_mA[k]:.0f} mA"
+        )
+    t = cfg.tracker
+    tracker = UdpJsonTracker(t.host, t.port, t.max_age_s)
+    try:
+        sample = tracker.wait(2.0)
+    finally:
+        tracker.close()
+    typer.echo(
+        f"tracker udp://{t.host}:{t.port}: alpha {sample.alpha:+.2f} deg, beta "
+        f"{sample.beta:+.2f} deg, tip ({', '.join(f'{v:.1f}' for v in sample.tip_mm)}) mm"
+    )
+    lim = cfg.limits
+    typer.echo(
+        f"limits: stroke ±{lim.stroke_mm:g} mm, speed {lim.speed_mm_per_s:g} mm/s, current "
+        f"{lim.current_limit_mA:g} mA, tracker max age {t.max_age_s:g} s"
+    )
+
+
+def _lengths(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise fail(f"--lengths takes three numbers L1,L2,L3 in mm, e.g. -5,2.5,2.5; got {text!r}")
+    return values
+
+
+@hardware_app.command("move")
+def move_command(
+    hardware: str = typer.Option(..., "--hardware", help=HARDWARE_HELP),
+    lengths: str = typer.Option(..., "--lengths", help="L1,L2,L3 [mm] (negative = pulled in)."),
+    hold: float = typer.Option(0.0, "--hold", help="Stay there this long before homing [s]."),
+    confirm_hardware: bool = typer.Option(False, "--confirm-hardware", help=CONFIRM_HELP),
+) -> None:
+    """Move to one command through the safety envelope, measure, return home, torque off."""
+    from continuumlab.hardware.envelope import SafetyEnvelope, signals_interrupt
+    from continuumlab.hardware.robot import HardwareRobot
+
+    cfg = _load(hardware)
+    L = SafetyEnvelope(cfg.limits).check_command(_lengths(lengths))  # before anything is sent
+    with signals_interrupt(), HardwareRobot(cfg, confirm_hardware=confirm_hardware) as robot:
+        robot.command(L)
+        still = robot.wait_still()
+        m = robot.measure()
+        typer.echo(
+            f"at L = ({', '.join(f'{v:+.2f}' for v in m.L_mm)}) mm: alpha {m.alpha:+.2f} deg, "
+            f"beta {m.beta:+.2f} deg{'' if still else ' (still moving at the timeout)'}"
+        )
+        if hold > 0:
+            time.sleep(hold)
+    typer.echo("home, torque off")
+
+
+@hardware_app.command("collect")
+def collect_command(
+    hardware: str = typer.Option(..., "--hardware", help=HARDWARE_HELP),
+    design: str = typer.Option(
+        "grid", help="Design of experiment: grid, sobol, lhs (Latin hypercube) or trajectory."
+    ),
+    step: float = typer.Option(10.0, help="Grid step in yaw and pitch [deg] (grid, trajectory)."),
+    limit: float = typer.Option(30.0, help="Targets from -LIMIT to +LIMIT in yaw and pitch [deg]."),
+    samples: int = typer.Option(64, "--samples", help="Number of targets (sobol, lhs)."),
+    order: str = typer.Option(
+        "serpentine", help="Path through the targets (trajectory): serpentine or random."
+    ),
+    repeats: int = typer.Option(3, help="Measurements per target (>= 2 gives the noise floor)."),
+    seed: int = typer.Option(0, help="Seed of the design."),
+    tol: float = typer.Option(
+        0.3, "--tol", help="A target counts as reached within this angle [deg] (above the noise)."
+    ),
+    out: str = typer.Option("data.parquet", "--out", "-o", help="Output Parquet file."),
+    confirm_hardware: bool = typer.Option(False, "--confirm-hardware", help=CONFIRM_HELP),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
+    force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
+) -> None:
+    """Collect a dataset on the robot: the designs and repeats of 'collect', one pose at a
+    time. Every measured row is kept in OUT.partial/; a rerun continues after it."""
+    from continuumlab.collection.collect import remove_checkpoint
+    from continuumlab.collection.designs import (
+        GridDesign,
+        LatinHypercubeDesign,
+        SobolDesign,
+        TargetDesign,
+        TrajectoryDesign,
+    )
+    from continuumlab.collection.on_robot import collect_on_robot
+    from continuumlab.hardware.envelope import signals_interrupt
+    from continuumlab.hardware.robot import HardwareRobot
+    from continuumlab.report.console import print_dataset_summary
+
+    box = (-limit, limit)
+    makers: dict[str, Callable[[], TargetDesign]] = {
+        "grid": lambda: GridDesign(step, box, box, seed),
+        "sobol": lambda: SobolDesign(samples, box, box, seed),
+        "lhs": lambda: LatinHypercubeDesign(samples, box, box, seed),
+        "trajectory": lambda: TrajectoryDesign(step, box, box, order, seed),
+    }
+    if design not in makers:
+        raise fail(f"--design must be one of {', '.join(makers)}, got {design!r}")
+    out_path = Path(out)
+    if out_path.suffix.lower() not in (".parquet", ".pq"):
+        raise fail(f"--out {out}: the dataset is written as Parquet; use a .parquet name")
+    refuse_existing(out_path, force, "--out")
+    cfg = _load(hardware)
+    doe = makers[design]()
+    checkpoint = out_path.with_name(out_path.name + ".partial")
+    with signals_interrupt(), HardwareRobot(cfg, confirm_hardware=confirm_hardware) as robot:
+        try:
+            ds = collect_on_robot(
+                robot, doe, repeats=repeats, seed=seed, checkpoint=checkpoint,
+                progress=progress, tol_deg=tol,
+            )  # fmt: skip
+        except Exception as exc:
+            from continuumlab.errors import HardwareError
+
+            if isinstance(exc, HardwareError):
+                raise HardwareError(f"{exc} (rows measured so far are kept in {checkpoint}; "
+                                    "rerun the same command to continue)") from None  # fmt: skip
+            raise
+    ds.meta["hardware_file"] = str(cfg.path)
+    ds.save(out_path)
+    remove_checkpoint(checkpoint)
+    print_dataset_summary(f"Collected {out} on the robot", ds.summary(), ds)
+    typer.echo(f"wrote {out}")
