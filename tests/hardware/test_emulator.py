@@ -15,6 +15,7 @@ from dynamixel_sdk import (
 )
 
 from continuumlab.hardware.control_table import MODEL_XL430
+from continuumlab.hardware.emulator import SERVOS
 from continuumlab.robot.simulator import Simulator
 
 
@@ -34,7 +35,7 @@ def _retry(call, tries=3):
     return out
 
 
-def test_sdk_pings_reads_writes_and_syncs(emulator, design, events):
+def test_sdk_pings_reads_writes_and_syncs(emulator, design):
     port, ph = _open(emulator)
     try:
         model, result, error = _retry(lambda: ph.ping(port, 2))
@@ -46,7 +47,7 @@ def test_sdk_pings_reads_writes_and_syncs(emulator, design, events):
         for dxl_id in (2, 3):
             assert _retry(lambda i=dxl_id: ph.write1ByteTxRx(port, i, 64, 1)) == (COMM_SUCCESS, 0)
         # sync write of three goals: 10 mm pulled on tendon 1 through its spool, sign, zero
-        cfgs = emulator.servo_configs
+        cfgs = SERVOS
         goals = [s.ticks(v) for s, v in zip(cfgs, [-10.0, 5.0, 5.0], strict=True)]
         write = GroupSyncWrite(port, ph, 116, 4)
         for s, g in zip(cfgs, goals, strict=True):
@@ -63,8 +64,8 @@ def test_sdk_pings_reads_writes_and_syncs(emulator, design, events):
         port.closePort()
     # the pose behind the bus is the simulator's rest pose for those lengths
     rest = Simulator(design).settle([-10.0, 5.0, 5.0])
-    assert abs(emulator.robot.pose().alpha - rest.alpha) < 0.05
-    log = events()
+    assert abs(emulator.send("pose")[0] - rest.alpha) < 0.05
+    log = emulator.events()
     writes = [e for e in log if e["instruction"] == "sync_write"]
     assert [(e["id"], e["address"], e["value"]) for e in writes] == [
         (s.id, 116, g) for s, g in zip(cfgs, goals, strict=True)
@@ -76,7 +77,7 @@ def test_a_missing_id_and_a_corrupt_answer(emulator):
     port, ph = _open(emulator)
     try:
         assert ph.ping(port, 7)[1] == COMM_RX_TIMEOUT  # nobody with id 7 on the bus
-        emulator.bus.corrupt.add(1)
+        emulator.send("corrupt", 1)
         assert ph.ping(port, 1)[1] == COMM_RX_CORRUPT
     finally:
         port.closePort()

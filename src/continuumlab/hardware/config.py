@@ -28,7 +28,7 @@ A TOML file with the units in the key names (see ``docs/real-robot.md``)::
     speed_mm_per_s = 20.0
     current_limit_mA = 1000.0
     settle_timeout_s = 3.0
-    still_deg = 0.05
+    still_deg = 0.2
 
 Every problem is one line naming the file, the key and what is allowed
 (:class:`~continuumlab.errors.HardwareError`).
@@ -105,7 +105,7 @@ class Limits:
     speed_mm_per_s: float = 20.0
     current_limit_mA: float = 1000.0
     settle_timeout_s: float = 3.0
-    still_deg: float = 0.05
+    still_deg: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -301,7 +301,7 @@ def _parse(path: Path, raw: dict[str, Any]) -> HardwareConfig:
         speed_mm_per_s=lim_t.number("speed_mm_per_s", 20.0, 1e-3, 1000.0),
         current_limit_mA=lim_t.number("current_limit_mA", 1000.0, 1.0, 1e5),
         settle_timeout_s=lim_t.number("settle_timeout_s", 3.0, 0.01, 600.0),
-        still_deg=lim_t.number("still_deg", 0.05, 1e-4, 10.0),
+        still_deg=lim_t.number("still_deg", 0.2, 1e-4, 10.0),
     )
     return HardwareConfig(path, design, bus, tuple(servos), tracker, limits)
 

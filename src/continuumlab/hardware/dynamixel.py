@@ -10,6 +10,7 @@ id, its tendon and what to check (:class:`~continuumlab.errors.HardwareError`).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,9 +39,19 @@ from continuumlab.hardware.control_table import (
 __all__ = ["DynamixelBus", "SensorReading"]
 
 #: Tries of one transaction before a servo counts as not answering: a status packet
-#: can be lost to noise on the bus (or a busy host) without the servo being gone.
-TRIES = 3
+#: can be lost to noise on the bus, or miss the SDK's 34 ms timeout on a busy host,
+#: without the servo being gone. Between tries the driver waits BACKOFF_S times the try.
+TRIES = 5
+BACKOFF_S = 0.01
 _RETRY = (COMM_RX_TIMEOUT, COMM_RX_CORRUPT)
+
+
+def _again(attempt: int, result: int) -> bool:
+    """Whether to try a transaction again after ``result`` (and wait before it)."""
+    if result not in _RETRY or attempt == TRIES - 1:
+        return False
+    time.sleep(BACKOFF_S * (attempt + 1))
+    return True
 
 
 @dataclass(frozen=True)
@@ -130,9 +141,9 @@ class DynamixelBus:
         """Ping every servo; their model numbers (HardwareError for the first missing)."""
         models = []
         for k, s in enumerate(self.servos):
-            for _ in range(TRIES):
+            for attempt in range(TRIES):
                 model, result, error = self.ph.ping(self.port, s.id)
-                if result not in _RETRY:
+                if not _again(attempt, result):
                     break
             self._check(k, "ping", result, error)
             models.append(int(model))
@@ -145,9 +156,9 @@ class DynamixelBus:
         writer = {1: self.ph.write1ByteTxRx, 2: self.ph.write2ByteTxRx}.get(
             f.size, self.ph.write4ByteTxRx
         )
-        for _ in range(TRIES):  # a write of an absolute value may be repeated
+        for attempt in range(TRIES):  # a write of an absolute value may be repeated
             result, error = writer(self.port, dxl_id, f.address, raw)
-            if result not in _RETRY:
+            if not _again(attempt, result):
                 break
         self._check(k, f"writing {name} (address {f.address})", result, error)
 
@@ -158,9 +169,9 @@ class DynamixelBus:
         reader = {1: self.ph.read1ByteTxRx, 2: self.ph.read2ByteTxRx}.get(
             f.size, self.ph.read4ByteTxRx
         )
-        for _ in range(TRIES):
+        for attempt in range(TRIES):
             value, result, error = reader(self.port, dxl_id, f.address)
-            if result not in _RETRY:
+            if not _again(attempt, result):
                 break
         self._check(k, f"reading {name} (address {f.address})", result, error)
         return _signed(int(value), f.size) if f.signed else int(value)
@@ -200,9 +211,9 @@ class DynamixelBus:
         group = GroupSyncRead(self.port, self.ph, SENSOR_START, SENSOR_SIZE)
         for s in self.servos:
             group.addParam(s.id)
-        for _ in range(TRIES):
+        for attempt in range(TRIES):
             result = group.txRxPacket()
-            if result not in _RETRY:
+            if not _again(attempt, result):
                 break
         if result != COMM_SUCCESS:
             # name the first servo whose data did not arrive

@@ -47,7 +47,16 @@ from continuumlab.hardware.tracker import pose_message
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.interface import SimulatedRobot
 
-__all__ = ["Emulator", "free_udp_port"]
+__all__ = ["SERVOS", "Emulator", "free_udp_port"]
+
+#: The emulated servos: ids 1-3, spools of 10 mm, and signs and zero offsets that are not
+#: trivial, so that a driver must apply them.
+SERVOS = tuple(
+    ServoConfig(
+        id=k + 1, spool_radius_mm=10.0, sign=(1, -1, 1)[k], zero_offset_ticks=2048 + 1000 * k
+    )
+    for k in range(3)
+)
 
 #: Longest simulated time stepped at once, s (the physics catches up in pieces, so the
 #: bus thread always gets its turn).
@@ -104,16 +113,7 @@ class Emulator:
     ) -> None:
         self.robot = SimulatedRobot(design)
         self.design = self.robot.design
-        # signs and zero offsets that are not trivial, so the driver must apply them
-        self.servo_configs = tuple(
-            ServoConfig(
-                id=k + 1,
-                spool_radius_mm=10.0,
-                sign=(1, -1, 1)[k],
-                zero_offset_ticks=2048 + 1000 * k,
-            )
-            for k in range(3)
-        )
+        self.servo_configs = SERVOS
         self.servos = [EmulatedServo(s.id, s.zero_offset_ticks) for s in self.servo_configs]
         self.bus = EmulatedBus(self.servos, log)
         self.position = np.array([float(s.zero_offset_ticks) for s in self.servo_configs])
@@ -170,7 +170,9 @@ class Emulator:
             design=self.design,
             bus=BusConfig(port=self.port_name, baud_rate=57600, current_unit_mA=CURRENT_UNIT_MA),
             servos=self.servo_configs,
-            tracker=TrackerConfig(host="127.0.0.1", port=self.tracker_port, max_age_s=0.2),
+            # a second: the emulator shares its host's CPU with the driver, which may fall
+            # behind; a real tracker's file keeps the default of 0.2 s
+            tracker=TrackerConfig(host="127.0.0.1", port=self.tracker_port, max_age_s=1.0),
             limits=self.limits,
         )
 

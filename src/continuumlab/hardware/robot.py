@@ -31,8 +31,8 @@ from continuumlab.robot.interface import Measurement
 
 __all__ = ["HardwareRobot", "is_emulated_port"]
 
-#: Tracker frames per stillness window (about 0.1 s at 100 Hz).
-STILL_WINDOW = 10
+#: Tracker frames per stillness window (read at RAMP_HZ: 0.1 s).
+STILL_WINDOW = 5
 #: A spool slower than this counts as stopped, rev/min.
 STOPPED_RPM = 0.5
 
@@ -226,7 +226,7 @@ class HardwareRobot:
                 shift = np.abs(a[:STILL_WINDOW].mean(0) - a[STILL_WINDOW:].mean(0)).max()
                 if shift < self.config.limits.still_deg:
                     return True
-            time.sleep(0.005)
+            time.sleep(1.0 / RAMP_HZ)
         return False
 
     def measure(self) -> Measurement:

@@ -1,0 +1,57 @@
+"""collect -> benchmark on the emulated robot (the SDK over the pty, the UDP tracker),
+compared with the pure-simulation path on the same design."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from continuumlab.cli.app import run_cli
+from continuumlab.collection.collect import collect
+from continuumlab.collection.designs import GridDesign
+from continuumlab.collection.noise import Noise
+from continuumlab.robot.simulator import Simulator
+
+TOL_DEG = 0.3
+NOISE_DEG = 0.1  # the emulator's tracker noise (its default)
+
+
+@pytest.mark.slow
+def test_collect_then_benchmark_on_the_emulator_matches_simulation(
+    emulator, design, tmp_path, capsys
+):
+    hw = emulator.config(tmp_path / "hw.toml")
+    out = tmp_path / "hw.parquet"
+    code = run_cli(
+        ["hardware", "collect", "--hardware", str(hw.path), "--step", "15", "--limit", "15",
+         "--repeats", "2", "--tol", str(TOL_DEG), "--no-progress", "--out", str(out)]
+    )  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    measured = pd.read_parquet(out)
+    doe = GridDesign(15, (-15, 15), (-15, 15))
+    assert len(measured) == 2 * len(doe.targets())
+    simulated = collect(Simulator(design), doe, repeats=1, noise=Noise(0, 0), progress=False)
+    sim_L = simulated.frame.set_index("target_id")[["L1", "L2", "L3"]]
+    # the same targets reach the same angles, within the tolerance and the tracker's noise
+    err = np.hypot(
+        measured["alpha"] - measured["target_alpha"], measured["beta"] - measured["target_beta"]
+    )
+    assert (err <= TOL_DEG + 4 * NOISE_DEG).all()
+    assert measured["reachable"].mean() >= 0.75
+    # ... with the same tendon lengths (read back by the encoders through spool, sign and
+    # zero offset): the noise-limited solve misses by at most ~(tol + noise) / 1.5 mm/deg
+    dL = measured[["L1", "L2", "L3"]].to_numpy() - sim_L.loc[measured["target_id"]].to_numpy()
+    assert np.abs(dL).max() < 0.6
+    assert np.abs(dL).mean() < 0.25
+    # the tip position comes from the tracker, through the base's registration
+    sim_tip = simulated.frame.set_index("target_id")[["tip_x_mm", "tip_y_mm", "tip_z_mm"]]
+    dtip = measured[["tip_x_mm", "tip_y_mm", "tip_z_mm"]].to_numpy()
+    assert np.abs(dtip - sim_tip.loc[measured["target_id"]].to_numpy()).max() < 2.0
+    assert not (tmp_path / "hw.parquet.partial").exists()
+    # the learning stages read the robot's data like any other
+    bench = tmp_path / "bench"
+    code = run_cli(["benchmark", "--data", str(out), "--out", str(bench), "--models", "Ridge",
+                    "--folds", "2", "--no-figures"])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    assert (bench / "leaderboard.csv").is_file()
