@@ -75,7 +75,7 @@ def test_stale_tracker_stops_motion(emulator, tmp_path):
         emulator.send("pause")
         time.sleep(hw.tracker.max_age_s + 0.3)
         n_before = len(emulator.events())
-        with pytest.raises(HardwareError, match="old .*motion stopped"):
+        with pytest.raises(HardwareError, match=r"old .*motion stopped"):
             robot.command([-10.0, 5.0, 5.0])
     after = emulator.events()[n_before:]
     L = [x[1] for x in goal_writes(after, 1)]
