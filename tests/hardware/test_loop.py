@@ -55,3 +55,25 @@ def test_collect_then_benchmark_on_the_emulator_matches_simulation(
                     "--folds", "2", "--no-figures"])  # fmt: skip
     assert code == 0, capsys.readouterr().err
     assert (bench / "leaderboard.csv").is_file()
+    ident = tmp_path / "ident"
+    code = run_cli(["identify", "--data", str(out), "--models", str(bench / "models"),
+                    "--out", str(ident), "--grid-step", "5", "--no-figures"])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    capsys.readouterr()
+    # ... and the identified function goes back onto the robot, through its valid region
+    rows_csv = tmp_path / "validate.csv"
+    code = run_cli(["hardware", "validate", "--hardware", str(hw.path), "--tf", str(ident),
+                    "--targets", "6", "--clamp", "--out", str(rows_csv)])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    rows = pd.read_csv(rows_csv, keep_default_na=False, na_values=["nan"])
+    assert set(rows["controller"]) >= {"baseline"} and len(rows) == 12
+    fitted = rows[rows["controller"] != "baseline"]
+    inside = fitted[~fitted["clamped"]]
+    # a function learned on this robot's data reaches unseen targets inside its region
+    # about as well as the data's own tolerance and noise allow
+    assert len(inside) and (inside["error_deg"] < 1.5).all()
+    clamped = fitted[fitted["clamped"]]
+    assert len(clamped) and clamped["note"].str.contains("clamped to").all()
+    # a clamped target is scored against where the robot was told to go, and was sent
+    # to the region's edge instead
+    assert (clamped["error_deg"] > 0.5).all()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -227,3 +228,66 @@ def collect_command(
     remove_checkpoint(checkpoint)
     print_dataset_summary(f"Collected {out} on the robot", ds.summary(), ds)
     typer.echo(f"wrote {out}")
+
+
+@hardware_app.command("validate")
+def validate_command(
+    hardware: str = typer.Option(..., "--hardware", help=HARDWARE_HELP),
+    tf: Path = typer.Option(
+        ..., "--tf", help="transfer_functions.json (or its folder) of identify."
+    ),
+    functions: str = typer.Option(
+        "best", "--functions", help="Keys of --tf to validate, comma-separated ('best': its best)."
+    ),
+    targets: int = typer.Option(8, "--targets", help="Unseen random targets in the valid region."),
+    seed: int = typer.Option(1, help="Seed of the targets."),
+    clamp: bool = typer.Option(
+        False, "--clamp/--refuse", help="Outside the valid region: clamp onto its edge or refuse."
+    ),
+    out: str = typer.Option("", "--out", "-o", help="Also write every row as CSV here."),
+    confirm_hardware: bool = typer.Option(False, "--confirm-hardware", help=CONFIRM_HELP),
+    force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
+) -> None:
+    """Closed loop on the robot: the baseline and the chosen transfer functions, sent to
+    unseen targets through the valid region stored with the functions and the envelope."""
+    from continuumlab.controllers.decoupled import DecoupledTransferFunction
+    from continuumlab.errors import ContinuumLabError
+    from continuumlab.experiments.on_robot import closed_loop_on_robot, summarise
+    from continuumlab.experiments.targets import random_targets
+    from continuumlab.hardware.envelope import ValidRegion, signals_interrupt
+    from continuumlab.hardware.robot import HardwareRobot
+    from continuumlab.identify.identification import Identification
+    from continuumlab.io import atomic_path
+
+    if out:
+        refuse_existing(Path(out), force, "--out")
+    ident = Identification.load(tf)
+    hull = ident.info.get("reachable_hull_deg")
+    if hull is None:
+        raise fail(f"--tf {tf}: stores no valid region (reachable_hull_deg); rerun identify")
+    try:
+        region = ValidRegion(hull)
+    except ContinuumLabError as exc:
+        raise fail(f"--tf {tf}: reachable_hull_deg: {exc}") from None
+    keys = [ident.best if k.strip() == "best" else k.strip() for k in functions.split(",")]
+    unknown = [k for k in keys if k not in ident.functions]
+    if unknown:
+        raise fail(
+            f"--functions: {unknown[0]!r} is not in {tf}; known: {', '.join(ident.functions)}"
+        )
+    controllers: dict[str, Any] = {"baseline": DecoupledTransferFunction()}
+    controllers |= {ident.functions[k].name: ident.functions[k] for k in keys}
+    # unseen targets, drawn over the region grown by 30 % so that its rule shows
+    goals = random_targets(region.vertices * 1.3, targets, seed=seed).targets
+    cfg = _load(hardware)
+    with signals_interrupt(), HardwareRobot(cfg, confirm_hardware=confirm_hardware) as robot:
+        rows = closed_loop_on_robot(
+            robot, controllers, goals, region=region, region_mode="clamp" if clamp else "refuse"
+        )
+    for note in rows.loc[rows["note"] != "", "note"].unique()[:5]:
+        typer.echo(f"note: {note}", err=True)
+    typer.echo(summarise(rows).to_string(float_format=lambda v: f"{v:.3f}"))
+    if out:
+        with atomic_path(out) as tmp:
+            rows.to_csv(tmp, index=False)
+        typer.echo(f"wrote {out}")
