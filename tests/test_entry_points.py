@@ -207,6 +207,13 @@ CASES: list[tuple[str, list[str], str]] = [
     ("report", ["folder", "--surface-points", "1"], "--surface-points"),
     ("report", ["folder", "--surface-points", "1000"], "--surface-points"),
     ("report", [], "Missing argument"),
+    # emulate (checked before the emulator starts: nothing written)
+    ("emulate", ["--preset", "nope"], "nope"),
+    ("emulate", ["--segments", "0"], "segments"),
+    ("emulate", ["--robot", "missing.json"], "missing.json"),
+    ("emulate", ["--angle-noise", "-1"], "--angle-noise"),
+    ("emulate", ["--angle-noise", "x"], "--angle-noise"),
+    ("emulate", ["--hardware-out", "/proc/hw.toml"], "/proc"),
     # the top level
     ("nope", [], "nope"),
 ]

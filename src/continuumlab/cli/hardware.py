@@ -60,6 +60,10 @@ def emulate_command(
 
     out = Path(hardware_out)
     refuse_existing(out, force, "--hardware-out")
+    if not 0.0 <= angle_noise <= 10.0:
+        raise fail(
+            f"--angle-noise must be a standard deviation in [0, 10] deg, got {angle_noise:g}"
+        )
     design = robot_design(preset, robot, segments)
     with contextlib.ExitStack() as stack:
         log_file = stack.enter_context(open(log, "w", encoding="utf-8")) if log else None
