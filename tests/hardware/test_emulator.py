@@ -81,3 +81,11 @@ def test_a_missing_id_and_a_corrupt_answer(emulator):
         assert ph.ping(port, 1)[1] == COMM_RX_CORRUPT
     finally:
         port.closePort()
+
+
+def test_the_hardware_robot_passes_the_contract_check(emulator, tmp_path):
+    from continuumlab.hardware.robot import HardwareRobot
+    from continuumlab.robot.interface import check_robot
+
+    with HardwareRobot(emulator.config(tmp_path / "hw.toml")) as robot:
+        check_robot(robot)

@@ -65,3 +65,20 @@ def test_noise_is_drawn_and_commands_are_checked():
         robot.command([0.0, 1e4, 0.0])
     with pytest.raises(CommandError, match="shape"):
         robot.command([0.0, 1.0])
+
+
+def test_the_simulated_robot_passes_the_contract_check():
+    from continuumlab.robot.interface import check_robot
+
+    check_robot(SimulatedRobot(RobotDesign.preset("ideal", segments=1), angle_noise_deg=0.1))
+
+
+def test_the_contract_check_fails_a_robot_that_ignores_its_commands():
+    from continuumlab.robot.interface import check_robot
+
+    class Deaf(SimulatedRobot):
+        def command(self, L_mm):
+            pass  # never moves
+
+    with pytest.raises(CommandError, match="L_mm is not the command"):
+        check_robot(Deaf(RobotDesign.preset("ideal", segments=1)))

@@ -13,7 +13,8 @@ OptiTrack NatNet and ``scipy.spatial.transform.Rotation`` write it), rotating th
 body's frame into the tracker's. ``base`` is optional (identity: the tracker's
 frame is the robot's base frame); ``"tip": null`` means the tip is not seen. The
 tip body's frame must be registered so that its z axis runs along the backbone
-out of the tip and its x axis toward tendon 1's side when straight. The tip
+out of the tip and, when straight, its x axis is the base's (pointing away from
+tendon 1, which sits at −x). The tip
 rotation relative to the base, R = R_baseᵀ · R_tip, is split into swing and twist
 (:func:`~continuumlab.robot.poses.swing_twist`): α, β are the y and x components
 of the swing (α > 0 toward the base's +x, β > 0 toward −y); the tip position is

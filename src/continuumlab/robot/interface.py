@@ -54,7 +54,7 @@ from continuumlab.robot.poses import Pose
 from continuumlab.robot.simulator import Simulator
 from continuumlab.validation import as_numbers
 
-__all__ = ["Measurement", "Robot", "SimulatedRobot", "check_lengths"]
+__all__ = ["Measurement", "Robot", "SimulatedRobot", "check_lengths", "check_robot"]
 
 FloatArray = NDArray[np.float64]
 
@@ -277,3 +277,41 @@ class SimulatedRobot:
 
     def stop(self) -> None:
         """Hold the present command (a simulation has nothing to switch off)."""
+
+
+def check_robot(robot: Robot, pull_mm: float = 3.0) -> None:
+    """Check that ``robot`` keeps the :class:`Robot` contract (as Gymnasium's ``check_env``).
+
+    Homes it, pulls tendon 1 by ``pull_mm`` (letting 2 and 3 out by half), waits,
+    measures, stops and homes again. Any implementation, simulated or physical,
+    must pass it.
+
+    Raises
+    ------
+    CommandError
+        The first broken promise, in one line.
+    """
+
+    def require(ok: bool, what: str) -> None:
+        if not ok:
+            raise CommandError(f"{type(robot).__name__} breaks the Robot contract: {what}")
+
+    require(isinstance(robot, Robot), "it lacks a method or property of Robot")
+    require(isinstance(robot.design, RobotDesign), "design is not a RobotDesign")
+    robot.home()
+    rest = robot.measure()
+    L = np.array([-pull_mm, pull_mm / 2, pull_mm / 2])
+    robot.command(L)
+    require(robot.wait_still() in (True, False), "wait_still must return True or False")
+    m = robot.measure()
+    require(isinstance(m, Measurement), "measure must return a Measurement")
+    require(m.L_mm.shape == (3,) and m.load.shape == (3,), "L_mm and load must have shape (3,)")
+    require(bool(np.all(np.abs(m.L_mm - L) < 0.1 + 0.01 * pull_mm)), "L_mm is not the command")
+    require(m.tip_mm is None or m.tip_mm.shape == (3,), "tip_mm must be None or shape (3,)")
+    require(math.isfinite(m.timestamp_s) and m.timestamp_s >= rest.timestamp_s, "timestamp")
+    # tendon 1 sits at -x: pulling it bends the tip toward -x, i.e. alpha decreases
+    require(m.alpha < rest.alpha, f"pulling tendon 1 did not lower alpha ({m.alpha:.3g})")
+    robot.stop()
+    robot.home()
+    back = robot.measure()
+    require(bool(np.all(np.abs(back.L_mm) < 0.1)), "home did not return to L = 0")
