@@ -93,7 +93,10 @@ def test_tracker_drop_out_mid_collection_keeps_rows_and_resumes(emulator, tmp_pa
     assert 2 <= len(kept) < 9 and (partial / MANIFEST).is_file() and not out.exists()
     before = {p.name: p.read_bytes() for p in kept}
     emulator.send("resume")
-    assert run_cli(argv) == 0, capsys.readouterr().err
+    # `collect --hardware` is the same collection: it continues the same checkpoint
+    again = ["collect", "--hardware", str(hw.path), "--step", "15", "--limit", "15",
+             "--repeats", "1", "--no-progress", "--out", str(out)]  # fmt: skip
+    assert run_cli(again) == 0, capsys.readouterr().err
     data = pd.read_parquet(out)
     assert len(data) == 9 and sorted(data["target_id"]) == list(range(9))
     assert not partial.exists()

@@ -70,6 +70,12 @@ def collect_command(
     ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
     force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
+    hardware: str = typer.Option(
+        "", "--hardware", help="Collect on the robot of this hardware file (docs/real-robot.md)."
+    ),
+    confirm_hardware: bool = typer.Option(
+        False, "--confirm-hardware", help="Allow motion on a real serial port (--hardware)."
+    ),
 ) -> None:
     """Collect a dataset: reach every target, measure it REPEATS times, save Parquet.
 
@@ -98,6 +104,16 @@ def collect_command(
     if design not in makers:
         raise fail(f"--design must be one of {', '.join(makers)}, got {design!r}")
     out_path = Path(out)
+    if hardware:  # the robot's sensors bring their own noise; one robot, no workers
+        from continuumlab.cli.hardware import collect_on_hardware
+
+        if vary:
+            raise fail("--vary: not with --hardware (there is one physical robot)")
+        collect_on_hardware(
+            hardware, makers[design](), out_path, repeats=repeats, seed=seed,
+            confirm_hardware=confirm_hardware, progress=progress, force=force,
+        )  # fmt: skip
+        return
     noise = Noise(angle_deg=angle_noise, length_mm=length_noise)
     if vary:
         if out_path.suffix.lower() in (".parquet", ".pq"):

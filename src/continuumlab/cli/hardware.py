@@ -185,7 +185,6 @@ def collect_command(
 ) -> None:
     """Collect a dataset on the robot: the designs and repeats of 'collect', one pose at a
     time. Every measured row is kept in OUT.partial/; a rerun continues after it."""
-    from continuumlab.collection.collect import remove_checkpoint
     from continuumlab.collection.designs import (
         GridDesign,
         LatinHypercubeDesign,
@@ -193,10 +192,6 @@ def collect_command(
         TargetDesign,
         TrajectoryDesign,
     )
-    from continuumlab.collection.on_robot import collect_on_robot
-    from continuumlab.hardware.envelope import signals_interrupt
-    from continuumlab.hardware.robot import HardwareRobot
-    from continuumlab.report.console import print_dataset_summary
 
     box = (-limit, limit)
     makers: dict[str, Callable[[], TargetDesign]] = {
@@ -207,26 +202,46 @@ def collect_command(
     }
     if design not in makers:
         raise fail(f"--design must be one of {', '.join(makers)}, got {design!r}")
-    out_path = Path(out)
+    collect_on_hardware(hardware, makers[design](), Path(out), repeats=repeats, seed=seed,
+                        confirm_hardware=confirm_hardware, progress=progress, force=force,
+                        tol_deg=tol)  # fmt: skip
+
+
+def collect_on_hardware(
+    hardware: str,
+    doe: Any,
+    out_path: Path,
+    *,
+    repeats: int,
+    seed: int,
+    confirm_hardware: bool,
+    progress: bool,
+    force: bool,
+    tol_deg: float = 0.3,
+) -> None:
+    """``hardware collect`` and ``collect --hardware``: the dataset measured on the robot."""
+    from continuumlab.collection.collect import remove_checkpoint
+    from continuumlab.collection.on_robot import collect_on_robot
+    from continuumlab.errors import HardwareError
+    from continuumlab.hardware.envelope import signals_interrupt
+    from continuumlab.hardware.robot import HardwareRobot
+    from continuumlab.report.console import print_dataset_summary
+
+    out = str(out_path)
     if out_path.suffix.lower() not in (".parquet", ".pq"):
         raise fail(f"--out {out}: the dataset is written as Parquet; use a .parquet name")
     refuse_existing(out_path, force, "--out")
     cfg = _load(hardware)
-    doe = makers[design]()
     checkpoint = out_path.with_name(out_path.name + ".partial")
     with signals_interrupt(), HardwareRobot(cfg, confirm_hardware=confirm_hardware) as robot:
         try:
             ds = collect_on_robot(
                 robot, doe, repeats=repeats, seed=seed, checkpoint=checkpoint,
-                progress=progress, tol_deg=tol,
+                progress=progress, tol_deg=tol_deg,
             )  # fmt: skip
-        except Exception as exc:
-            from continuumlab.errors import HardwareError
-
-            if isinstance(exc, HardwareError):
-                raise HardwareError(f"{exc} (rows measured so far are kept in {checkpoint}; "
-                                    "rerun the same command to continue)") from None  # fmt: skip
-            raise
+        except HardwareError as exc:
+            raise HardwareError(f"{exc} (rows measured so far are kept in {checkpoint}; "
+                                "rerun the same command to continue)") from None  # fmt: skip
     ds.meta["hardware_file"] = str(cfg.path)
     ds.save(out_path)
     remove_checkpoint(checkpoint)
