@@ -105,3 +105,14 @@ def test_tracker_drop_out_mid_collection_keeps_rows_and_resumes(emulator, tmp_pa
         i = int(name.split("-")[1].split(".")[0])
         with np.load(io.BytesIO(raw)) as chunk:
             assert data["alpha"].iloc[i] == chunk["alpha"][0]
+
+
+def test_a_wrong_zero_offset_is_caught_before_the_torque_is_on(emulator, tmp_path, capsys):
+    hw = emulator.config(tmp_path / "hw.toml")
+    off = replace(hw, servos=(replace(hw.servos[0], zero_offset_ticks=2048 + 4096), *hw.servos[1:]))
+    hw.path.write_text(off.to_toml())
+    assert run_cli(["hardware", "move", "--hardware", str(hw.path), "--lengths", "0,0,0"]) == 2
+    err = _one_line(capsys)
+    assert "tendon 1 reads L = -62.8 mm at start" in err and "zero_offset_ticks and sign" in err
+    writes = [e for e in emulator.events() if e["instruction"] in ("write", "sync_write")]
+    assert not [e for e in writes if e["address"] in (64, 116) and e["value"] != 0]
