@@ -29,6 +29,17 @@ def goal_writes(events, dxl_id):
     ]
 
 
+def assert_torque_off_last(events):
+    """Every servo's last torque write is off, and no goal is sent after the first off
+    (a status packet lost on a loaded host makes the driver repeat a write: allowed)."""
+    torque = [(i, e) for i, e in enumerate(events) if e["address"] == 64]
+    assert {e["id"]: e["value"] for _, e in torque} == {1: 0, 2: 0, 3: 0}
+    last_on = max((i for i, e in torque if e["value"] == 1), default=-1)
+    first_off = next(i for i, e in torque if e["value"] == 0 and i > last_on)
+    assert not [e for e in events[first_off:] if e["instruction"] == "sync_write"]
+    assert events[-1]["address"] == 64  # torque off is the last thing sent
+
+
 def test_stroke_refused_before_anything_is_sent(emulator, tmp_path, capsys):
     hw = emulator.config(tmp_path / "hw.toml", stroke_mm=20.0)
     code = run_cli(["hardware", "move", "--hardware", str(hw.path), "--lengths", "-25,12.5,12.5"])
@@ -64,8 +75,7 @@ def test_current_limit_stops_the_motion(emulator, tmp_path, capsys):
     events = emulator.events()
     L = np.array([x[1] for x in goal_writes(events, 1)])
     assert L.min() > -3.9  # stopped before the end of the ramp
-    torque = [e for e in events if e["address"] == 64]
-    assert [(e["id"], e["value"]) for e in torque[-3:]] == [(1, 0), (2, 0), (3, 0)]
+    assert_torque_off_last(events)
 
 
 def test_stale_tracker_stops_motion(emulator, tmp_path):
@@ -106,9 +116,7 @@ def test_interrupt_holds_returns_home_and_turns_torque_off(emulator, tmp_path, s
     L = [x[1] for x in goal_writes(after, 1)]
     assert L and L[-1] == pytest.approx(0.0, abs=0.01)  # home
     assert np.all(np.diff(L) >= -1e-9)  # straight back, no overshoot past the hold
-    torque = [(e["id"], e["value"]) for e in after if e["address"] == 64]
-    assert torque[-3:] == [(1, 0), (2, 0), (3, 0)]
-    assert after[-1]["address"] == 64  # torque off is the last thing sent
+    assert_torque_off_last(after)
 
 
 def test_valid_region_refuses_or_clamps_and_says_so():

@@ -45,7 +45,9 @@ def test_a_wrong_id(emulator, tmp_path, capsys):
     hw.path.write_text(wrong.to_toml())
     assert run_cli(["hardware", "move", "--hardware", str(hw.path), "--lengths", "0,0,0"]) == 2
     err = _one_line(capsys)
-    assert "servo id 7 (tendon 3)" in err and "check its power, wiring, id" in err
+    assert (
+        "servo id 7 (tendon 3)" in err and "no answer to ping; check its power, wiring, id" in err
+    )
     assert not [e for e in emulator.events() if e["instruction"] == "sync_write"]
 
 

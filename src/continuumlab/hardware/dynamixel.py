@@ -189,9 +189,21 @@ class DynamixelBus:
                 )
 
     def torque(self, on: bool) -> None:
-        """Torque on or off on every servo."""
+        """Torque on or off on every servo.
+
+        Turning it off tries every servo even when one does not answer (then the first
+        failure is raised after the others are off).
+        """
+        failed: HardwareError | None = None
         for k in range(len(self.servos)):
-            self._write(k, "torque_enable", int(on))
+            try:
+                self._write(k, "torque_enable", int(on))
+            except HardwareError as exc:
+                if on:
+                    raise
+                failed = failed or exc
+        if failed is not None:
+            raise failed
 
     def write_goals(self, ticks: NDArray[np.int64]) -> None:
         """Goal positions of the three servos in one sync write (no answer expected)."""

@@ -91,7 +91,7 @@ class HardwareRobot:
             # hold where the spools are now: the first move ramps from there
             self.bus.write_goals(self.bus.read_sensors().position_ticks)
         except BaseException:
-            self._release()
+            self._release(quiet=True)  # the error that stopped the opening is the one to see
             raise
         return self
 
@@ -109,11 +109,17 @@ class HardwareRobot:
     def __enter__(self) -> HardwareRobot:
         return self.open()
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        # leaving on an error: that error is the one to see, not a failed torque-off after it
+        self.close(quiet=exc_type is not None)
 
-    def close(self) -> None:
-        """Hold, return home along a ramp, turn the torque off, close bus and tracker."""
+    def close(self, quiet: bool = False) -> None:
+        """Hold, return home along a ramp, turn the torque off, close bus and tracker.
+
+        ``quiet``: a servo that fails while homing or turning off raises nothing (the
+        caller is already leaving on another error); every torque is still turned off
+        that can be.
+        """
         try:
             if self.torque_on:
                 self.stop()
@@ -122,13 +128,16 @@ class HardwareRobot:
         except HardwareError:
             pass  # homing failed (a servo gone): still turn every torque off we can
         finally:
-            self._release()
+            self._release(quiet)
 
-    def _release(self) -> None:
+    def _release(self, quiet: bool = False) -> None:
         try:
             if self.bus.is_open:
                 try:
                     self.bus.torque(False)
+                except HardwareError:
+                    if not quiet:
+                        raise
                 finally:
                     self.torque_on = False
         finally:
