@@ -1,0 +1,46 @@
+"""The closed loop on a Robot, one target at a time, through the valid region."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from continuumlab.controllers.decoupled import DecoupledTransferFunction
+from continuumlab.experiments.on_robot import closed_loop_on_robot, summarise
+from continuumlab.hardware.envelope import ValidRegion
+from continuumlab.robot.design import RobotDesign
+from continuumlab.robot.interface import SimulatedRobot
+from continuumlab.robot.simulator import Simulator
+
+DESIGN = RobotDesign.preset("ideal", segments=1)
+REGION = ValidRegion([[-20, -20], [20, -20], [20, 20], [-20, 20]])
+
+
+def test_errors_are_where_the_robot_rests_and_the_region_refuses_or_clamps():
+    targets = np.array([[10.0, -5.0], [30.0, 0.0]])
+    baseline = DecoupledTransferFunction()
+    sent = []
+
+    class Counting(SimulatedRobot):
+        def command(self, L_mm):
+            sent.append(np.asarray(L_mm, dtype=float))
+            super().command(L_mm)
+
+    robot = Counting(DESIGN)
+    refused = closed_loop_on_robot(robot, {"baseline": baseline}, targets, region=REGION)
+    assert list(refused["refused"]) == [False, True] and len(sent) == 1  # nothing for 30°
+    assert np.isnan(refused["error_deg"].iloc[1])
+    # the measured error is the static rest pose's for the baseline's lengths
+    rest = Simulator(DESIGN).settle(baseline(targets[0]))
+    expected = np.hypot(rest.alpha - 10.0, rest.beta + 5.0)
+    assert refused["error_deg"].iloc[0] == pytest.approx(expected, abs=0.02)
+    clamped = closed_loop_on_robot(
+        SimulatedRobot(DESIGN), {"baseline": baseline}, targets, region=REGION,
+        region_mode="clamp",
+    )  # fmt: skip
+    row = clamped.iloc[1]
+    assert row["clamped"] and (row["sent_alpha"], row["sent_beta"]) == (20.0, 0.0)
+    assert "clamped to (20, 0)" in row["note"]
+    assert row["error_deg"] == pytest.approx(10.0, abs=1.5)  # scored against the 30° asked
+    table = summarise(clamped)
+    assert table.loc["baseline", "clamped"] == 1 and table.loc["baseline", "refused"] == 0
