@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from continuumlab.controllers.decoupled import DecoupledTransferFunction
-from continuumlab.experiments.on_robot import closed_loop_on_robot, summarise
+from continuumlab.experiments.on_robot import closed_loop_on_robot, refine_on_robot, summarise
 from continuumlab.hardware.envelope import ValidRegion
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.interface import SimulatedRobot
@@ -44,3 +44,16 @@ def test_errors_are_where_the_robot_rests_and_the_region_refuses_or_clamps():
     assert row["error_deg"] == pytest.approx(10.0, abs=1.5)  # scored against the 30° asked
     table = summarise(clamped)
     assert table.loc["baseline", "clamped"] == 1 and table.loc["baseline", "refused"] == 0
+
+
+def test_refinement_on_the_robot_reduces_the_baseline_error():
+    # chord routing and cable stretch: the baseline misses by a fraction of a degree
+    design = RobotDesign.preset("tensegrity-spine", segments=1)
+    targets = np.array([[15.0, -5.0], [-10.0, 12.0]])
+    table = refine_on_robot(
+        SimulatedRobot(design), DecoupledTransferFunction(), targets, 3, region=None
+    )
+    by_round = table.groupby("round")["error_deg"].max()
+    assert by_round.iloc[0] > 0.3  # something to refine
+    assert by_round.iloc[-1] < 0.1 * by_round.iloc[0]  # each round corrects what it saw
+    assert list(table["round"]) == [0, 1, 2, 3] * 2

@@ -63,8 +63,12 @@ def test_collect_then_benchmark_on_the_emulator_matches_simulation(
     # ... and the identified function goes back onto the robot, through its valid region
     rows_csv = tmp_path / "validate.csv"
     code = run_cli(["hardware", "validate", "--hardware", str(hw.path), "--tf", str(ident),
-                    "--targets", "6", "--clamp", "--out", str(rows_csv)])  # fmt: skip
-    assert code == 0, capsys.readouterr().err
+                    "--targets", "6", "--clamp", "--refine", "1",
+                    "--out", str(rows_csv)])  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    rounds = [ln for ln in captured.out.splitlines() if "refined on the robot" in ln]
+    assert len(rounds) == 1 and rounds[0].split(": ")[-1].count(",") == 1  # rounds 0 and 1
     rows = pd.read_csv(rows_csv, keep_default_na=False, na_values=["nan"])
     assert set(rows["controller"]) >= {"baseline"} and len(rows) == 12
     fitted = rows[rows["controller"] != "baseline"]

@@ -263,6 +263,9 @@ def validate_command(
     clamp: bool = typer.Option(
         False, "--clamp/--refuse", help="Outside the valid region: clamp onto its edge or refuse."
     ),
+    refine: int = typer.Option(
+        0, "--refine", help="Then refine each function on the robot: K rounds per target."
+    ),
     out: str = typer.Option("", "--out", "-o", help="Also write every row as CSV here."),
     confirm_hardware: bool = typer.Option(False, "--confirm-hardware", help=CONFIRM_HELP),
     force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
@@ -271,7 +274,11 @@ def validate_command(
     unseen targets through the valid region stored with the functions and the envelope."""
     from continuumlab.controllers.decoupled import DecoupledTransferFunction
     from continuumlab.errors import ContinuumLabError
-    from continuumlab.experiments.on_robot import closed_loop_on_robot, summarise
+    from continuumlab.experiments.on_robot import (
+        closed_loop_on_robot,
+        refine_on_robot,
+        summarise,
+    )
     from continuumlab.experiments.targets import random_targets
     from continuumlab.hardware.envelope import ValidRegion, signals_interrupt
     from continuumlab.hardware.robot import HardwareRobot
@@ -280,6 +287,8 @@ def validate_command(
 
     if out:
         refuse_existing(Path(out), force, "--out")
+    if not 0 <= refine <= 20:
+        raise fail(f"--refine must be a number of rounds in 0..20, got {refine}")
     ident = Identification.load(tf)
     hull = ident.info.get("reachable_hull_deg")
     if hull is None:
@@ -303,10 +312,28 @@ def validate_command(
         rows = closed_loop_on_robot(
             robot, controllers, goals, region=region, region_mode="clamp" if clamp else "refuse"
         )
+        refined = {
+            name: refine_on_robot(
+                robot, ctrl, goals[region_inside(region, goals)], refine, region=region
+            )
+            for name, ctrl in controllers.items()
+            if refine and name != "baseline"
+        }
     for note in rows.loc[rows["note"] != "", "note"].unique()[:5]:
         typer.echo(f"note: {note}", err=True)
     typer.echo(summarise(rows).to_string(float_format=lambda v: f"{v:.3f}"))
+    for name, table in refined.items():
+        rms = table.groupby("round")["error_deg"].apply(lambda e: float((e**2).mean() ** 0.5))
+        typer.echo(f"{name} refined on the robot, RMS error by round [deg]: "
+                   + ", ".join(f"{v:.3f}" for v in rms))  # fmt: skip
     if out:
         with atomic_path(out) as tmp:
             rows.to_csv(tmp, index=False)
         typer.echo(f"wrote {out}")
+
+
+def region_inside(region: Any, targets: Any) -> Any:
+    """A mask of the targets (n, 2) inside the valid region."""
+    import numpy as np
+
+    return np.array([region.contains(t) for t in targets], dtype=bool)

@@ -24,7 +24,7 @@ from continuumlab.hardware.envelope import ValidRegion
 from continuumlab.robot.interface import Robot
 from continuumlab.validation import check_targets
 
-__all__ = ["closed_loop_on_robot", "summarise"]
+__all__ = ["closed_loop_on_robot", "refine_on_robot", "summarise"]
 
 Controller = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
@@ -125,3 +125,52 @@ def summarise(result: pd.DataFrame) -> pd.DataFrame:
             "max_deg": g["error_deg"].max(),
         }
     )
+
+
+def refine_on_robot(
+    robot: Robot,
+    controller: Controller,
+    targets: ArrayLike,
+    rounds: int,
+    *,
+    region: ValidRegion | None = None,
+    gain: float = 1.0,
+) -> pd.DataFrame:
+    """Refine a controller on the robot: ``rounds`` corrections of each target's input.
+
+    Round 0 sends the controller's lengths for the target t; every later round sends
+    those for t + Σ gain·(t − measured), the measured errors of the rounds before
+    (fixed-point iteration on the controller's input: a static map is corrected by
+    what the robot did, with no model of the robot). The corrected input stays in
+    the valid region (clamped onto it) when one is given.
+
+    Returns
+    -------
+    DataFrame
+        One row per (target, round): ``target``, ``round``, ``target_alpha``,
+        ``target_beta``, ``input_alpha``, ``input_beta``, ``alpha``, ``beta``,
+        ``error_deg``, ``L1``..``L3``.
+    """
+    t, _ = check_targets(targets, allow_single=False)
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or not 0 <= rounds <= 100:
+        raise HardwareError(f"refine rounds must be a whole number in 0..100, got {rounds!r}")
+    rows = []
+    for i, target in enumerate(t):
+        u = target.astype(float).copy()
+        for k in range(rounds + 1):
+            if region is not None:
+                u, _ = region.apply(u, "clamp")
+            L = np.asarray(controller(u[None, :]), dtype=float).reshape(3)
+            robot.command(L)
+            robot.wait_still()
+            m = robot.measure()
+            miss = target - m.angles
+            rows.append({
+                "target": i, "round": k, "target_alpha": float(target[0]),
+                "target_beta": float(target[1]), "input_alpha": float(u[0]),
+                "input_beta": float(u[1]), "alpha": m.alpha, "beta": m.beta,
+                "error_deg": float(np.hypot(*miss)),
+                **{f"L{j + 1}": float(m.L_mm[j]) for j in range(3)},
+            })  # fmt: skip
+            u = u + gain * miss
+    return pd.DataFrame(rows)
