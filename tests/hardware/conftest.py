@@ -71,7 +71,7 @@ class EmulatorProcess:
         cfg = HardwareConfig(
             path=path,
             design=self.design,
-            bus=BusConfig(port=self.port_name),
+            bus=BusConfig(port=self.port_name, latency_timer_ms=100.0),
             servos=self._servos,
             tracker=TrackerConfig(port=self.tracker_port, max_age_s=1.0),
             limits=replace(self.limits, **limits),

@@ -11,6 +11,7 @@ A TOML file with the units in the key names (see ``docs/real-robot.md``)::
     baud_rate = 57600
     operating_mode = "extended_position"   # position, extended_position, current_based_position
     current_unit_mA = 2.69                  # mA per count of address 126
+    latency_timer_ms = 16                   # the USB adapter's latency timer
 
     [[servo]]                               # one per tendon, L1 then L2 then L3
     id = 1
@@ -79,12 +80,14 @@ class ServoConfig:
 
 @dataclass(frozen=True)
 class BusConfig:
-    """The serial bus: port, baud rate, operating mode, current unit (mA per count)."""
+    """The serial bus: port, baud rate, operating mode, current unit (mA per count), and
+    the USB adapter's latency timer (ms): the SDK waits 2 × it + 2 ms for an answer."""
 
     port: str
     baud_rate: int = 57600
     operating_mode: str = "extended_position"
     current_unit_mA: float = 2.69
+    latency_timer_ms: float = 16.0
 
 
 @dataclass(frozen=True)
@@ -146,6 +149,7 @@ class HardwareConfig:
             f"baud_rate = {self.bus.baud_rate}",
             f"operating_mode = {_q(self.bus.operating_mode)}",
             f"current_unit_mA = {self.bus.current_unit_mA!r}",
+            f"latency_timer_ms = {self.bus.latency_timer_ms!r}",
         ]
         for k, s in enumerate(self.servos):
             lines += [
@@ -245,7 +249,10 @@ def _parse(path: Path, raw: dict[str, Any]) -> HardwareConfig:
         path, _Table(path, "robot", raw["robot"], ("design", "design_json", "preset", "segments"))
     )
     bus_t = _Table(
-        path, "bus", raw["bus"], ("port", "baud_rate", "operating_mode", "current_unit_mA")
+        path,
+        "bus",
+        raw["bus"],
+        ("port", "baud_rate", "operating_mode", "current_unit_mA", "latency_timer_ms"),
     )
     baud = bus_t.integer("baud_rate", 57600, 9600, 4_000_000)
     if baud not in BAUD_RATES:
@@ -258,6 +265,7 @@ def _parse(path: Path, raw: dict[str, Any]) -> HardwareConfig:
         baud_rate=baud,
         operating_mode=bus_t.text("operating_mode", "extended_position", tuple(OPERATING_MODES)),
         current_unit_mA=bus_t.number("current_unit_mA", 2.69, 1e-6, 1e3),
+        latency_timer_ms=bus_t.number("latency_timer_ms", 16.0, 1.0, 1000.0),
     )
     servos_raw = raw["servo"]
     if not isinstance(servos_raw, list) or len(servos_raw) != 3:

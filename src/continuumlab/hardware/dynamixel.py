@@ -76,6 +76,25 @@ def _signed(value: int, size: int) -> int:
     return value - (1 << bits) if value >= 1 << (bits - 1) else value
 
 
+class _Port(PortHandler):
+    """The SDK's port with the hardware file's latency timer in its answer timeout.
+
+    The SDK waits ``tx time + 2 × 16 ms + 2 ms`` for a status packet (16 ms: the
+    default latency timer of a USB serial adapter); an adapter set otherwise, or a
+    busy host, needs its own figure.
+    """
+
+    def __init__(self, port_name: str, latency_timer_ms: float) -> None:
+        super().__init__(port_name)
+        self.latency_timer_ms = float(latency_timer_ms)
+
+    def setPacketTimeout(self, packet_length: int) -> None:  # the SDK names it so
+        self.packet_start_time = self.getCurrentTime()
+        self.packet_timeout = (
+            self.tx_time_per_byte * packet_length + 2.0 * self.latency_timer_ms + 2.0
+        )
+
+
 class DynamixelBus:
     """Three servos (one per tendon) on one serial port.
 
@@ -89,7 +108,7 @@ class DynamixelBus:
     def __init__(self, bus: BusConfig, servos: tuple[ServoConfig, ...]) -> None:
         self.config = bus
         self.servos = servos
-        self.port = PortHandler(bus.port)
+        self.port = _Port(bus.port, bus.latency_timer_ms)
         self.ph = PacketHandler(2.0)
         self.is_open = False
 

@@ -168,7 +168,13 @@ class Emulator:
         return HardwareConfig(
             path=Path(path),
             design=self.design,
-            bus=BusConfig(port=self.port_name, baud_rate=57600, current_unit_mA=CURRENT_UNIT_MA),
+            # a latency of 100 ms: the emulator shares its host's CPU with the driver
+            bus=BusConfig(
+                port=self.port_name,
+                baud_rate=57600,
+                current_unit_mA=CURRENT_UNIT_MA,
+                latency_timer_ms=100.0,
+            ),
             servos=self.servo_configs,
             # a second: the emulator shares its host's CPU with the driver, which may fall
             # behind; a real tracker's file keeps the default of 0.2 s
