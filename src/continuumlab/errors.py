@@ -40,3 +40,8 @@ class OutputError(ContinuumLabError, OSError):
 class ResultFileError(ContinuumLabError, ValueError):
     """A saved result file (``data/summary.json``, ``robot_poses.json``, ...) is missing,
     damaged, edited into something else, or of another schema version."""
+
+
+class HardwareError(ContinuumLabError, RuntimeError):
+    """A servo or tracker did not answer, answered wrongly, or a safety limit stopped the
+    robot; the message names the device (port, id, address) and what to check."""
