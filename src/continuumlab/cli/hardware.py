@@ -15,6 +15,8 @@ from typing import Any
 import typer
 
 from continuumlab.cli.app import ROBOT_HELP, SEGMENTS_HELP, app, fail, refuse_existing, robot_design
+from continuumlab.cli.options import option
+from continuumlab.settings import DesignName, PathOrder
 
 hardware_app = typer.Typer(
     name="hardware",
@@ -164,15 +166,11 @@ def move_command(
 @hardware_app.command("collect")
 def collect_command(
     hardware: str = typer.Option(..., "--hardware", help=HARDWARE_HELP),
-    design: str = typer.Option(
-        "grid", help="Design of experiment: grid, sobol, lhs (Latin hypercube) or trajectory."
-    ),
+    design: DesignName = option("collect", "design"),
     step: float = typer.Option(10.0, help="Grid step in yaw and pitch [deg] (grid, trajectory)."),
     limit: float = typer.Option(30.0, help="Targets from -LIMIT to +LIMIT in yaw and pitch [deg]."),
     samples: int = typer.Option(64, "--samples", help="Number of targets (sobol, lhs)."),
-    order: str = typer.Option(
-        "serpentine", help="Path through the targets (trajectory): serpentine or random."
-    ),
+    order: PathOrder = option("collect", "order"),
     repeats: int = typer.Option(3, help="Measurements per target (>= 2 gives the noise floor)."),
     seed: int = typer.Option(0, help="Seed of the design."),
     tol: float = typer.Option(
@@ -200,8 +198,6 @@ def collect_command(
         "lhs": lambda: LatinHypercubeDesign(samples, box, box, seed),
         "trajectory": lambda: TrajectoryDesign(step, box, box, order, seed),
     }
-    if design not in makers:
-        raise fail(f"--design must be one of {', '.join(makers)}, got {design!r}")
     collect_on_hardware(hardware, makers[design](), Path(out), repeats=repeats, seed=seed,
                         confirm_hardware=confirm_hardware, progress=progress, force=force,
                         tol_deg=tol)  # fmt: skip

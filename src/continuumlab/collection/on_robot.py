@@ -25,7 +25,7 @@ import os
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from continuumlab import __version__
 from continuumlab.collection.checkpoint import Checkpoint
@@ -73,7 +73,7 @@ class RobotSettler:
         self.timeout = settle_timeout_s
         self.measured: dict[bytes, tuple[Measurement, bool]] = {}
 
-    def settle_many(self, L: NDArray[np.float64], start: Any = None) -> Any:
+    def settle_many(self, L: ArrayLike, start: Any = None) -> _Measured:
         out = []
         for row in np.asarray(L, dtype=float):
             self.robot.command(row)
@@ -93,6 +93,7 @@ class _Measured:
 
     def __init__(self, rows: list[tuple[Measurement, bool]]) -> None:
         ms = [m for m, _ in rows]
+        self._measurements = ms
         self.angles = np.array([[m.alpha, m.beta] for m in ms]).reshape(len(ms), 2)
         ok = np.array([m.ok and still and math.isfinite(m.alpha) for m, still in rows])
         self.converged = ok
@@ -103,6 +104,23 @@ class _Measured:
         self.tip_mm = np.array(
             [np.full(3, np.nan) if m.tip_mm is None else m.tip_mm for m in ms]
         ).reshape(len(ms), 3)
+
+    def __len__(self) -> int:
+        return len(self._measurements)
+
+    def __getitem__(self, index: Any) -> Any:
+        """The measurement of row ``index`` (a :class:`Measurement`, as a Pose of Poses)."""
+        return self._measurements[index]
+
+    @property
+    def alpha(self) -> NDArray[np.float64]:
+        """Measured yaw α of each row (deg)."""
+        return self.angles[:, 0]
+
+    @property
+    def beta(self) -> NDArray[np.float64]:
+        """Measured pitch β of each row (deg)."""
+        return self.angles[:, 1]
 
 
 def collect_on_robot(
