@@ -7,7 +7,7 @@ are data, never code:
   and the Python docstring through :func:`comment_text`, which keeps letters,
   digits, spaces and punctuation that can neither end a comment or a string nor
   splice lines (``*``, ``/``, ``\\``, ``?``, quotes and control characters become
-  ``<U+XXXX>``);
+  ``<U+hhhh>``);
 * **identifiers** (inputs, outputs, the function) that are keywords or standard
   names of the target language (``int``, ``return``, ``NULL``, ``main``, ``True``,
   ``print``, C++ keywords, reserved ``_X``/``__x`` names), or that collide with
@@ -92,7 +92,7 @@ def comment_text(text: str) -> str:
 
     ASCII letters, digits and harmless punctuation stay; every other character
     (``*``, ``/``, ``\\``, ``?`` — trigraphs —, quotes, newlines, non-ASCII)
-    becomes ``<U+XXXX>``.
+    becomes ``<U+hhhh>``.
     """
     return "".join(
         ch if (ch.isascii() and ch.isalnum()) or ch in _SAFE_PUNCTUATION else f"<U+{ord(ch):04X}>"

@@ -60,7 +60,7 @@ Progress = Callable[[float, float, str], None]
 #: What JSON text inside ``<script type="application/json">`` must not hold as such:
 #: ``<`` (``</script>``, ``<!--`` with ``<script`` switch the parser's script states and
 #: swallow the page), ``>`` and ``&`` (for older parsers), and U+2028/U+2029 (line
-#: ends in JavaScript before ES2019). Each becomes its JSON ``\\uXXXX`` escape, which
+#: ends in JavaScript before ES2019). Each becomes its JSON ``\\uhhhh`` escape, which
 #: JSON.parse reads back as the same character: only possible because in JSON these
 #: characters can only stand inside strings.
 _JSON_SCRIPT_ESCAPES = {

@@ -9,17 +9,28 @@ written as CSV into ``DIR/tables/``, the report's own figures as PNG and SVG int
 
 from __future__ import annotations
 
-import base64
 import json
 import math
 import re
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from continuumlab.io import atomic_path
+from continuumlab.report.section_parts import (
+    closed_loop_caption,
+    figure_both,
+    fmt_num,
+    fmt_us,
+    fmt_value,
+    image_entry,
+    polynomial_text,
+    read_json,
+    script_safe,
+    sort_key,
+    unit_of,
+    write_table,
+)
 
 #: An empty plotly figure: the robot's 3D view of a run without saved poses.
 _NO_PLOT = '{"data": [], "layout": {}}'
@@ -43,7 +54,7 @@ def robot_section(root: Path, files: list[Path]) -> dict[str, Any]:
     from continuumlab.robot.poses import RobotPoses
 
     design = RobotDesign.load(path)
-    rows = [[k, _fmt_value(v), _unit(k)] for k, v in design.to_dict().items()]
+    rows = [[k, fmt_value(v), unit_of(k)] for k, v in design.to_dict().items()]
     rows += [
         ["n_vertebrae (derived)", str(design.n_vertebrae), ""],
         ["length_mm (derived)", f"{design.length_mm:g}", "mm"],
@@ -53,17 +64,19 @@ def robot_section(root: Path, files: list[Path]) -> dict[str, Any]:
             "N·m/rad",
         ],
     ]
-    files.append(_write_table(root, "robot_parameters", ["parameter", "value", "unit"], rows))
+    files.append(write_table(root, "robot_parameters", ["parameter", "value", "unit"], rows))
     png = root / "report" / "figures" / "robot.png"
     # the poses were solved by the data stage (robot_poses.json): drawn, never simulated
     poses = RobotPoses.load_for(root, design.n_vertebrae)
     if poses is not None:
-        files += _both(lambda p: robot_figure(design, p, poses), png)
+        files += figure_both(lambda p: robot_figure(design, p, poses), png)
     return {
         "present": True,
         "rows": rows,
         "csv": "tables/robot_parameters.csv",
-        "figure": _img(root, png, "The robot at rest and bent by the baseline") if poses else None,
+        "figure": image_entry(root, png, "The robot at rest and bent by the baseline")
+        if poses
+        else None,
         "plot": script_safe(robot_json(pose_views(design, poses))) if poses else _NO_PLOT,
         "segments": design.segments,
     }
@@ -86,7 +99,7 @@ def validation_section(root: Path, files: list[Path]) -> dict[str, Any]:
             )
         ]
         files.append(
-            _write_table(
+            write_table(
                 root,
                 "sweep_deviations",
                 ["N", "axis", "RMS deviation [deg]", "max |dev| [deg]"],
@@ -105,9 +118,12 @@ def validation_section(root: Path, files: list[Path]) -> dict[str, Any]:
         "present": True,
         "rows": rows,
         "csv": "tables/sweep_deviations.csv",
-        "deviations": _img(root, folder / "deviations.png", "Deviations per number of segments N"),
+        "deviations": image_entry(
+            root, folder / "deviations.png", "Deviations per number of segments N"
+        ),
         "motions": [
-            _img(root, p, f"Motion over time, {p.stem[7:].replace('N', 'N = ')}") for p in motions
+            image_entry(root, p, f"Motion over time, {p.stem[7:].replace('N', 'N = ')}")
+            for p in motions
         ],
         "shapes_plot": shapes_plot,
     }
@@ -133,10 +149,12 @@ def data_section(root: Path, files: list[Path]) -> dict[str, Any]:
     if nf:
         per = ", ".join(f"{k} {v:.3g}" for k, v in nf.per_output_mse.items())
         rows.append(["noise floor MSE [mm²]", f"{nf.mean_mse:.3g} ({per})"])
-    files.append(_write_table(root, "data_summary", ["what", "value"], rows))
+    files.append(write_table(root, "data_summary", ["what", "value"], rows))
     figs = [
-        _img(root, root / "data" / "data_collection.png", "Inputs and outputs in collection order"),
-        _img(root, root / "data" / "workspace.png", "Reached and unreachable targets"),
+        image_entry(
+            root, root / "data" / "data_collection.png", "Inputs and outputs in collection order"
+        ),
+        image_entry(root, root / "data" / "workspace.png", "Reached and unreachable targets"),
     ]
     return {
         "present": True,
@@ -183,8 +201,8 @@ def leaderboard_section(root: Path, board: Any, files: list[Path]) -> dict[str, 
         header.append("closed-loop RMS, unseen [deg]")
         frame = board.to_frame()
         for row in body:
-            row.append(_fmt_num(frame.loc[row[0], "closed_loop_rms_deg"], 3))
-    files.append(_write_table(root, "leaderboard", header, body))
+            row.append(fmt_num(frame.loc[row[0], "closed_loop_rms_deg"], 3))
+    files.append(write_table(root, "leaderboard", header, body))
     raw = board.to_json_dict()
     return {
         "present": True,
@@ -197,7 +215,7 @@ def leaderboard_section(root: Path, board: Any, files: list[Path]) -> dict[str, 
         "floor": board.noise_floor_mse,
         "csv": "tables/leaderboard.csv",
         "json": script_safe(json.dumps(raw)),
-        "accuracy": _img(
+        "accuracy": image_entry(
             root, root / "benchmark" / "figures" / "accuracy_vs_time.png", "Accuracy against cost"
         ),
     }
@@ -212,10 +230,10 @@ def models_section(root: Path, board: Any) -> dict[str, Any]:
         models.append(
             {
                 "name": m,
-                "predictions": _img(
+                "predictions": image_entry(
                     root, figs / f"predictions_{m}.png", f"{m}: predicted vs measured"
                 ),
-                "epochs": _img(root, figs / f"epochs_{m}.png", f"{m}: training curve"),
+                "epochs": image_entry(root, figs / f"epochs_{m}.png", f"{m}: training curve"),
             }
         )
     return {"present": True, "models": models}
@@ -238,11 +256,11 @@ def surfaces_section(root: Path, board: Any, points: int, files: list[Path]) -> 
     measured = (X, board.Y_test) if len(X) else None
     plot = surfaces_figure(surfaces, tuple(board.outputs), measured, best=best)
     png = root / "report" / "figures" / "surfaces.png"
-    files += _both(surfaces_static, surfaces, tuple(board.outputs), best, png)
+    files += figure_both(surfaces_static, surfaces, tuple(board.outputs), best, png)
     return {
         "present": True,
         "plot": script_safe(plot),
-        "static": _img(root, png, f"Learned map of {best}"),
+        "static": image_entry(root, png, f"Learned map of {best}"),
         "best": best,
         "inputs": list(board.inputs),
     }
@@ -263,26 +281,26 @@ def equations_section(root: Path, files: list[Path]) -> dict[str, Any]:
         own, rep = list(tf.terms), ident.reports[key]
         equations = []
         for out, coefs in zip(tf.outputs, tf.coefficients.tolist(), strict=True):
-            equations.append(f"{out} = {_polynomial(own, coefs)}")
+            equations.append(f"{out} = {polynomial_text(own, coefs)}")
             rows += [[tf.name, out, t, f"{c:.9g}"] for t, c in zip(own, coefs, strict=True)]
         functions.append(
             {
                 "name": tf.name,
                 "equations": equations,
-                "fidelity_r2": _fmt_num(rep.fidelity_r2, 5),
-                "test_mse": _fmt_num(rep.test_mse, 4),
-                "ratio": _fmt_num(rep.mse_ratio_to_noise_floor, 3),
+                "fidelity_r2": fmt_num(rep.fidelity_r2, 5),
+                "test_mse": fmt_num(rep.test_mse, 4),
+                "ratio": fmt_num(rep.mse_ratio_to_noise_floor, 3),
             }
         )
     header = ["function", "output", "term", "coefficient"]
-    files.append(_write_table(root, "transfer_functions", header, rows))
+    files.append(write_table(root, "transfer_functions", header, rows))
     figs = sorted((root / "identify" / "figures").glob("*.png"))
     return {
         "present": True,
         "terms": terms,
         "functions": functions,
         "csv": "tables/transfer_functions.csv",
-        "figures": [_img(root, p, p.stem.replace("_", " ")) for p in figs],
+        "figures": [image_entry(root, p, p.stem.replace("_", " ")) for p in figs],
     }
 
 
@@ -307,20 +325,20 @@ def closed_loop_section(root: Path, files: list[Path]) -> dict[str, Any]:
         rows = [
             [
                 s.name,
-                _fmt_num(s.rms_error_deg, 4),
-                f"{_fmt_num(s.rms_ci95_low_deg, 3)}–{_fmt_num(s.rms_ci95_high_deg, 3)}",
-                _fmt_num(s.max_error_deg, 4),
-                _fmt_num(s.rms_position_error_mm, 4),
-                _fmt_num(s.on_grid_rms_error_deg, 4),
+                fmt_num(s.rms_error_deg, 4),
+                f"{fmt_num(s.rms_ci95_low_deg, 3)}–{fmt_num(s.rms_ci95_high_deg, 3)}",
+                fmt_num(s.max_error_deg, 4),
+                fmt_num(s.rms_position_error_mm, 4),
+                fmt_num(s.on_grid_rms_error_deg, 4),
                 f"{s.operations_per_command:,}" + ("" if s.within_budget else " (over budget)"),
-                f"{_fmt_num(s.us_per_command, 4)} ({_fmt_num(s.load_average, 2)})",
+                f"{fmt_num(s.us_per_command, 4)} ({fmt_num(s.load_average, 2)})",
             ]
-            for s in sorted(result.scores, key=lambda s: _sort_key(s.rms_error_deg))
+            for s in sorted(result.scores, key=lambda s: sort_key(s.rms_error_deg))
         ]
-        files.append(_write_table(root, "closed_loop", header, rows))
+        files.append(write_table(root, "closed_loop", header, rows))
         bend = result.by_bend()
         files.append(
-            _write_table(
+            write_table(
                 root,
                 "closed_loop_by_bend",
                 list(bend.columns),
@@ -344,17 +362,17 @@ def closed_loop_section(root: Path, files: list[Path]) -> dict[str, Any]:
             caption=caption,
             notes=list(result.info.get("notes", [])),
             csv="tables/closed_loop.csv",
-            figures=[_img(root, p, _closed_loop_caption(p.stem)) for p in figs],
+            figures=[image_entry(root, p, closed_loop_caption(p.stem)) for p in figs],
         )
-    anim = _read_json(root / "animation" / "animation.json")
+    anim = read_json(root / "animation" / "animation.json")
     if anim is not None:
         rms = anim["rms_deviation_deg"]
         rows = [[k, f"{v:.3f}"] for k, v in rms.items()]
         files.append(
-            _write_table(root, "sweep_under_best", ["controller", "RMS deviation [deg]"], rows)
+            write_table(root, "sweep_under_best", ["controller", "RMS deviation [deg]"], rows)
         )
         section["animation"] = {
-            "gif": _img(root, root / "animation" / "sweep.gif", "The sweep, side by side"),
+            "gif": image_entry(root, root / "animation" / "sweep.gif", "The sweep, side by side"),
             "rows": rows,
             "best": anim["best"],
             "csv": "tables/sweep_under_best.csv",
@@ -384,18 +402,18 @@ def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
     rows = [
         [
             str(r["variant"]),
-            _fmt_num(100 * r["reachable_share"], 3),
-            _fmt_num(r["reach_deg"], 3),
-            _fmt_num(r["baseline_rmse_mm"], 3),
-            _fmt_num(r["noise_floor_mse_mm2"], 3),
+            fmt_num(100 * r["reachable_share"], 3),
+            fmt_num(r["reach_deg"], 3),
+            fmt_num(r["baseline_rmse_mm"], 3),
+            fmt_num(r["noise_floor_mse_mm2"], 3),
             r["best_model"] if isinstance(r.get("best_model"), str) else "–",
-            _fmt_num(r.get("best_mse_mm2"), 3),
-            _fmt_num(r.get("best_over_floor"), 3),
+            fmt_num(r.get("best_mse_mm2"), 3),
+            fmt_num(r.get("best_over_floor"), 3),
         ]
         for _, r in table.iterrows()
     ]
-    files.append(_write_table(root, "variants", header, rows))
-    figure = _img(
+    files.append(write_table(root, "variants", header, rows))
+    figure = image_entry(
         root, root / "variants" / "figures" / "variants.png", "The robot variants compared"
     )
     return {
@@ -441,7 +459,7 @@ def recommendation(
         reasons.append(text)
         reasons.append(
             f"{pick.operations_per_command:,} operations per command; "
-            f"{_us(pick.us_per_command)} µs in Python at load average {pick.load_average:.2g}"
+            f"{fmt_us(pick.us_per_command)} µs in Python at load average {pick.load_average:.2g}"
         )
         for s in result.scores:
             if not s.within_budget and s.rms_error_deg < pick.rms_error_deg:
@@ -468,7 +486,7 @@ def recommendation(
             text += f" ({r['mse'] / floor:.3g}× the noise floor)"
         reasons.append(text if model == choice else f"distilled from {model}: {text}")
     rows = [["use", choice], *(["because", r] for r in reasons)]
-    files.append(_write_table(root, "recommendation", ["what", "text"], rows))
+    files.append(write_table(root, "recommendation", ["what", "text"], rows))
     return {
         "present": True,
         "choice": choice,
@@ -485,7 +503,7 @@ def provenance(root: Path, run: dict[str, Any], files: list[Path]) -> dict[str, 
         status = "this page" if s["status"] in ("pending", "running") else s["status"]
         seconds = f"{s.get('seconds', 0):.1f}" if status in ("ran", "reused") else ""
         rows.append([s.get("title", s["name"]), status, seconds, s.get("reason", "")])
-    files.append(_write_table(root, "stages", ["stage", "status", "seconds", "why"], rows))
+    files.append(write_table(root, "stages", ["stage", "status", "seconds", "why"], rows))
     config = (
         (root / "config.toml").read_text(encoding="utf-8")
         if (root / "config.toml").is_file()
@@ -525,131 +543,3 @@ def summary_lines(ctx: dict[str, Any]) -> list[str]:
     if rec.get("present"):
         lines.append(f"Recommendation: {rec['choice']} ({'; '.join(rec['reasons'])}).")
     return lines
-
-
-# ---------------------------------------------------------------------------
-# helpers
-# ---------------------------------------------------------------------------
-
-
-def _img(root: Path, path: Path, caption: str) -> dict[str, str] | None:
-    """An embedded image (data URI) with links to its PNG and SVG files."""
-    if not path.is_file():
-        return None
-    mime = {".png": "image/png", ".gif": "image/gif"}[path.suffix.lower()]
-    data = base64.b64encode(path.read_bytes()).decode("ascii")
-    svg = path.with_suffix(".svg")
-    return {
-        "src": f"data:{mime};base64,{data}",
-        "caption": caption,
-        "file": str(path.relative_to(root)),
-        "svg": str(svg.relative_to(root)) if svg.is_file() else "",
-    }
-
-
-def _both(draw: Callable[..., Any], *args: Any) -> list[Path]:
-    """Call a figure writer for ``args[-1]`` (a .png) and write the same figure as SVG."""
-    from continuumlab.report.figures.style import also_save_as
-
-    png = Path(args[-1])
-    with also_save_as(".svg"):
-        draw(*args)
-    return [png, png.with_suffix(".svg")]
-
-
-def _write_table(root: Path, name: str, header: list[str], rows: list[list[str]]) -> Path:
-    import csv
-
-    path = root / "tables" / f"{name}.csv"
-    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(header)
-        writer.writerows(rows)
-    return path
-
-
-def _read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (FileNotFoundError, json.JSONDecodeError):
-        return None
-
-
-def script_safe(text: str) -> str:
-    """JSON text that can sit inside a <script> element (:func:`report.html.json_script`)."""
-    from continuumlab.report.html import json_script
-
-    return json_script(text)
-
-
-_SYMBOLS = (("alpha", "α"), ("beta", "β"), ("^2", "²"), ("^3", "³"), ("^4", "⁴"), ("*", "·"))
-
-
-def _polynomial(terms: list[str], coefs: list[float]) -> str:
-    """``0.667 α − 0.333 β + …`` from term names and coefficients."""
-    parts = []
-    for term, c in zip(terms, coefs, strict=True):
-        if c == 0:
-            continue
-        name = term
-        for a, b in _SYMBOLS:
-            name = name.replace(a, b)
-        mag = f"{abs(c):.4g}"
-        body = mag if term == "1" else f"{mag} {name}"
-        sign = "−" if c < 0 else "+"
-        parts.append((sign, body))
-    if not parts:
-        return "0"
-    first_sign, first = parts[0]
-    text = ("−" if first_sign == "−" else "") + first
-    return text + "".join(f" {s} {b}" for s, b in parts[1:])
-
-
-_UNITS = (
-    ("_Nm2", "N·m²"),
-    ("_Nms_per_rad", "N·m·s/rad"),
-    ("_Ns_per_m", "N·s/m"),
-    ("_N_per_m", "N/m"),
-    ("_mm", "mm"),
-    ("_deg", "deg"),
-    ("_g", "g"),
-    ("_N", "N"),
-)
-
-
-def _unit(name: str) -> str:
-    return next((u for suffix, u in _UNITS if name.endswith(suffix)), "")
-
-
-def _fmt_value(v: Any) -> str:
-    if v is None:
-        return "none"
-    if isinstance(v, float):
-        return f"{v:g}"
-    return str(v)
-
-
-def _finite(v: Any) -> bool:
-    return isinstance(v, int | float) and math.isfinite(v)
-
-
-def _us(v: float) -> str:
-    """Microseconds as a reader counts them: ``1,500``, ``606``, ``3.2``."""
-    return f"{v:,.0f}" if v >= 100 else f"{v:.2g}"
-
-
-def _sort_key(v: float) -> float:
-    return v if math.isfinite(v) else math.inf
-
-
-def _closed_loop_caption(stem: str) -> str:
-    captions = {
-        "error_vs_angle": "Tip-angle error along the paper's sweeps (on-grid: training targets)",
-        "error_vs_bend": "Tip-angle error on unseen targets against the total bend",
-        "errors": "RMS tip-angle error of every controller on unseen targets (95 % interval)",
-    }
-    return captions.get(stem, stem.replace("_", " "))
-
-
-def _fmt_num(v: Any, digits: int) -> str:
-    return f"{v:.{digits}g}" if _finite(v) else "–"
