@@ -73,6 +73,7 @@ from continuumlab.errors import ContinuumLabError
 from continuumlab.parallel import capped_threads, check_workers, current_client, imap
 from continuumlab.progress import Progress
 from continuumlab.robot.interface import Robot
+from continuumlab.robot.protocols import SettlesMany
 from continuumlab.validation import check_count, check_targets
 
 __all__ = [
@@ -99,7 +100,7 @@ DEFAULT_FORWARD = ForwardDesign()
 DEFAULT_NOISE = Noise()
 
 
-def path_dependent(sim: Any) -> bool:
+def path_dependent(sim: object) -> bool:
     """True when the robot's state depends on its history (tendon friction > 0)."""
     flag = getattr(sim, "path_dependent", None)
     if flag is not None:
@@ -109,7 +110,7 @@ def path_dependent(sim: Any) -> bool:
 
 
 def collect(
-    sim: Any,
+    sim: SettlesMany | Robot,
     design: TargetDesign = DEFAULT_GRID,
     *,
     repeats: int = 5,
@@ -235,7 +236,7 @@ def collect(
 
 
 def collect_forward(
-    sim: Any,
+    sim: SettlesMany,
     design: ForwardDesign = DEFAULT_FORWARD,
     *,
     repeats: int = 1,
@@ -302,7 +303,7 @@ def collect_forward(
 class _Runner:
     """Runs a phase's tasks here or in workers, skipping the chunks already checkpointed."""
 
-    def __init__(self, sim: Any, workers: int, client: Any) -> None:
+    def __init__(self, sim: SettlesMany, workers: int, client: Any) -> None:
         if client is None:
             client = current_client()
         parallel = workers > 1 or client is not None
@@ -485,7 +486,7 @@ _SOLUTION_DTYPES = {
 }
 
 
-def _check_run(sim: Any, workers: int, repeats: int, approach: str) -> bool:
+def _check_run(sim: object, workers: int, repeats: int, approach: str) -> bool:
     """Check the arguments of both collectors; True when repeats approach along their path."""
     check_workers(workers)
     check_count("repeats", repeats)
@@ -496,7 +497,7 @@ def _check_run(sim: Any, workers: int, repeats: int, approach: str) -> bool:
 
 def _run_key(
     what: str,
-    sim: Any,
+    sim: SettlesMany,
     design: Any,
     repeats: int,
     noise: Noise,
@@ -522,7 +523,7 @@ def _run_key(
 
 
 def _run_meta(
-    sim: Any, design: Any, repeats: int, noise: Noise, seed: int, use_path: bool, source: str
+    sim: object, design: Any, repeats: int, noise: Noise, seed: int, use_path: bool, source: str
 ) -> dict[str, Any]:
     """The metadata both collectors record."""
     return {

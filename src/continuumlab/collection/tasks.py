@@ -83,7 +83,7 @@ _WORKER_SIMS: dict[tuple[str, ...], SettlesMany] = {}
 SimRef = SimSpec | SettlesMany
 
 
-def sim_settings(sim: Any) -> str:
+def sim_settings(sim: SettlesMany) -> str:
     """The simulator's settings beyond its design (tolerances...), for checkpoint keys."""
     spec = SimSpec.of(sim)
     if not isinstance(spec, SimSpec):
@@ -91,7 +91,7 @@ def sim_settings(sim: Any) -> str:
     return repr(tuple((k, v) for k, v in spec.options if k != "threads"))
 
 
-def describe_sim(sim: Any) -> Any:
+def describe_sim(sim: object) -> Any:
     """The robot as plain JSON for the dataset's metadata."""
     design = getattr(sim, "design", None)
     if design is not None and hasattr(design, "to_dict"):

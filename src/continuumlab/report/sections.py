@@ -13,7 +13,7 @@ import json
 import math
 import re
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,6 +31,10 @@ from continuumlab.report.section_parts import (
     unit_of,
     write_table,
 )
+
+if TYPE_CHECKING:
+    from continuumlab.evaluate.leaderboard import Leaderboard
+    from continuumlab.experiments.loop_result import ClosedLoopResult
 
 #: An empty plotly figure: the robot's 3D view of a run without saved poses.
 _NO_PLOT = '{"data": [], "layout": {}}'
@@ -164,7 +168,7 @@ def data_section(root: Path, files: list[Path]) -> dict[str, Any]:
     }
 
 
-def load_leaderboard(root: Path) -> Any:
+def load_leaderboard(root: Path) -> Leaderboard | None:
     """The benchmark's Leaderboard, ranked by the closed loop when that stage ran.
 
     With ``DIR/closed_loop/`` the rows are ordered by the one definition of
@@ -182,7 +186,7 @@ def load_leaderboard(root: Path) -> Any:
     return board
 
 
-def load_closed_loop(root: Path) -> Any:
+def load_closed_loop(root: Path) -> ClosedLoopResult | None:
     """``DIR/closed_loop/`` through :meth:`ClosedLoopResult.load`, or None without it."""
     if not (root / "closed_loop" / "closed_loop.json").is_file():
         return None
