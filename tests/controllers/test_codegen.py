@@ -212,3 +212,13 @@ def test_comment_text_keeps_no_character_that_ends_a_comment(text):
     for bad in ("*/", "/*", '"', "'", "\\", "??", "\n", "\r", "\u2028"):
         assert bad not in safe
     assert safe.isascii() and safe.isprintable()
+
+
+def test_a_reserved_prefix_is_prefixed_not_suffixed():
+    # _X... and __x... stay reserved whatever is appended: the name gets a prefix
+    namer = codegen.Namer(codegen.EXPORT_RESERVED)
+    assert [namer.take(n) for n in ("_Bool", "__import__", "_Bool")] == [
+        "x_Bool",
+        "x__import__",
+        "x_Bool_",
+    ]

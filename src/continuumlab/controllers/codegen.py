@@ -38,6 +38,7 @@ from continuumlab.controllers.terms import TransferFunctionError
 
 __all__ = [
     "C_RESERVED",
+    "EXPORT_RESERVED",
     "PYTHON_RESERVED",
     "Namer",
     "c_header",
@@ -72,6 +73,10 @@ C_RESERVED = frozenset(
 
 #: Python keywords, soft keywords and builtins (``True``, ``print``, ``int``, ...).
 PYTHON_RESERVED = frozenset([*keyword.kwlist, *keyword.softkwlist, *dir(builtins)])
+
+#: Names neither export hands out: both languages' reserved names, so that the C header
+#: and the Python function of one transfer function use the same identifiers.
+EXPORT_RESERVED = C_RESERVED | PYTHON_RESERVED
 
 
 class _Function(Protocol):
@@ -128,7 +133,8 @@ class Namer:
         if not IDENTIFIER.match(wanted):
             wanted = re.sub(r"[^A-Za-z0-9_]", "_", wanted) or "x"
             wanted = wanted if not wanted[0].isdigit() else f"x{wanted}"
-        name = wanted
+        # a reserved prefix (_X..., __x...) stays reserved whatever is appended: prefix it
+        name = f"x{wanted}" if re.match(r"^_[A-Z_]", wanted) else wanted
         while not self.free(name):
             name += "_"
         self.taken.add(name)
@@ -217,7 +223,7 @@ def python_source(tf: _Function, default_name: str, function_name: str | None = 
     docstring lists them.
     """
     wanted = _function_name(default_name, function_name)
-    names = _Names(tf, PYTHON_RESERVED, wanted)
+    names = _Names(tf, EXPORT_RESERVED, wanted)
     lines, exprs = _power_lines(tf, names, "py")
     body = [f"    {line}" for line in lines]
     for out, row in zip(names.outputs, tf.coefficients, strict=True):
@@ -257,7 +263,7 @@ def c_header(tf: _Function, default_name: str, function_name: str | None = None)
     wanted = _function_name(default_name, function_name)
     # one scope for the whole header: the float function, macros and guard too
     companions = ("{0}_f", "CONTINUUMLAB_{1}_H", "{1}_N_INPUTS", "{1}_N_OUTPUTS")
-    names = _Names(tf, C_RESERVED, wanted, companions)
+    names = _Names(tf, EXPORT_RESERVED, wanted, companions)
     fname = names.function
     f_name, guard, n_inputs, n_outputs = names.companions
     n_out = len(tf.outputs)
