@@ -545,5 +545,9 @@ def summary_lines(ctx: dict[str, Any]) -> list[str]:
         )
     rec = ctx["recommendation"]
     if rec.get("present"):
-        lines.append(f"Recommendation: {rec['choice']} ({'; '.join(rec['reasons'])}).")
+        # the rule itself stands in the recommendation section; here only the figures
+        from continuumlab.experiments.cost import BEST_RULE
+
+        why = [r for r in rec["reasons"] if r != BEST_RULE]
+        lines.append(f"Recommendation: {rec['choice']} ({'; '.join(why)}).")
     return lines
