@@ -126,6 +126,9 @@ def test_resolved_config_and_environment_are_saved(tmp_path):
     assert env.cores == os.cpu_count()
     assert env.packages["numpy"] and env.packages["mujoco"]
     assert env.continuumlab
+    # both records are written through their schemas: versioned, as they are read back
+    for name in ("environment.json", "run.json"):
+        assert json.loads((tmp_path / name).read_text())["schema_version"] == 1
 
 
 def test_the_seed_reruns_only_the_stages_that_draw_random_numbers(tmp_path):

@@ -72,10 +72,8 @@ def _load_average() -> list[float] | None:
 
 def write_environment(path: str | os.PathLike[str]) -> Path:
     """Write :func:`environment` as JSON, atomically."""
-    import json
+    from continuumlab.io import jsonable
+    from continuumlab.report.run_files import RunEnvironment
 
-    from continuumlab.io import atomic_path
-
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(environment(), indent=2) + "\n", encoding="utf-8")
-    return Path(path)
+    # through its schema, as the report reads it back
+    return RunEnvironment.model_validate(jsonable(environment())).save(path)

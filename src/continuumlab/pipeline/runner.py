@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from continuumlab.io import atomic_path, check_output_folder, file_kind
+from continuumlab.io import atomic_path, check_output_folder, file_kind, jsonable
 from continuumlab.pipeline.config import RunConfig
 from continuumlab.pipeline.environment import write_environment
 from continuumlab.pipeline.stages import Stage, StageContext, StageOutput, default_stages
@@ -409,8 +409,10 @@ def _write_run(root: Path, config: RunConfig, records: list[StageRecord], stages
             if s.name not in done
         ],
     }
-    with atomic_path(root / "run.json") as tmp:
-        tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    from continuumlab.report.run_files import RunRecord
+
+    # through its schema, as the report reads it back (NaN in a headline becomes null)
+    RunRecord.model_validate(jsonable(doc)).save(root / RunRecord.FILE)
 
 
 def _relative(root: Path, result: StageOutput) -> list[str]:
