@@ -82,8 +82,15 @@ def _refused(args, tmp_path, needle, env=None):
 
 HOSTILE = {
     "grid 0.1 x 100": (["collect", "--step", "0.1", "--repeats", "100"], "3,243,601 targets"),
-    "sobol 1e9": (["collect", "--design", "sobol", "--samples", "1000000000"], "1,000,000,000"),
-    "lhs 1e8": (["collect", "--design", "lhs", "--samples", "100000000", "--repeats", "1"], "lhs"),
+    # --samples stops at 100,000 ([collect] samples); repeats make the job too big
+    "sobol 1e5 x 100": (
+        ["collect", "--design", "sobol", "--samples", "100000", "--repeats", "100"],
+        "100,000 targets",
+    ),
+    "lhs 1e5 x 50": (
+        ["collect", "--design", "lhs", "--samples", "100000", "--repeats", "50"],
+        "100,000 targets",
+    ),
     "trajectory 0.2": (["collect", "--design", "trajectory", "--step", "0.2"], "targets"),
     "vary 1.28M": (
         [
@@ -117,8 +124,6 @@ HOSTILE = {
 @pytest.mark.parametrize("case", list(HOSTILE))
 def test_a_hostile_job_is_refused_before_any_work(tmp_path, case):
     args, needle = HOSTILE[case]
-    if case == "lhs 1e8":
-        needle = "100,000,000 targets"
     _refused([*args, "--no-progress"] if args[0] == "collect" else args, tmp_path, needle)
 
 
@@ -144,3 +149,28 @@ def test_a_parquet_file_is_sized_from_its_footer(tmp_path, monkeypatch):
     monkeypatch.setenv(MAX_ROWS_VAR, "999")
     with pytest.raises(JobTooLarge, match="1,000 rows"):
         check_table_file(path, "--data")
+
+
+def test_benchmark_takes_max_rows(tmp_path):
+    small = tmp_path / "small.csv"
+    rows = np.random.default_rng(0).normal(size=(40, 5))
+    pd.DataFrame(rows, columns=["alpha", "beta", "L1", "L2", "L3"]).to_csv(small, index=False)
+    # a file of about 40 rows against a limit of 10: refused before it is read, naming the option
+    work = tmp_path / "work"  # nothing may be written there
+    work.mkdir()
+    _refused(["benchmark", "--data", str(small), "--max-rows", "10", "--out", "b"], work,
+             "--max-rows")  # fmt: skip
+    _refused(["benchmark", "--data", str(small), "--max-rows", "0", "--out", "b"], work,
+             "--max-rows must be a whole number")  # fmt: skip
+
+
+@pytest.mark.parametrize("design", ["sobol", "lhs"])
+def test_a_billion_samples_are_refused_by_their_range(tmp_path, design):
+    done = subprocess.run(
+        [*SCRIPT, "collect", "--design", design, "--samples", "1000000000", "--no-progress"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 2
+    (line,) = done.stderr.strip().splitlines()
+    assert "--samples" in line and "100000" in line
+    assert list(tmp_path.iterdir()) == []

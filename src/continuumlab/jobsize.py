@@ -221,6 +221,8 @@ def check_table_file(
         except Exception:
             return 0
     limit = default_max_rows() if max_rows is None else max_rows
+    if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
+        raise ContinuumLabError(f"{option} must be a whole number of rows >= 1, got {limit!r}")
     if rows > limit:
         raise JobTooLarge(
             f"{what}: {p} holds about {rows:,} rows ({_gigabytes(size)} on disk, about "

@@ -217,11 +217,20 @@ def load_dataset(
     output_units: str,
     direction: str,
     option: str = "--data",
+    max_rows: int | None = None,
 ):
-    """A Dataset from collect's Parquet or a user's CSV, grouped, ordered and with units."""
+    """A Dataset from collect's Parquet or a user's CSV, grouped, ordered and with units.
+
+    ``max_rows`` (``--max-rows``) raises or lowers the row limit of the file; without
+    it the limit is $CONTINUUMLAB_MAX_ROWS or the default.
+    """
     from continuumlab.data.reading import read_measurements
 
-    check_table_file(path, f"{option} {path}".strip())
+    where = f"{option} {path}".strip()
+    if max_rows is None:
+        check_table_file(path, where)
+    else:
+        check_table_file(path, where, max_rows=max_rows, option="--max-rows")
     order_cols = column_list("--order", order, "trajectory,step") if order.strip() else None
     ds = read_measurements(
         path,

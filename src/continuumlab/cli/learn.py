@@ -27,6 +27,7 @@ from continuumlab.cli.data import columns_for, load_dataset
 from continuumlab.cli.options import option
 from continuumlab.errors import ContinuumLabError
 from continuumlab.io import check_output_folder
+from continuumlab.jobsize import DEFAULT_MAX_ROWS, MAX_ROWS_VAR
 from continuumlab.report.console import (
     print_leaderboard,
 )
@@ -72,6 +73,12 @@ def benchmark_command(
     drop_invalid: bool = typer.Option(
         False, "--drop-invalid", help="CSV only: drop bad rows (and say how many), don't fail."
     ),
+    max_rows: int | None = typer.Option(
+        None,
+        "--max-rows",
+        help="Refuse a data file of more rows than this, before reading it "
+        f"(default {DEFAULT_MAX_ROWS:,}, or ${MAX_ROWS_VAR}).",
+    ),
 ) -> None:
     """Compare the learning models on held-out targets, against the noise floor.
 
@@ -87,6 +94,8 @@ def benchmark_command(
 
     with user_errors():
         check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
+    if max_rows is not None and max_rows < 1:
+        raise fail(f"--max-rows must be a whole number of rows >= 1, got {max_rows}")
     in_cols, out_cols = columns_for(direction, inputs, outputs)
     names = column_list("--models", ",".join(models), "GB,GPR") if models else list(MODEL_NAMES)
     # Resolved through the zoo's registry (case-insensitive), so that models added with
@@ -126,6 +135,7 @@ def benchmark_command(
                     input_units=input_units,
                     output_units=output_units,
                     direction=direction,
+                    max_rows=max_rows,
                 )
                 zoo = default_zoo(seed=seed, names=names)
                 board = run_benchmark(
