@@ -329,7 +329,6 @@ def test_inspect_prints_rows_targets_and_noise_floor(coarse_dataset):
     ("args", "needles"),
     [
         (["--out", "{tmp}/x.csv"], ["x.csv", ".parquet"]),
-        (["--design", "nope", "--out", "{tmp}/x.parquet"], ["--design", "grid", "sobol", "'nope'"]),
         (["--repeats", "0", "--out", "{tmp}/x.parquet"], ["repeats", "0"]),
         (["--workers", "0", "--out", "{tmp}/x.parquet"], ["workers", "0"]),
         (["--segments", "0", "--out", "{tmp}/x.parquet"], ["segments", "1 to 8"]),
@@ -551,6 +550,7 @@ def test_benchmark_user_csv_with_custom_columns(tmp_path):
         (["nope"], "No such command"),
         # a value outside the declared choices, which --help lists
         (["export-mjcf", "--preset", "nope", "-o", "r.xml"], "'nope' is not one of"),
+        (["collect", "--design", "nope", "--out", "x.parquet"], "'nope' is not one of 'grid'"),
     ],
 )
 def test_usage_errors_exit_2_without_traceback(tmp_path, monkeypatch, args, needle):

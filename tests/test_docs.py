@@ -109,5 +109,7 @@ def test_api_reference_covers_every_exported_name(page_name: str, module: str):
         spec = importlib.util.find_spec(f"{module}.{export}")
         if spec is None or isinstance(getattr(package, export), type(package)):
             continue  # not shadowed by a submodule, or the module itself is exported
-        directive = f"::: {module}.{export}.{export}"
-        assert directive in text, f"{page.relative_to(ROOT)} lacks {directive!r}"
+        # rendered from the submodule of that name, or from where it is defined
+        where = getattr(getattr(package, export), "__module__", "")
+        directives = {f"::: {module}.{export}.{export}", f"::: {where}.{export}"}
+        assert any(d in text for d in directives), f"{page.relative_to(ROOT)} lacks {directives}"

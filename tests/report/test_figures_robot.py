@@ -111,9 +111,10 @@ def test_the_report_draws_the_robot_without_the_simulator(robot_run, tmp_path, m
 
 def test_the_report_module_never_names_the_simulator():
     """A figure-maker never runs the simulator (issue 23): nothing under report/ builds one."""
-    import continuumlab.report as report
+    import importlib
 
-    folder = Path(report.__file__).parent
+    # the package itself: continuumlab.report, the attribute, is the front door's function
+    folder = Path(importlib.import_module("continuumlab.report").__file__ or "").parent
     offenders = [
         str(p.relative_to(folder))
         for p in folder.rglob("*.py")

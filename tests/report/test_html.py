@@ -73,13 +73,17 @@ def test_report_in_a_real_browser(browser, quick_run, tmp_path):
     # every section is there, in the paper's order
     ids = page.evaluate("Array.from(document.querySelectorAll('main > section')).map(s => s.id)")
     assert ids == list(SECTIONS)
-    # the leaderboard has one row per model
+    # the leaderboard has one row per model, ranked by the closed loop's rule
+    from continuumlab.report.sections import load_leaderboard
+
     board = json.loads((quick_run / "benchmark" / "leaderboard.json").read_text())
     names = page.evaluate(
         "Array.from(document.querySelectorAll('#leaderboard-table tbody tr'))"
         ".map(r => r.cells[0].textContent.trim())"
     )
-    assert names == [m["model"] for m in board["models"]]
+    assert sorted(names) == sorted(m["model"] for m in board["models"])
+    ranked = load_leaderboard(quick_run)
+    assert ranked is not None and names == list(ranked.to_frame().index)
     # the interactive plots render: a WebGL scene with a canvas of real size, and the
     # model menu switches the surface
     for plot in ("plot-robot", "plot-surfaces", "plot-shapes"):

@@ -114,6 +114,11 @@ def _estimator_cost(obj: Any, depth: int) -> int:
         n, d = stored.shape
         outputs = _outputs(obj)
         return int(n * (3 * d + EXP_OPERATIONS + 2 * outputs))
+    coef, intercept = getattr(obj, "coef_", None), getattr(obj, "intercept_", None)
+    if isinstance(coef, np.ndarray) and intercept is not None:
+        # a linear model: a multiply-add per coefficient and an add per intercept, two
+        # operations each as below; its diagnostics (singular_, rank_) are not evaluated
+        return int(2 * (coef.size + np.size(intercept))) * _repeats(obj)
     cost = 0
     for name, value in vars(obj).items() if hasattr(obj, "__dict__") else ():
         if name.endswith("_") and not name.startswith("_"):
