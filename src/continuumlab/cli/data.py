@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 
 import typer
@@ -94,13 +93,7 @@ def collect_command(
     with the same arguments, continues where it stopped (on Dask too).
     """
     from continuumlab.collection.collect import collect, remove_checkpoint
-    from continuumlab.collection.designs import (
-        GridDesign,
-        LatinHypercubeDesign,
-        SobolDesign,
-        TargetDesign,
-        TrajectoryDesign,
-    )
+    from continuumlab.collection.designs import target_design
     from continuumlab.collection.noise import Noise
     from continuumlab.pipeline.config import check_option
     from continuumlab.robot.simulator import Simulator
@@ -113,13 +106,9 @@ def collect_command(
     with user_errors():  # the same rules as run --config's [collect] section
         for key, (value, flag) in given.items():
             check_option("collect", key, value, flag)
-    box = (-limit, limit)
-    makers: dict[str, Callable[[], TargetDesign]] = {
-        "grid": lambda: GridDesign(step, box, box, seed),
-        "sobol": lambda: SobolDesign(samples, box, box, seed),
-        "lhs": lambda: LatinHypercubeDesign(samples, box, box, seed),
-        "trajectory": lambda: TrajectoryDesign(step, box, box, order, seed),
-    }
+    doe = target_design(
+        design, step_deg=step, limit_deg=limit, samples=samples, order=order, seed=seed
+    )
     targets = design_targets(design, step_deg=step, limit_deg=limit, samples=samples)
     check_job(JobSize(targets, repeats, vary_count(vary)), "collect", max_rows=max_rows, fix=FIX)
     out_path = Path(out)
@@ -129,7 +118,7 @@ def collect_command(
         if vary:
             raise fail("--vary: not with --hardware (there is one physical robot)")
         collect_on_hardware(
-            hardware, makers[design](), out_path, repeats=repeats, seed=seed,
+            hardware, doe, out_path, repeats=repeats, seed=seed,
             confirm_hardware=confirm_hardware, progress=progress, force=force,
         )  # fmt: skip
         return
@@ -141,7 +130,7 @@ def collect_command(
         if figures:
             raise fail("--figures: not with --vary (one figure set per dataset: 'inspect' each)")
         _collect_variants(
-            robot_design(preset, robot, segments), vary, makers[design](), out_path,
+            robot_design(preset, robot, segments), vary, doe, out_path,
             repeats=repeats, noise=noise, seed=seed, workers=workers, scheduler=scheduler,
             progress=progress,
         )  # fmt: skip
@@ -152,7 +141,7 @@ def collect_command(
     check_output_file(out_path, create=False)
     if figures:
         check_output_folder(figures, create=False)
-    doe = makers[design]()
+
     sim = Simulator(robot_design(preset, robot, segments))
     checkpoint = out_path.with_name(out_path.name + ".partial")
     from continuumlab.parallel import backend

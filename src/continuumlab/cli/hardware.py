@@ -8,7 +8,6 @@ beyond a limit is refused (exit 2) before anything is sent.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -183,22 +182,12 @@ def collect_command(
 ) -> None:
     """Collect a dataset on the robot: the designs and repeats of 'collect', one pose at a
     time. Every measured row is kept in OUT.partial/; a rerun continues after it."""
-    from continuumlab.collection.designs import (
-        GridDesign,
-        LatinHypercubeDesign,
-        SobolDesign,
-        TargetDesign,
-        TrajectoryDesign,
-    )
+    from continuumlab.collection.designs import target_design
 
-    box = (-limit, limit)
-    makers: dict[str, Callable[[], TargetDesign]] = {
-        "grid": lambda: GridDesign(step, box, box, seed),
-        "sobol": lambda: SobolDesign(samples, box, box, seed),
-        "lhs": lambda: LatinHypercubeDesign(samples, box, box, seed),
-        "trajectory": lambda: TrajectoryDesign(step, box, box, order, seed),
-    }
-    collect_on_hardware(hardware, makers[design](), Path(out), repeats=repeats, seed=seed,
+    doe = target_design(
+        design, step_deg=step, limit_deg=limit, samples=samples, order=order, seed=seed
+    )
+    collect_on_hardware(hardware, doe, Path(out), repeats=repeats, seed=seed,
                         confirm_hardware=confirm_hardware, progress=progress, force=force,
                         tol_deg=tol)  # fmt: skip
 

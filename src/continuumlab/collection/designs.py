@@ -15,6 +15,7 @@ where it came from, so the order is part of the experiment.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
@@ -326,6 +327,44 @@ _KINDS: dict[str, type[AnyDesign]] = {
     "trajectory": TrajectoryDesign,
     "forward": ForwardDesign,
 }
+
+
+def target_design(
+    name: str, *, step_deg: float, limit_deg: float, samples: int, order: PathOrder, seed: int
+) -> TargetDesign:
+    """The target design the ``collect`` options (or the ``[collect]`` section) name.
+
+    Parameters
+    ----------
+    name : {"grid", "sobol", "lhs", "trajectory"}
+        The design.
+    step_deg : float
+        Grid step (grid, trajectory), deg.
+    limit_deg : float
+        Targets from -limit to +limit in yaw and pitch, deg.
+    samples : int
+        Number of targets (sobol, lhs).
+    order : {"serpentine", "random"}
+        Path through the targets (trajectory).
+    seed : int
+        Seed of the design.
+
+    Examples
+    --------
+    >>> target_design("grid", step_deg=45, limit_deg=90, samples=0, order="serpentine",
+    ...               seed=0).targets().shape
+    (25, 2)
+    """
+    box = (-limit_deg, limit_deg)
+    makers: dict[str, Callable[[], TargetDesign]] = {
+        "grid": lambda: GridDesign(step_deg, box, box, seed),
+        "sobol": lambda: SobolDesign(samples, box, box, seed),
+        "lhs": lambda: LatinHypercubeDesign(samples, box, box, seed),
+        "trajectory": lambda: TrajectoryDesign(step_deg, box, box, order, seed),
+    }
+    if name not in makers:
+        raise ContinuumLabError(f"design must be one of {', '.join(makers)}, got {name!r}")
+    return makers[name]()
 
 
 def design_from_dict(d: dict[str, Any]) -> AnyDesign:

@@ -138,22 +138,17 @@ def fitted_models(out: Path) -> tuple[dict[str, Any], dict[str, Any]]:
 
 def target_design(config: RunConfig) -> Any:
     """The design of experiment of ``[collect]`` (targets in deg), seeded by ``[run] seed``."""
-    from continuumlab.collection.designs import (
-        GridDesign,
-        LatinHypercubeDesign,
-        SobolDesign,
-        TrajectoryDesign,
-    )
+    from continuumlab.collection.designs import target_design
 
-    cfg, seed = config["collect"], config.get("run", "seed")
-    box = (-cfg["limit_deg"], cfg["limit_deg"])
-    makers: dict[str, Callable[[], Any]] = {
-        "grid": lambda: GridDesign(cfg["step_deg"], box, box, seed),
-        "sobol": lambda: SobolDesign(cfg["samples"], box, box, seed),
-        "lhs": lambda: LatinHypercubeDesign(cfg["samples"], box, box, seed),
-        "trajectory": lambda: TrajectoryDesign(cfg["step_deg"], box, box, cfg["order"], seed),
-    }
-    return makers[cfg["design"]]()
+    cfg = config["collect"]
+    return target_design(
+        cfg["design"],
+        step_deg=cfg["step_deg"],
+        limit_deg=cfg["limit_deg"],
+        samples=cfg["samples"],
+        order=cfg["order"],
+        seed=config.get("run", "seed"),
+    )
 
 
 def collection_noise(config: RunConfig) -> Any:
