@@ -430,6 +430,11 @@ def _imap_processes(
     warnings.filterwarnings(
         "ignore", message="A worker stopped while some jobs were given", category=UserWarning
     )
+    # on Ctrl-C or SIGTERM joblib says it cancelled the tasks still running; the command
+    # has said "interrupted; rerun to resume" in one line, and their chunks rerun then
+    warnings.filterwarnings(
+        "ignore", message=r"\d+ tasks which were still being processed", category=UserWarning
+    )
     with config:
         run = Parallel(n_jobs=workers, return_as="generator_unordered")
         # Workers started inside this block inherit a blocked SIGINT: the terminal's Ctrl-C
