@@ -496,7 +496,12 @@ def leaderboard_row(
     per_overall = {"max_error": np.max}
     for metric in ERROR_METRICS:
         row[metric] = float(per_overall.get(metric, np.mean)(err[metric]))
-    ratio = err["mse"] / floor.per_output_mse if floor is not None else None
+    ratio = None
+    if floor is not None:
+        # a floor of 0 (identical repeats, e.g. encoder commands) has no ratio: NaN, not a warning
+        per_floor = np.asarray(floor.per_output_mse, dtype=float)
+        ratio = np.full(per_floor.shape, math.nan)
+        np.divide(err["mse"], per_floor, out=ratio, where=per_floor > 0)
     row["mse_ratio_to_noise_floor"] = (
         row["mse"] / floor.mse if floor is not None and floor.mse > 0 else math.nan
     )
