@@ -5,6 +5,7 @@ from continuumlab.robot import constant_curvature
 from continuumlab.robot.design import MOUNTINGS, RobotDesign
 from continuumlab.robot.mjcf import build_mjcf
 from continuumlab.robot.poses import swing_twist
+from continuumlab.robot.routing import TendonSpec
 from continuumlab.robot.simulator import Pose, Poses, Simulator, Trajectory
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "RobotDesign",
     "SimulationError",
     "Simulator",
+    "TendonSpec",
     "Trajectory",
     "build_mjcf",
     "constant_curvature",

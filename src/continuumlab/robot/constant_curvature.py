@@ -1,4 +1,4 @@
-"""The analytic constant-curvature model of a three-tendon continuum robot.
+"""The analytic constant-curvature model of a tendon-driven continuum robot.
 
 A robot of constant curvature bent by the rotation vector (β, α, 0) (degrees; α
 bends the tip toward +x, β toward −y) changes the length of a tendon at angle φ on
@@ -8,7 +8,9 @@ radius r by
 
 With r = 38.2 mm, r·π/180 = 1/1.5 mm per degree and the three tendons at 180°, +60°,
 −60° give exactly the paper's decoupled transfer function. Here it is the fast
-baseline and the test oracle of the MuJoCo simulator.
+baseline and the test oracle of the MuJoCo simulator. :func:`routing_influence`
+is the same law for any routing (a bend per segment; a tendon sees the segments
+it runs through).
 
 :func:`discrete_tendon_lengths` is the same bend made by discrete disks: the tendon
 is a straight chord between holes, so each joint bent by θⱼ changes the chord from
@@ -31,6 +33,8 @@ import functools
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from continuumlab.robot.routing import TendonSpec
 
 #: Tendon angles around the backbone, degrees (tendon 1, 2, 3).
 TENDON_ANGLES_DEG = np.array([180.0, 60.0, -60.0])
@@ -211,3 +215,68 @@ def discrete_tip_position(
     # h along the direction before each joint, h after it
     out = h * (direction[:, :-1] + direction[:, 1:]).sum(axis=1)
     return out[0] if single else out
+
+
+# ---------------------------------------------------------------- any routing
+@functools.lru_cache(maxsize=64)
+def routing_influence(tendons: tuple[TendonSpec, ...], segments: int) -> NDArray[np.float64]:
+    """Matrix A (n_tendons, 2·segments): L = A @ (α₁, β₁, α₂, β₂, ...), mm per degree.
+
+    Each segment s bends at constant curvature by (α_s, β_s) degrees; a tendon at
+    angle φ on radius r that ends on segment e runs through segments 1..e only, so
+
+        L = −r · π/180 · Σ_{s ≤ e} (α_s cos φ − β_s sin φ).
+    """
+    A = np.zeros((len(tendons), 2 * segments))
+    for i, t in enumerate(tendons):
+        k = t.radius_mm * np.pi / 180.0
+        c, s = t.direction
+        for seg in range(t.end_segment):
+            A[i, 2 * seg] = -k * c
+            A[i, 2 * seg + 1] = k * s
+    A.flags.writeable = False
+    return A
+
+
+@functools.lru_cache(maxsize=64)
+def _routing_pinv(tendons: tuple[TendonSpec, ...], segments: int) -> NDArray[np.float64]:
+    out: NDArray[np.float64] = np.asarray(
+        np.linalg.pinv(routing_influence(tendons, segments)).T, dtype=float
+    )
+    out.flags.writeable = False
+    return out
+
+
+def segment_bends_from_lengths(
+    lengths: ArrayLike, tendons: tuple[TendonSpec, ...], segments: int
+) -> NDArray[np.float64]:
+    """Constant-curvature bends of every segment from tendon lengths (least squares, min norm).
+
+    Parameters
+    ----------
+    lengths : array_like of shape (n, n_tendons) or (n_tendons,)
+        Length changes, mm.
+    tendons : tuple of TendonSpec
+    segments : int
+
+    Returns
+    -------
+    ndarray of shape (n, segments, 2) or (segments, 2)
+        (α_s, β_s) of each segment, degrees; their sum is the tip's bend.
+    """
+    L = np.asarray(lengths, dtype=float)
+    single = L.ndim == 1
+    L = np.atleast_2d(L)
+    out = (L @ _routing_pinv(tendons, segments)).reshape(len(L), segments, 2)
+    return out[0] if single else out
+
+
+def uniform_influence(tendons: tuple[TendonSpec, ...], segments: int) -> NDArray[np.float64]:
+    """Matrix B (n_tendons, 2): the lengths of a uniform bend of the whole robot, mm/deg.
+
+    The tip bend (α, β) shared evenly by the segments (α/N, β/N each): a tendon
+    ending on segment e sees e/N of it. For the default layout at 38.2 mm this is
+    the constant-curvature law the paper's baseline stands for.
+    """
+    A = routing_influence(tendons, segments)
+    return np.column_stack([A[:, 0::2].sum(axis=1), A[:, 1::2].sum(axis=1)]) / segments

@@ -71,6 +71,14 @@ from typing import Any, ClassVar
 import numpy as np
 
 from continuumlab.errors import DesignError
+from continuumlab.robot.routing import (
+    TendonDrive,
+    TendonSpec,
+    check_layout,
+    default_layout,
+    parse_tendons,
+    tracker_rotation,
+)
 
 MOUNTINGS = ("upright", "horizontal", "hanging")
 
@@ -125,9 +133,16 @@ class RobotDesign:
     """A tendon-driven continuum robot: N segments of vertebrae on elastic joints.
 
     The backbone runs along +z of the base frame at rest. Each vertebra is a rigid
-    disk joined to its parent by an elastic two-axis joint at mid-gap. Three tendons
-    at radius ``tendon_radius_mm`` (tendon 1 at 180°, tendon 2 at +60°, tendon 3 at
-    −60°) pass through every disk and end on the tip disk; all segments share them.
+    disk joined to its parent by an elastic two-axis joint at mid-gap. By default
+    three tendons at radius ``tendon_radius_mm`` (tendon 1 at 180°, tendon 2 at
+    +60°, tendon 3 at −60°) pass through every disk and end on the tip disk; any
+    other routing is listed in ``tendons`` (:class:`~continuumlab.robot.routing.TendonSpec`:
+    angle, radius, end segment and drive per tendon).
+
+    Design parameters are addressed by their path in :meth:`to_dict`: a scalar by
+    its name (``bending_stiffness_Nm2``), a tendon's field as
+    ``tendons.<i>.<field>`` (i from 1: ``tendons.2.slack_mm``), a tracker angle as
+    ``tracker_rotation_deg.<k>`` (k from 1).
 
     Parameters
     ----------
@@ -138,7 +153,8 @@ class RobotDesign:
     vertebra_spacing_mm : float
         Distance between neighbouring disks along the backbone, mm, 5 to 200.
     tendon_radius_mm : float
-        Radius of the tendon routing holes, mm, 1 to 200. 38.2 mm makes the paper's
+        Radius of the tendon routing holes, mm, 1 to 200, of the default layout and
+        of every listed tendon that omits ``radius_mm``. 38.2 mm makes the paper's
         decoupled transfer function exactly the constant-curvature law.
     disk_radius_mm : float
         Outer radius of a disk (inertia and drawing only), mm, 1 to 300.
@@ -174,6 +190,25 @@ class RobotDesign:
         up. ``"hanging"``: backbone points down. ``"horizontal"``: backbone along the
         world's +x axis with the base frame's +y axis pointing down, so that gravity
         droops the arm toward +y, which is a negative pitch β.
+    tendons : tuple of TendonSpec or None
+        The tendon routing, 2 to 16 tendons, in command order (column L1 is tendon
+        1). None (the default): the three-tendon layout above at
+        ``tendon_radius_mm``, ending on the tip disk, commands in mm; it follows
+        ``tendon_radius_mm`` and ``segments`` when they change. A listed layout is
+        fixed as listed (a file's tendon without ``radius_mm`` takes
+        ``tendon_radius_mm`` when the file is read, one without ``end_segment`` the
+        last segment). A listed layout equal to the default is stored as None, so
+        both spellings are one design. Refused: a tendon ending beyond
+        ``segments``, two tendons through one hole (same angle and radius), a
+        segment with fewer than two non-collinear tendons running through it.
+    tracker_rotation_deg : (float, float, float)
+        Rotation of the tracker's frame relative to the base, intrinsic z-y-x
+        angles (ψ about z, then θ about the new y, then φ about the newest x),
+        degrees, each −360 to 360 (:func:`~continuumlab.robot.routing.tracker_rotation`).
+        Every pose the simulator reports (α, β, twist, tip axis, tip and backbone
+        positions) is in the tracker's frame, as a tracker would measure it; the
+        tendon angles and the bend cones stay in the base frame. Default
+        (0, 0, 0): the tracker is the base frame.
     """
 
     segments: int = 4
@@ -193,6 +228,8 @@ class RobotDesign:
     cable_damping_Ns_per_m: float = 20.0
     gravity: bool = True
     mounting: str = "horizontal"
+    tendons: tuple[TendonSpec, ...] | None = None
+    tracker_rotation_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     _PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
         "tensegrity-spine": {},
@@ -213,6 +250,8 @@ class RobotDesign:
     def __post_init__(self) -> None:
         for f in fields(self):
             name = f.name
+            if name in ("tendons", "tracker_rotation_deg"):
+                continue  # checked below, once the scalars are known good
             value = _plain(getattr(self, name))
             object.__setattr__(self, name, value)  # NumPy scalars become Python ones
             if name in ("segments", "vertebrae_per_segment"):
@@ -250,6 +289,35 @@ class RobotDesign:
                 f"pretension_N must be below max_tension_N ({self.max_tension_N}), "
                 f"got {self.pretension_N!r}"
             )
+        self._check_routing()
+
+    def _check_routing(self) -> None:
+        """Tendons and the tracker's rotation: parsed, defaulted, validated."""
+        rot = self.tracker_rotation_deg
+        if isinstance(rot, str | bytes) or not hasattr(rot, "__len__") or len(rot) != 3:
+            raise DesignError(
+                f"tracker_rotation_deg must be 3 angles (z, y, x; degrees), got {shown(rot)}"
+            )
+        angles = tuple(_plain(a) for a in rot)
+        for k, a in enumerate(angles, start=1):
+            if isinstance(a, bool) or not isinstance(a, int | float) or not -360 <= a <= 360:
+                raise DesignError(
+                    f"tracker_rotation_deg.{k} must be a number from -360 to 360, got {shown(a)}"
+                )
+        object.__setattr__(self, "tracker_rotation_deg", tuple(float(a) for a in angles))
+        if self.tendons is None:
+            return
+        tendons = parse_tendons(self.tendons, self.tendon_radius_mm, self.segments)
+        check_layout(tendons, self.segments)
+        widest = max(t.radius_mm for t in tendons)
+        if self.disk_radius_mm < widest:
+            raise DesignError(
+                f"disk_radius_mm must be at least the widest tendon radius ({widest:g}), "
+                f"got {self.disk_radius_mm!r}"
+            )
+        default = default_layout(self.tendon_radius_mm, self.segments)
+        # the default layout spelt out is the default design: one design, one set of numbers
+        object.__setattr__(self, "tendons", None if tendons == default else tendons)
 
     # ------------------------------------------------------------------ derived
     @property
@@ -266,6 +334,35 @@ class RobotDesign:
     def joint_stiffness_Nm_per_rad(self) -> float:
         """Rotational stiffness of one joint about each bending axis, N·m/rad (EI / spacing)."""
         return self.bending_stiffness_Nm2 / (self.vertebra_spacing_mm * 1e-3)
+
+    @property
+    def tendon_layout(self) -> tuple[TendonSpec, ...]:
+        """Every tendon, in command order (the default layout spelt out if ``tendons`` is None)."""
+        if self.tendons is None:
+            return default_layout(self.tendon_radius_mm, self.segments)
+        return self.tendons
+
+    @property
+    def n_tendons(self) -> int:
+        """Number of tendons (= actuators = command columns)."""
+        return 3 if self.tendons is None else len(self.tendons)
+
+    @property
+    def default_routing(self) -> bool:
+        """Whether the tendons are the paper's three at 180°/±60° ending on the tip."""
+        return self.tendons is None
+
+    @property
+    def drive(self) -> TendonDrive:
+        """The tendons' command path: the data's units -> length changes, mm."""
+        return TendonDrive(self.tendon_layout)
+
+    @property
+    def tracker_matrix(self) -> np.ndarray | None:
+        """The tracker's axes in the base frame (3, 3), or None when it is the base frame."""
+        if not any(self.tracker_rotation_deg):
+            return None
+        return tracker_rotation(self.tracker_rotation_deg)
 
     @property
     def path_dependent(self) -> bool:
@@ -324,8 +421,17 @@ class RobotDesign:
 
     # ------------------------------------------------------------------ I/O
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dict of every parameter (for dataset metadata)."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        """JSON-safe dict of every parameter (for dataset metadata).
+
+        ``tendons`` is always the full list (one dict per tendon, every field), and
+        ``tracker_rotation_deg`` a list of 3, so that ``tendons.<i>.<field>`` and
+        ``tracker_rotation_deg.<k>`` address every parameter; :meth:`from_dict`
+        reads it back to an equal design.
+        """
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["tendons"] = [t.to_dict() for t in self.tendon_layout]
+        out["tracker_rotation_deg"] = list(self.tracker_rotation_deg)
+        return out
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RobotDesign:
@@ -337,6 +443,8 @@ class RobotDesign:
             # JSON round trips may turn 4 into 4.0
             if isinstance(params.get(key), float) and params[key].is_integer():
                 params[key] = int(params[key])
+        if isinstance(params.get("tracker_rotation_deg"), list):
+            params["tracker_rotation_deg"] = tuple(params["tracker_rotation_deg"])
         return cls(**params)
 
     def save(self, path: str | os.PathLike[str]) -> Path:

@@ -68,9 +68,10 @@ class CapstanFriction:
 
     def __init__(self, model: mujoco.MjModel, design: RobotDesign) -> None:
         self.mu = design.tendon_friction_coefficient
-        self.geometry = CapstanTendons(model, design.n_vertebrae)
-        self.sigma = np.zeros(3)
-        self.last = np.full(3, np.nan)
+        self.geometry = CapstanTendons(model, design)
+        self.n_t = design.n_tendons
+        self.sigma = np.zeros(self.n_t)
+        self.last = np.full(self.n_t, np.nan)
 
     def reset(self) -> None:
         """Forget the friction state (a robot at rest, nothing sliding)."""
@@ -79,15 +80,16 @@ class CapstanFriction:
 
     def apply(self, d: mujoco.MjData) -> None:
         """Update σ from the slide since the last call and set the chord motors."""
-        ell = d.ten_length[:3]
+        n_t = self.n_t
+        ell = d.ten_length[:n_t]
         if np.isfinite(self.last).all():
             self.sigma = np.clip(self.sigma - (ell - self.last) / DYNAMIC_SLIP_M, -1.0, 1.0)
         self.last = ell.copy()
         theta = self.geometry.cumulative_wrap(d)
-        tension = np.maximum(-d.actuator_force[:3], 0.0)
+        tension = np.maximum(-d.actuator_force[:n_t], 0.0)
         e = np.exp(-self.sigma[:, None] * self.mu * theta)
         # motor force on a chord: −(extra tension); actuator forces are pulls < 0
-        d.ctrl[3:] = (tension[:, None] * (1.0 - e)).ravel()
+        d.ctrl[n_t:] = self.geometry.chord_values(tension[:, None] * (1.0 - e))
 
     def step(self, m: mujoco.MjModel, d: mujoco.MjData, nstep: int) -> None:
         """``nstep`` steps with the friction forces refreshed before each."""
@@ -128,6 +130,7 @@ class DampedSettler:
         model.dof_damping[:] += SETTLE_MASS_DAMPING_PER_S * np.diag(mass)
         self.model = model
         self.data = mujoco.MjData(model)
+        self.n_t = design.n_tendons
         self.tol = float(tol_rad_per_s)
         self.max_steps = int(max_steps)
         self.friction = (
@@ -142,7 +145,7 @@ class DampedSettler:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[:] = qfull0
-        d.ctrl[:3] = L_mm * 1e-3
+        d.ctrl[: self.n_t] = L_mm * 1e-3
         if self.friction is not None:
             self.friction.reset()
         steps = 0

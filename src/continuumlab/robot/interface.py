@@ -5,8 +5,10 @@
 safety envelope) and the simulated one (:class:`SimulatedRobot`):
 
 ``command(L_mm)``
-    Set the tendon length changes L1, L2, L3 (mm, from the straight pretensioned
-    state; negative = pulled in). Returns at once; the robot moves.
+    Set the tendon commands L1 .. Lk, one per tendon of the design (mm from the
+    straight pretensioned state, negative = pulled in; or the data's units when the
+    design's tendons have a spool scale, offset or slack). Returns at once; the
+    robot moves.
 ``wait_still(timeout_s)``
     Wait until the tip has stopped moving (or the timeout passes); True when still.
 ``measure()``
@@ -51,7 +53,8 @@ from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.dynamics import CapstanFriction
 from continuumlab.robot.health import check_health
 from continuumlab.robot.poses import Pose
-from continuumlab.robot.simulator import Simulator
+from continuumlab.robot.routing import TendonDrive
+from continuumlab.robot.simulator import Simulator, tendon_columns
 from continuumlab.validation import as_numbers
 
 __all__ = ["Measurement", "Robot", "SimulatedRobot", "check_lengths", "check_robot"]
@@ -75,9 +78,9 @@ class Measurement:
         β > 0 toward −y). NaN when the tracker gave nothing.
     tip_mm : ndarray of shape (3,) or None
         Tip position in the base frame, mm, when the tracker gives one.
-    L_mm : ndarray of shape (3,)
-        Tendon length changes the encoders read, mm.
-    load : ndarray of shape (3,)
+    L_mm : ndarray of shape (n_tendons,)
+        Tendon commands the encoders read, mm (the data's units).
+    load : ndarray of shape (n_tendons,)
         Tendon tension or its proxy (a simulator: N; servos: present current, mA).
     timestamp_s : float
         When the pose was taken, s (the tracker's clock on hardware, simulated time
@@ -124,24 +127,33 @@ class Robot(Protocol):
     def stop(self) -> None: ...
 
 
-def check_lengths(L_mm: ArrayLike, stroke_mm: float) -> FloatArray:
-    """One command L1, L2, L3 (mm) as a float array of shape (3,), or CommandError.
+def check_lengths(
+    L_mm: ArrayLike, stroke_mm: float, n_tendons: int = 3, drive: TendonDrive | None = None
+) -> FloatArray:
+    """One command L1 .. Lk as a float array of shape (k,), or CommandError.
 
     Parameters
     ----------
-    L_mm : array_like of shape (3,)
+    L_mm : array_like of shape (n_tendons,)
     stroke_mm : float
-        Largest |L| accepted, mm.
+        Largest |L| accepted at the drive, mm.
+    n_tendons : int
+        Number of tendons k.
+    drive : TendonDrive, optional
+        The tendons' command path (the stroke is checked on the drive's pull, mm);
+        default: commands in mm.
     """
-    L = as_numbers(L_mm, "L", "(L1, L2, L3 in mm)")
-    if L.shape != (3,):
-        raise CommandError(f"L must have shape (3,) (L1, L2, L3 in mm), got {L.shape}")
+    names = tendon_columns(n_tendons)
+    L = as_numbers(L_mm, "L", f"({names} in mm)")
+    if L.shape != (n_tendons,):
+        raise CommandError(f"L must have shape ({n_tendons},) ({names} in mm), got {L.shape}")
+    pull = L if drive is None else drive.drive_mm(L)
     for i, v in enumerate(L):
         if not math.isfinite(v):
             raise CommandError(f"L{i + 1} is not a finite number")
-        if abs(v) > stroke_mm:
+        if abs(pull[i]) > stroke_mm:
             raise CommandError(
-                f"L{i + 1} = {v:.6g} mm is outside the actuator range ±{stroke_mm:g} mm"
+                f"L{i + 1} = {pull[i]:.6g} mm is outside the actuator range ±{stroke_mm:g} mm"
             )
     return L
 
@@ -193,7 +205,9 @@ class SimulatedRobot:
             else None
         )
         self.steps = 0
-        self.L_mm = np.zeros(3)
+        self.n_tendons = self._design.n_tendons
+        self.drive = self._design.drive
+        self.L_mm = np.zeros(self.n_tendons)
         mujoco.mj_forward(self.model, self.data)
 
     @property
@@ -212,9 +226,9 @@ class SimulatedRobot:
         return float(self.data.time)
 
     def command(self, L_mm: ArrayLike) -> None:
-        """Set the tendon lengths, mm (held until the next command)."""
-        self.L_mm = check_lengths(L_mm, self._design.max_stroke_mm)
-        self.data.ctrl[:3] = self.L_mm * 1e-3
+        """Set the tendon commands, mm or the data's units (held until the next command)."""
+        self.L_mm = check_lengths(L_mm, self._design.max_stroke_mm, self.n_tendons, self.drive)
+        self.data.ctrl[: self.n_tendons] = self.drive.lengths_mm(self.L_mm) * 1e-3
 
     def advance(self, seconds: float) -> None:
         """Step the dynamics ``seconds`` of simulated time (at least one step)."""
@@ -246,19 +260,22 @@ class SimulatedRobot:
         m, d = self.model, self.data
         mujoco.mj_forward(m, d)
         q = self.sim.jmap.bends(d.qpos.copy())
+        n_t = self.n_tendons
+        cables = self.drive.lengths_mm(self.L_mm)
         return self.sim.reader.pose(
-            d, q, -d.actuator_force[:3], self.L_mm, self.is_still(), self.steps
+            d, q, -d.actuator_force[:n_t], cables, self.is_still(), self.steps
         )
 
     def tensions_N(self) -> FloatArray:
         """Tendon tensions at the actuators now, N (>= 0)."""
-        return np.maximum(-np.asarray(self.data.actuator_force[:3], dtype=float), 0.0)
+        n_t = self.n_tendons
+        return np.maximum(-np.asarray(self.data.actuator_force[:n_t], dtype=float), 0.0)
 
     def measure(self) -> Measurement:
         """The pose now, with the tracker's and the encoders' noise."""
         pose = self.pose()
         da = self.rng.standard_normal(2) * self.angle_noise_deg
-        dL = self.rng.standard_normal(3) * self.length_noise_mm
+        dL = self.rng.standard_normal(self.n_tendons) * self.length_noise_mm
         return Measurement(
             alpha=pose.alpha + float(da[0]),
             beta=pose.beta + float(da[1]),
@@ -272,7 +289,7 @@ class SimulatedRobot:
 
     def home(self) -> None:
         """Command L = 0 and wait until still."""
-        self.command(np.zeros(3))
+        self.command(np.zeros(self.n_tendons))
         self.wait_still()
 
     def stop(self) -> None:
@@ -282,9 +299,11 @@ class SimulatedRobot:
 def check_robot(robot: Robot, pull_mm: float = 3.0) -> None:
     """Check that ``robot`` keeps the :class:`Robot` contract (as Gymnasium's ``check_env``).
 
-    Homes it, pulls tendon 1 by ``pull_mm`` (letting 2 and 3 out by half), waits,
-    measures, stops and homes again. Any implementation, simulated or physical,
-    must pass it.
+    Homes it, pulls tendon 1 by ``pull_mm`` (letting the tendon opposite it out by
+    as much: the others by the constant-curvature share), waits, measures, stops and
+    homes again. The tip must bend toward tendon 1. Any implementation, simulated
+    or physical, must pass it; the commands go through the design's drive
+    (spool scale, offset, slack), so they are in the robot's own units.
 
     Raises
     ------
@@ -298,20 +317,39 @@ def check_robot(robot: Robot, pull_mm: float = 3.0) -> None:
 
     require(isinstance(robot, Robot), "it lacks a method or property of Robot")
     require(isinstance(robot.design, RobotDesign), "design is not a RobotDesign")
+    design = robot.design
+    n_t = design.n_tendons
+    drive = design.drive
     robot.home()
     rest = robot.measure()
-    L = np.array([-pull_mm, pull_mm / 2, pull_mm / 2])
+    if design.default_routing:
+        cables = np.array([-pull_mm, pull_mm / 2, pull_mm / 2])
+    else:
+        # a bend toward tendon 1: each tendon shortens by pull·cos(angle to tendon 1)
+        c1, s1 = design.tendon_layout[0].direction
+        cables = np.array(
+            [-pull_mm * (c1 * t.direction[0] + s1 * t.direction[1]) for t in design.tendon_layout]
+        )
+    L = drive.commands(cables)
     robot.command(L)
     require(robot.wait_still() in (True, False), "wait_still must return True or False")
     m = robot.measure()
     require(isinstance(m, Measurement), "measure must return a Measurement")
-    require(m.L_mm.shape == (3,) and m.load.shape == (3,), "L_mm and load must have shape (3,)")
-    require(bool(np.all(np.abs(m.L_mm - L) < 0.1 + 0.01 * pull_mm)), "L_mm is not the command")
+    require(
+        m.L_mm.shape == (n_t,) and m.load.shape == (n_t,),
+        f"L_mm and load must have shape ({n_t},)",
+    )
+    tol = (0.1 + 0.01 * pull_mm) / np.abs(drive.scale)
+    require(bool(np.all(np.abs(m.L_mm - L) < tol)), "L_mm is not the command")
     require(m.tip_mm is None or m.tip_mm.shape == (3,), "tip_mm must be None or shape (3,)")
     require(math.isfinite(m.timestamp_s) and m.timestamp_s >= rest.timestamp_s, "timestamp")
-    # tendon 1 sits at -x: pulling it bends the tip toward -x, i.e. alpha decreases
-    require(m.alpha < rest.alpha, f"pulling tendon 1 did not lower alpha ({m.alpha:.3g})")
+    # pulling tendon 1 bends the tip toward its angle φ: (α, β) along (cos φ, −sin φ);
+    # the default's tendon 1 sits at −x, so alpha decreases
+    c1, s1 = design.tendon_layout[0].direction
+    moved = (m.alpha - rest.alpha) * c1 - (m.beta - rest.beta) * s1
+    if design.tracker_matrix is None:
+        require(moved > 0, f"pulling tendon 1 did not bend the tip toward it ({moved:.3g}°)")
     robot.stop()
     robot.home()
     back = robot.measure()
-    require(bool(np.all(np.abs(back.L_mm) < 0.1)), "home did not return to L = 0")
+    require(bool(np.all(np.abs(back.L_mm) < tol)), "home did not return to L = 0")

@@ -166,7 +166,11 @@ class TendonJacobian:
 
 
 class PoseReader:
-    """Reads a :class:`Pose` out of an MjData (base-frame geometry, swing angles, flags).
+    """Reads a :class:`Pose` out of an MjData (geometry, swing angles, flags).
+
+    Geometry and angles are in the tracker's frame (the design's
+    ``tracker_rotation_deg``; the base frame by default), as a tracker measures
+    them; the buckling check compares the base-frame bend with the command's.
 
     Parameters
     ----------
@@ -191,6 +195,9 @@ class PoseReader:
         )
         lim = design.joint_limit_deg
         self.limit_deg = lim if lim is not None else math.inf
+        self.tracker = design.tracker_matrix  # None: the tracker is the base frame
+        self.tendons = design.tendon_layout
+        self.n_tendons = len(self.tendons)
 
     def tip_rotation(self, d: mujoco.MjData) -> FloatArray:
         """Tip frame in the base frame (after kinematics)."""
@@ -198,9 +205,22 @@ class PoseReader:
         return rb.T @ d.xmat[self.body_ids[-1]].reshape(3, 3)
 
     def backbone_mm(self, d: mujoco.MjData) -> FloatArray:
-        """Base and vertebra centres in the base frame, mm (after kinematics)."""
+        """Base and vertebra centres in the tracker's frame, mm (after kinematics)."""
         rb = d.xmat[self.base_id].reshape(3, 3)
-        return (d.xpos[self.body_ids] - d.xpos[self.base_id]) @ rb * 1e3
+        pts = (d.xpos[self.body_ids] - d.xpos[self.base_id]) @ rb * 1e3
+        return pts if self.tracker is None else pts @ self.tracker
+
+    def predicted_bend(self, L_mm: FloatArray) -> FloatArray:
+        """The constant-curvature tip bend (α, β) of the cables' length changes, deg."""
+        from continuumlab.robot.constant_curvature import (
+            bend_from_lengths,
+            segment_bends_from_lengths,
+        )
+
+        if self.design.default_routing:
+            return bend_from_lengths(L_mm, self.design.tendon_radius_mm)
+        segs = segment_bends_from_lengths(L_mm, self.tendons, self.design.segments)
+        return np.asarray(segs.sum(axis=0))
 
     def pose(
         self,
@@ -213,14 +233,19 @@ class PoseReader:
         *,
         unstable: bool = False,
     ) -> Pose:
-        """The pose at d's kinematics, with bends q (2n,) and the given tensions."""
-        from continuumlab.robot.constant_curvature import bend_from_lengths
+        """The pose at d's kinematics, with bends q (2n,) and the given tensions.
 
+        ``L_mm`` are the cables' length changes (after the drive), mm.
+        """
         pts = self.backbone_mm(d)
-        alpha, beta, axis, twist = swing_twist(self.tip_rotation(d))
+        rot = self.tip_rotation(d)
+        alpha, beta, axis, twist = swing_twist(
+            rot if self.tracker is None else self.tracker.T @ rot
+        )
         at_limit = bool(tilt_deg(q).max() >= self.limit_deg - 0.02) if q.size else False
-        predicted = bend_from_lengths(L_mm, self.design.tendon_radius_mm)
-        off = math.hypot(alpha - predicted[0], beta - predicted[1])
+        predicted = self.predicted_bend(L_mm)
+        a_base, b_base = (alpha, beta) if self.tracker is None else swing_twist(rot)[:2]
+        off = math.hypot(a_base - predicted[0], b_base - predicted[1])
         return Pose(
             alpha=alpha,
             beta=beta,

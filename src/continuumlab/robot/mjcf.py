@@ -9,9 +9,12 @@ which moved the tip axis by degrees against the pitch-then-yaw order), and no
 torsion spring is needed: the tip twists only as the kinematics make it. Each
 half hinge has twice the joint stiffness, so the bending energy is k(a² + b²)/2.
 
-Three spatial tendons run through sites at radius r on every disk and end on the
-tip disk. Each is driven by a pull-only actuator on tendon length whose control is
-the length change L in metres and whose gain is the cable's axial stiffness:
+One spatial tendon per tendon of the design's routing (by default three, at radius
+r, through every disk to the tip disk) runs through sites at its angle and radius
+on every disk up to the last disk of its end segment. Each is driven by a pull-only
+actuator on tendon length whose control is the length change L in metres (after
+the drive's spool scale, offset and slack: :class:`~continuumlab.robot.routing.TendonDrive`)
+and whose gain is the cable's axial stiffness:
 
     force = k·(L − (length − length₀)) − pretension,   clamped to [−max_tension, 0].
 
@@ -26,7 +29,8 @@ of every tendon is also a spatial tendon of its own (``t1c0``, ...), so that the
 capstan model can apply a tension that varies along the path.
 
 The file opens in MuJoCo's viewer (``python -m mujoco.viewer --mjcf=robot.xml``),
-whose Control panel shows one slider per tendon (``tendon1`` .. ``tendon3``).
+whose Control panel shows one slider per tendon (``tendon1`` .. ``tendon3`` by
+default, ``tendon1`` .. ``tendonK`` for K tendons).
 
 Examples
 --------
@@ -45,7 +49,6 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from continuumlab.robot.constant_curvature import TENDON_ANGLES_DEG
 from continuumlab.robot.design import RobotDesign
 
 # Base orientation (w, x, y, z) of each mounting. Horizontal: base z -> world +x,
@@ -68,6 +71,16 @@ _LIMIT_SOLREF = "0.0005 1"
 _SOFT_LIMIT_SOLIMP = "0.95 0.99 0.001 0.5 2"
 _SOFT_LIMIT_SOLREF = "0.02 1"
 
+
+#: Colours of tendons 1, 2, 3, ... in the viewer (repeated beyond six).
+_TENDON_RGBA = (
+    "0.85 0.2 0.2 1",
+    "0.2 0.7 0.2 1",
+    "0.2 0.35 0.9 1",
+    "0.9 0.6 0.1 1",
+    "0.6 0.2 0.8 1",
+    "0.1 0.7 0.75 1",
+)
 
 #: Sides of the polygon that stands for each vertebra's bend cone in MuJoCo: half
 #: as many limited fixed tendons, at angles k·180°/(sides/2).
@@ -106,9 +119,10 @@ def realistic_dynamics(design: RobotDesign) -> Dynamics:
     :meth:`~continuumlab.robot.simulator.Simulator.run` warns with its estimated
     wall time before a run that would take minutes.
     """
-    r = design.tendon_radius_mm * 1e-3
     armature = 0.25 * tip_disk_inertia(design)  # rotor-like inertia: damps the clamp limit cycle
-    k_fast = design.joint_stiffness_Nm_per_rad + 1.5 * design.cable_stiffness_N_per_m * r**2
+    k_fast = design.joint_stiffness_Nm_per_rad + design.cable_stiffness_N_per_m * cable_lever_m2(
+        design
+    )
     omega = math.sqrt(k_fast / (tip_disk_inertia(design) + armature))
     dt = min(1e-3, 0.9 / omega)  # explicit actuator stiffness: stable below 2 / omega
     # round down to a tidy value so the XML stays readable
@@ -120,6 +134,27 @@ def realistic_dynamics(design: RobotDesign) -> Dynamics:
         tendon_damping=design.cable_damping_Ns_per_m,
         armature=armature,
     )
+
+
+def cable_lever_m2(design: RobotDesign) -> float:
+    """Largest Σ r²·cos²(φ − ψ) over bend directions ψ of all tendons, m².
+
+    The cables' rotational stiffness of a joint they all pass, per N/m of cable
+    stiffness: 1.5 r² for three tendons at 120° (the default layout, spelt out
+    so its step stays what it was); for any layout the largest eigenvalue of
+    Σ r² u uᵀ, counting every tendon (an upper bound for the joints that only
+    some pass).
+    """
+    if design.default_routing:
+        return 1.5 * (design.tendon_radius_mm * 1e-3) ** 2
+    s = c = sn = 0.0
+    for t in design.tendon_layout:
+        r2 = (t.radius_mm * 1e-3) ** 2
+        phi = math.radians(t.angle_deg)
+        s += r2
+        c += r2 * math.cos(2 * phi)
+        sn += r2 * math.sin(2 * phi)
+    return 0.5 * (s + math.hypot(c, sn))
 
 
 def _fmt(x: float) -> str:
@@ -170,12 +205,15 @@ def build_mjcf(
     dyn = dynamics or realistic_dynamics(design)
     n = design.n_vertebrae
     s = design.vertebra_spacing_mm * 1e-3
-    r = design.tendon_radius_mm * 1e-3
     R = design.disk_radius_mm * 1e-3
     m = design.vertebra_mass_g * 1e-3
     k = design.joint_stiffness_Nm_per_rad
     kp = design.cable_stiffness_N_per_m
-    rest_length = n * s  # sites are aligned in the straight state
+    tendons = design.tendon_layout
+    n_t = len(tendons)
+    vps = design.vertebrae_per_segment
+    # the last disk each tendon reaches (its anchor), 1-based
+    ends = [t.end_segment * vps for t in tendons]
     stroke = design.max_stroke_mm * 1e-3
     gravity = "0 0 -9.81" if design.gravity else "0 0 0"
     limit = design.joint_limit_deg if cone else None
@@ -191,16 +229,20 @@ def build_mjcf(
         "hanging": (0.0, 0.0, design.length_mm * 1e-3 + 0.1),
         "horizontal": (0.0, 0.0, max(0.3, 0.6 * design.length_mm * 1e-3)),
     }[design.mounting]
-    phis = np.deg2rad(TENDON_ANGLES_DEG)
-    site_xy = [(r * math.cos(p), r * math.sin(p)) for p in phis]
-    tendon_rgba = ["0.85 0.2 0.2 1", "0.2 0.7 0.2 1", "0.2 0.35 0.9 1"]
+    phis = np.deg2rad([t.angle_deg for t in tendons])
+    site_xy = [
+        (t.radius_mm * 1e-3 * math.cos(p), t.radius_mm * 1e-3 * math.sin(p))
+        for t, p in zip(tendons, phis, strict=True)
+    ]
+    tendon_rgba = [_TENDON_RGBA[i % len(_TENDON_RGBA)] for i in range(n_t)]
     axes = {"yaw": "0 1 0", "pitch": "1 0 0"}
 
-    def sites(prefix: str, indent: str) -> list[str]:
+    def sites(prefix: str, indent: str, disk: int) -> list[str]:
         return [
             f'{indent}<site name="{prefix}_t{i + 1}" pos="{_vec(x, y, 0)}" '
             f'rgba="{tendon_rgba[i]}"/>'
             for i, (x, y) in enumerate(site_xy)
+            if ends[i] >= disk
         ]
 
     lines: list[str] = []
@@ -243,7 +285,7 @@ def build_mjcf(
         f'quat="{_vec(*_MOUNT_QUAT[design.mounting])}">'
     )
     lines.append('      <geom name="base_disk" rgba="0.3 0.3 0.3 1" mass="1"/>')
-    lines.extend(sites("base", "      "))
+    lines.extend(sites("base", "      ", 0))
     indent = "      "
     for j in range(1, n + 1):
         seg = (j - 1) // design.vertebrae_per_segment + 1
@@ -257,7 +299,7 @@ def build_mjcf(
         if j == n:
             lines.append(f'{ind}<site name="tip" pos="0 0 0" size="0.006" rgba="1 0.6 0 1"/>')
         lines.append(f"{ind}<!-- segment {seg} -->")
-        lines.extend(sites(f"v{j}", ind))
+        lines.extend(sites(f"v{j}", ind, j))
         indent = ind
     for _ in range(n):
         indent = indent[:-2]
@@ -270,21 +312,21 @@ def build_mjcf(
         lines.append(f'    <joint joint1="{second}" joint2="{first}" polycoef="0 1 0 0 0"/>')
     lines.append("  </equality>")
     lines.append("  <tendon>")
-    for i in range(3):
+    for i in range(n_t):
         lines.append(
             f'    <spatial name="tendon{i + 1}" width="0.0015" rgba="{tendon_rgba[i]}" '
             f'damping="{_fmt(dyn.tendon_damping)}">'
         )
         lines.append(f'      <site site="base_t{i + 1}"/>')
-        for j in range(1, n + 1):
+        for j in range(1, ends[i] + 1):
             lines.append(f'      <site site="v{j}_t{i + 1}"/>')
         lines.append("    </spatial>")
     if friction:
         # one tendon per chord (base -> v1, v1 -> v2, ...): lengths and Jacobians
         # of every piece of the path, for the capstan tension profile
-        for i in range(3):
+        for i in range(n_t):
             prev = f"base_t{i + 1}"
-            for j in range(1, n + 1):
+            for j in range(1, ends[i] + 1):
                 here = f"v{j}_t{i + 1}"
                 lines.append(
                     f'    <spatial name="t{i + 1}c{j - 1}" rgba="0 0 0 0">'
@@ -310,9 +352,10 @@ def build_mjcf(
                 )
     lines.append("  </tendon>")
     lines.append("  <actuator>")
-    bias0 = kp * rest_length - design.pretension_N
-    for i in range(3):
-        # ctrl is the length change L in metres: force = kp*(ctrl - (len - len0)) - T0
+    for i in range(n_t):
+        # ctrl is the length change L in metres: force = kp*(ctrl - (len - len0)) - T0;
+        # sites are aligned in the straight state, so len0 is the anchor's height
+        bias0 = kp * (ends[i] * s) - design.pretension_N
         lines.append(
             f'    <general name="tendon{i + 1}" tendon="tendon{i + 1}" gaintype="fixed" '
             f'gainprm="{_fmt(kp)}" biastype="affine" biasprm="{_vec(bias0, -kp, 0)}" '
@@ -321,8 +364,8 @@ def build_mjcf(
     if friction:
         # the capstan correction of each chord's tension, set every step (N, pull > 0
         # is a negative force on the chord's length)
-        for i in range(3):
-            for j in range(n):
+        for i in range(n_t):
+            for j in range(ends[i]):
                 lines.append(
                     f'    <motor name="t{i + 1}c{j}" tendon="t{i + 1}c{j}" gear="1" '
                     'ctrllimited="false"/>'

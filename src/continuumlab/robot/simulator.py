@@ -54,7 +54,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from continuumlab.errors import CommandError, SimulationError
-from continuumlab.robot.constant_curvature import bend_from_lengths
+from continuumlab.robot.constant_curvature import bend_from_lengths, segment_bends_from_lengths
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.dynamics import (
     ROLLOUT_CHUNK_STEPS,
@@ -179,6 +179,8 @@ class Simulator:
         self.xml = build_mjcf(self.design, joint_order=joint_order)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self._n = self.design.n_vertebrae
+        self._n_t = self.design.n_tendons
+        self._drive = self.design.drive
         self.jmap = JointMap(self._n, joint_order)
         self.reader = PoseReader(self.model, self.design, self.jmap)
         self._static_model = mujoco.MjModel.from_xml_string(
@@ -214,26 +216,45 @@ class Simulator:
         return settler
 
     def _check_commands(self, L: ArrayLike, *, single: bool) -> FloatArray:
-        arr = as_numbers(L, "L", "(L1, L2, L3 in mm)")
+        """Commands (n, n_tendons) in the data's units, checked; the drive's stroke too."""
+        n_t = self._n_t
+        names = tendon_columns(n_t)
+        arr = as_numbers(L, "L", f"({names} in mm)")
         if single:
-            if arr.shape != (3,):
-                raise CommandError(f"L must have shape (3,) (L1, L2, L3 in mm), got {arr.shape}")
+            if arr.shape != (n_t,):
+                raise CommandError(f"L must have shape ({n_t},) ({names} in mm), got {arr.shape}")
             arr = arr[None, :]
-        elif arr.ndim != 2 or arr.shape[1] != 3:
-            raise CommandError(f"L must have shape (n, 3) (L1, L2, L3 in mm), got {arr.shape}")
+        elif arr.ndim != 2 or arr.shape[1] != n_t:
+            raise CommandError(f"L must have shape (n, {n_t}) ({names} in mm), got {arr.shape}")
         bad = ~np.isfinite(arr)
         if bad.any():
             row, col = np.argwhere(bad)[0]
             raise CommandError(f"L row {row}, column L{col + 1} is not a finite number")
         stroke = self.design.max_stroke_mm
-        over = np.abs(arr) > stroke
+        drive = self._drive.drive_mm(arr)
+        over = np.abs(drive) > stroke
         if over.any():
             row, col = np.argwhere(over)[0]
+            via = (
+                ""
+                if self._drive.identity
+                else f" (command {arr[row, col]:.6g} × spool scale + length offset)"
+            )
             raise CommandError(
-                f"L row {row}, column L{col + 1} = {arr[row, col]:.6g} mm is outside the actuator "
-                f"range ±{stroke:g} mm (max_stroke_mm)"
+                f"L row {row}, column L{col + 1} = {drive[row, col]:.6g} mm{via} is outside the "
+                f"actuator range ±{stroke:g} mm (max_stroke_mm)"
             )
         return np.ascontiguousarray(arr)
+
+    def cable_lengths_mm(self, commands: ArrayLike) -> FloatArray:
+        """The cables' length changes (mm) that commands in the data's units make.
+
+        The design's drive (spool scale, length offset, slack: see
+        :class:`~continuumlab.robot.routing.TendonDrive`); the identity for commands
+        in mm. Shape (n, n_tendons) or (n_tendons,) as given.
+        """
+        arr = np.asarray(commands, dtype=float)
+        return np.asarray(self._drive.lengths_mm(arr), dtype=float)
 
     def _check_start(self, start: object, n: int, kind: type[Pose] | type[Poses]) -> FloatArray:
         if not isinstance(start, kind):
@@ -259,14 +280,26 @@ class Simulator:
         return pose
 
     def initial_qpos(self, L_mm: FloatArray) -> FloatArray:
-        """Warm start: the constant-curvature bend of the command, spread evenly (2n,)."""
-        alpha, beta = bend_from_lengths(L_mm, self.design.tendon_radius_mm)
+        """Warm start (2n,): the constant-curvature bend of the cables' lengths L_mm (mm).
+
+        The default routing: the tip bend spread evenly over every vertebra. Any
+        other: each segment's own bend (:func:`segment_bends_from_lengths`, the
+        least-squares bends of minimum norm) spread over its vertebrae.
+        """
         q = np.empty(2 * self._n)
-        q[0::2] = math.radians(alpha) / self._n
-        q[1::2] = math.radians(beta) / self._n
+        if self.design.default_routing:
+            alpha, beta = bend_from_lengths(L_mm, self.design.tendon_radius_mm)
+            q[0::2] = math.radians(alpha) / self._n
+            q[1::2] = math.radians(beta) / self._n
+        else:
+            vps = self.design.vertebrae_per_segment
+            segs = segment_bends_from_lengths(L_mm, self.design.tendon_layout, self.design.segments)
+            per = np.radians(np.repeat(segs, vps, axis=0)) / vps  # (n, 2)
+            q[:] = per.ravel()
         return project_onto_cone(q, 0.999 * self._limit_rad)[0]
 
     def _start_qpos(self, L_mm: FloatArray, start: FloatArray | None) -> FloatArray:
+        """Start bends for cable lengths L_mm (mm): ``start``, rest, or the warm start."""
         if start is not None:
             return start
         if self.design.tendon_friction_coefficient > 0:
@@ -295,12 +328,13 @@ class Simulator:
             return self._limit_checked(pose)
         # the static solve stalled (tendons switching between slack and taut):
         # settle dynamically from the start instead
-        return self.settle_dynamic(L_mm, q0, index)
+        return self._settle_dynamic(L_mm, q0, index)
 
     def settle_dynamic(self, L_mm: FloatArray, q0: FloatArray, index: int = 0) -> Pose:
         """Heavily damped time stepping from bends q0 until the joints stop (the fallback).
 
-        Its bend cones are soft: a pose that comes to rest past one by more than
+        ``L_mm`` is one command in the data's units (as :meth:`settle`). Its bend
+        cones are soft: a pose that comes to rest past one by more than
         :data:`~continuumlab.robot.health.LIMIT_TOLERANCE_DEG` is not the robot's rest
         state and comes back with ``converged=False``.
         """
@@ -308,6 +342,10 @@ class Simulator:
         q0 = as_numbers(q0, "q0", f"({2 * self._n} bends in rad)")
         if q0.shape != (2 * self._n,) or not np.isfinite(q0).all():
             raise CommandError(f"q0 must be {2 * self._n} finite bends (rad), got shape {q0.shape}")
+        return self._settle_dynamic(self._drive.lengths_mm(L_mm), q0, index)
+
+    def _settle_dynamic(self, L_mm: FloatArray, q0: FloatArray, index: int) -> Pose:
+        """:meth:`settle_dynamic` for the cables' lengths L_mm (mm), arguments checked."""
         settler = self._settler()
         converged, steps = settler.settle(L_mm, self.jmap.full(q0), index)
         d = settler.data
@@ -315,7 +353,7 @@ class Simulator:
         q = self.jmap.bends(d.qpos.copy())
         unstable = self._solver().unstable_at(L_mm, q)
         pose = self.reader.pose(
-            d, q, -d.actuator_force[:3], L_mm, converged, steps, unstable=unstable
+            d, q, -d.actuator_force[: self._n_t], L_mm, converged, steps, unstable=unstable
         )
         return self._limit_checked(pose)
 
@@ -324,8 +362,11 @@ class Simulator:
 
         Parameters
         ----------
-        L : array_like of shape (3,)
-            L1, L2, L3 in mm from the straight pretensioned state (negative = pulled in).
+        L : array_like of shape (n_tendons,)
+            L1, L2, L3 (one per tendon) in mm from the straight pretensioned state
+            (negative = pulled in), or in the data's units when the design's tendons
+            have a spool scale, offset or slack (applied here: the cables get
+            :meth:`cable_lengths_mm`).
         start : Pose, optional
             The state the robot starts from (matters with tendon friction: hysteresis).
             Default: the straight rest state (without friction the solver starts from
@@ -336,7 +377,7 @@ class Simulator:
         -------
         Pose
         """
-        L_mm = self._check_commands(L, single=True)[0]
+        L_mm = self._drive.lengths_mm(self._check_commands(L, single=True)[0])
         q0 = None if start is None else self._check_start(start, 1, Pose)[0]
         return self._settle_one(L_mm, self._start_qpos(L_mm, q0), 0)
 
@@ -348,8 +389,8 @@ class Simulator:
 
         Parameters
         ----------
-        L : array_like of shape (n, 3)
-            Commands, mm.
+        L : array_like of shape (n, n_tendons)
+            Commands, mm (or the data's units: see :meth:`settle`).
         start : Poses, optional
             Start state per row (length n).
 
@@ -357,7 +398,7 @@ class Simulator:
         -------
         Poses
         """
-        L_mm = self._check_commands(L, single=False)
+        L_mm = self._drive.lengths_mm(self._check_commands(L, single=False))
         n = len(L_mm)
         q0 = None if start is None else self._check_start(start, n, Poses)
         starts = [self._start_qpos(L_mm[i], None if q0 is None else q0[i]) for i in range(n)]
@@ -381,7 +422,7 @@ class Simulator:
         m = self.model
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
-        zeros = np.zeros(3)
+        zeros = np.zeros(self._n_t)
         return self.reader.pose(d, np.zeros(2 * self._n), zeros, zeros, True, 0)
 
     # ---------------------------------------------------------------- run
@@ -459,8 +500,9 @@ class Simulator:
 
         Parameters
         ----------
-        commands : array_like of shape (m, 3)
-            L1, L2, L3 in mm, each held for ``hold_s`` in turn; the robot starts at
+        commands : array_like of shape (m, n_tendons)
+            L1, L2, L3 (one per tendon) in mm or the data's units (see :meth:`settle`),
+            each held for ``hold_s`` in turn; the robot starts at
             rest, straight (or at ``start``) and moves through the sequence.
         hold_s : float or array_like of shape (m,)
             Hold time of each command, s.
@@ -476,6 +518,7 @@ class Simulator:
         Trajectory
         """
         cmds = self._check_commands(commands, single=False)
+        cables = self._drive.lengths_mm(cmds)  # what the actuators hold, mm
         m_cmd = len(cmds)
         if m_cmd == 0:
             raise CommandError("commands must hold at least one command (shape (m, 3), m >= 1)")
@@ -516,7 +559,9 @@ class Simulator:
         def now(k: int, converged: bool, dd: mujoco.MjData = d) -> Pose:
             mujoco.mj_forward(m, dd)
             q = self.jmap.bends(dd.qpos.copy())
-            return self.reader.pose(dd, q, -dd.actuator_force[:3], cmds[k], converged, step)
+            return self.reader.pose(
+                dd, q, -dd.actuator_force[: self._n_t], cables[k], converged, step
+            )
 
         def record(k: int, dd: mujoco.MjData) -> None:
             nonlocal penetration
@@ -528,7 +573,7 @@ class Simulator:
                 penetration = max(penetration, float(tilt_deg(pose.qpos).max() - limit))
 
         for k in range(m_cmd):
-            d.ctrl[:3] = cmds[k] * 1e-3
+            d.ctrl[: self._n_t] = cables[k] * 1e-3
             n_steps = max(1, round(holds[k] / dt))
             if k == 0:
                 frames.append(now(0, True))
@@ -573,6 +618,13 @@ class Simulator:
             end_poses=Poses.stack(end),
             max_cone_penetration_deg=max(0.0, penetration),
         )
+
+
+def tendon_columns(n_tendons: int) -> str:
+    """The command columns in words: ``"L1, L2, L3"``, ``"L1, ..., L9"``."""
+    if n_tendons <= 3:
+        return ", ".join(f"L{i + 1}" for i in range(n_tendons))
+    return f"L1, ..., L{n_tendons}"
 
 
 def _duration(seconds: float) -> str:

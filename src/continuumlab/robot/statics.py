@@ -58,41 +58,62 @@ TRUST_RAD = 0.1
 
 
 class CapstanTendons:
-    """Wrap angles and chord geometry of the three tendons (models with chord tendons).
+    """Wrap angles and chord geometry of every tendon (models with chord tendons).
 
     Chord c of tendon i runs from hole c to hole c + 1 (hole 0 on the base disk);
     the tendon enters the base hole along the base's axis. The wrap at hole c is
-    the angle between the tendon's direction before and after it.
+    the angle between the tendon's direction before and after it. A tendon that
+    ends before the tip has fewer chords: its rows are padded (no wrap, no length,
+    a zero Jacobian) to the same (n_tendons, n) shape.
     """
 
-    def __init__(self, model: mujoco.MjModel, n: int) -> None:
+    def __init__(self, model: mujoco.MjModel, design: RobotDesign) -> None:
+        n = design.n_vertebrae
         self.n = n
-        sid = [
-            [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"base_t{i + 1}")]
-            + [
+        vps = design.vertebrae_per_segment
+        ends = [t.end_segment * vps for t in design.tendon_layout]
+        n_t = len(ends)
+        self.mask = np.arange(n)[None, :] < np.array(ends)[:, None]  # (n_t, n): chord exists
+        self.full = bool(self.mask.all())
+        sid = []
+        for i, end in enumerate(ends):
+            row = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"base_t{i + 1}")] + [
                 mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"v{j}_t{i + 1}")
-                for j in range(1, n + 1)
+                for j in range(1, end + 1)
             ]
-            for i in range(3)
-        ]
-        self.site_ids = np.array(sid)  # (3, n + 1)
-        self.chord_jac = TendonJacobian(model, 3 + np.arange(3 * n))  # the chords' tendon ids
+            sid.append(row + [row[-1]] * (n - end))  # padded with the anchor: no chord
+        self.site_ids = np.array(sid)  # (n_t, n + 1)
+        self.chord_jac = TendonJacobian(model, n_t + np.arange(sum(ends)))  # the chords' ids
         self.base_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base")
 
     def cumulative_wrap(self, d: mujoco.MjData) -> FloatArray:
-        """Θ (3, n): wrap angle summed from the base hole to chord c's proximal hole, rad."""
-        p = d.site_xpos[self.site_ids]  # (3, n + 1, 3)
+        """Θ (n_tendons, n): wrap summed from the base hole to chord c's proximal hole, rad."""
+        p = d.site_xpos[self.site_ids]  # (n_t, n + 1, 3)
         u = np.diff(p, axis=1)
-        u /= np.linalg.norm(u, axis=2, keepdims=True)
+        n_t = len(u)
+        if self.full:
+            u /= np.linalg.norm(u, axis=2, keepdims=True)
+        else:
+            u /= np.maximum(np.linalg.norm(u, axis=2, keepdims=True), 1e-300)
         z = d.xmat[self.base_id].reshape(3, 3)[:, 2]
-        before = np.concatenate([np.broadcast_to(z, (3, 1, 3)), u[:, :-1]], axis=1)
+        before = np.concatenate([np.broadcast_to(z, (n_t, 1, 3)), u[:, :-1]], axis=1)
         wrap = np.arccos(np.clip(np.einsum("ijk,ijk->ij", before, u), -1.0, 1.0))
+        if not self.full:
+            wrap = np.where(self.mask, wrap, 0.0)
         return np.cumsum(wrap, axis=1)
 
     def chord_jacobian(self, d: mujoco.MjData) -> FloatArray:
-        """∂(chord length)/∂(hinge angle), shape (3, n, nv)."""
+        """∂(chord length)/∂(hinge angle), shape (n_tendons, n, nv) (zero past an anchor)."""
         J = self.chord_jac(d)
-        return J.reshape(3, self.n, -1)
+        if self.full:
+            return J.reshape(len(self.mask), self.n, -1)
+        out = np.zeros((*self.mask.shape, J.shape[1]))
+        out[self.mask] = J
+        return out
+
+    def chord_values(self, values: FloatArray) -> FloatArray:
+        """The entries (n_tendons, n) of the chords that exist, flat in the motors' order."""
+        return values.ravel() if self.full else values[self.mask]
 
 
 class StaticSolver:
@@ -131,14 +152,20 @@ class StaticSolver:
         self.dof_subtree_mass = model.body_subtreemass[self.dof_body].copy()
         self.upper = np.triu(np.ones((model.nv, model.nv), dtype=bool))
         self.has_gravity = bool(np.any(model.opt.gravity != 0))
-        self.tendon_jac = TendonJacobian(model, np.arange(3))
+        self.n_t = design.n_tendons
+        self.tendon_jac = TendonJacobian(model, np.arange(self.n_t))
         self.mu = design.tendon_friction_coefficient
-        self.capstan = CapstanTendons(model, design.n_vertebrae) if self.mu > 0 else None
+        self.capstan = CapstanTendons(model, design) if self.mu > 0 else None
         # model constants read on every iteration, as plain arrays
         self.g = model.opt.gravity.copy()
         self.jnt_stiffness = model.jnt_stiffness.copy()
         self.body_mass = model.body_mass.copy()
-        self.length0 = model.tendon_length0[:3].copy()
+        self.length0 = model.tendon_length0[: self.n_t].copy()
+        # passes[i, j]: tendon i runs through vertebra j's joint (None: all do, the default)
+        vps = design.vertebrae_per_segment
+        ends = np.array([t.end_segment * vps for t in design.tendon_layout])
+        passes = np.arange(jmap.n)[None, :] < ends[:, None]
+        self.passes: FloatArray | None = None if passes.all() else passes.astype(float)
         self.diag = np.diag_indices(2 * jmap.n)
         # the design's constants, read once (some are properties computed on each read)
         self.kp = float(design.cable_stiffness_N_per_m)
@@ -177,7 +204,8 @@ class StaticSolver:
         if self.has_gravity:
             e -= float(self.body_mass @ (d.xipos @ self.g))
         kp, t0, t_max = self.kp, self.t0, self.t_max
-        stretch = d.ten_length[:3] - self.length0 - d.ctrl[:3]
+        n_t = self.n_t
+        stretch = d.ten_length[:n_t] - self.length0 - d.ctrl[:n_t]
         e_slack, e_sat = -t0 / kp, (t_max - t0) / kp
         taut = np.clip(stretch, e_slack, e_sat) - e_slack
         e += float(0.5 * kp * taut @ taut + t_max * np.maximum(stretch - e_sat, 0.0).sum())
@@ -188,8 +216,8 @@ class StaticSolver:
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Force on the bends and its pieces at q (kinematics must be current in self.data).
 
-        Returns f (2n,), the actuator tensions (3,), J in bends (3, 2n), the
-        friction stiffness in bends (2n, 2n), and the tension at the tip chord (3,).
+        Returns f (2n,), the actuator tensions (n_t,), J in bends (n_t, 2n), the
+        friction stiffness in bends (2n, 2n), and the tension at each last chord (n_t,).
         """
         m, d, nv = self.model, self.data, self.nv
         mujoco.mj_transmission(m, d)
@@ -198,14 +226,15 @@ class StaticSolver:
         mujoco.mj_rne(m, d, 0, gravity)
         mujoco.mj_fwdActuation(m, d)
         f = d.qfrc_passive + d.qfrc_actuator - gravity
-        tension = -d.actuator_force[:3].copy()
+        n_t = self.n_t
+        tension = -d.actuator_force[:n_t].copy()
         J = self.tendon_jac(d)
         k_fric = np.zeros((2 * self.jmap.n, 2 * self.jmap.n))
         tip_tension = tension.copy()
         if self.capstan is not None and ell0 is not None:
-            theta = self.capstan.cumulative_wrap(d)  # (3, n)
-            Jc = self.capstan.chord_jacobian(d)  # (3, n, nv)
-            slip = d.ten_length[:3] - ell0
+            theta = self.capstan.cumulative_wrap(d)  # (n_t, n)
+            Jc = self.capstan.chord_jacobian(d)  # (n_t, n, nv)
+            slip = d.ten_length[:n_t] - ell0
             sigma = np.clip(-slip / STATIC_SLIP_M, -1.0, 1.0)
             e = np.exp(-sigma[:, None] * self.mu * theta)  # (3, n)
             dT = tension[:, None] * (e - 1.0)
@@ -226,7 +255,11 @@ class StaticSolver:
         d = self.data
         Js = Jr if stiff.all() else Jr[stiff]
         K = (Js.T * self.kp) @ Js
-        K[self.diag] += self.k_joint - self.geo * tension.sum()
+        if self.passes is None:
+            K[self.diag] += self.k_joint - self.geo * tension.sum()
+        else:
+            # the chord-shortening term of a joint counts the tendons running through it
+            K[self.diag] += self.k_joint - self.geo * np.repeat(tension @ self.passes, 2)
         if self.has_gravity:
             K += self.jmap.matrix(self.gravity_stiffness(d))
         return K
@@ -312,9 +345,9 @@ class StaticSolver:
         kinematics(self.model, d)
 
     def tendon_lengths(self, q: FloatArray) -> FloatArray:
-        """Lengths of the three tendons at bends q, m."""
+        """Lengths of the tendons (n_t,) at bends q, m."""
         self._set(q)
-        return self.data.ten_length[:3].copy()
+        return self.data.ten_length[: self.n_t].copy()
 
     def solve(
         self, L_mm: FloatArray, q0: FloatArray, index: int, ell0: FloatArray | None = None
@@ -326,11 +359,11 @@ class StaticSolver:
         """
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.ctrl[:3] = L_mm * 1e-3
+        d.ctrl[: self.n_t] = L_mm * 1e-3
         lim = self.limit_rad
         q, active = project_onto_cone(np.asarray(q0, dtype=float), lim)
         friction = self.capstan is not None and ell0 is not None
-        was_taut = np.zeros(3, dtype=bool)
+        was_taut = np.zeros(self.n_t, dtype=bool)
         f_max = self.t_max
         merit = math.nan  # energy (frictionless) or |free force|² at q, once known
         fresh = False  # whether self.data's kinematics are those of q
@@ -419,7 +452,7 @@ class StaticSolver:
             return False
         d = self.data
         mujoco.mj_resetData(self.model, d)
-        d.ctrl[:3] = L_mm * 1e-3
+        d.ctrl[: self.n_t] = L_mm * 1e-3
         q_in, on = project_onto_cone(q, self.limit_rad)
         self._set(q)
         _, tension, Jr, _, _ = self.forces(q, None, L_mm)
