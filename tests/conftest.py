@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
@@ -41,16 +42,30 @@ QUICK_RUN_MODELS = ("Ridge", "GB", "GPR", "RNN")
 def quick_run(tmp_path_factory):
     """``continuumlab run --quick --models Ridge,GB,GPR,RNN`` into a fresh folder.
 
+    One run per test session, however many pytest-xdist workers need it: the
+    workers share the session's temporary root, and the first to get there runs
+    it under a file lock while the others wait, then find it finished (a marker
+    written after a successful run; a failed or half-written run is done again).
     Returns the folder; tests must not change it (copy it first).
     """
+    from filelock import FileLock
     from typer.testing import CliRunner
 
     from continuumlab.cli import app
 
-    out = tmp_path_factory.mktemp("quick_run")
-    args = ["run", "--quick", "--out", str(out), "--models", ",".join(QUICK_RUN_MODELS)]
-    result = CliRunner().invoke(app, [*args, "--no-progress"])
-    if result.exception is not None and not isinstance(result.exception, SystemExit):
-        raise result.exception
-    assert result.exit_code == 0, result.output
+    base = tmp_path_factory.getbasetemp()
+    # under xdist each worker's basetemp is a folder of the session's own root
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    out = root / "quick_run_shared"
+    done = root / "quick_run_shared.done"
+    with FileLock(str(root / "quick_run_shared.lock")):
+        if not done.is_file():
+            if out.exists():
+                shutil.rmtree(out)
+            args = ["run", "--quick", "--out", str(out), "--models", ",".join(QUICK_RUN_MODELS)]
+            result = CliRunner().invoke(app, [*args, "--no-progress"])
+            if result.exception is not None and not isinstance(result.exception, SystemExit):
+                raise result.exception
+            assert result.exit_code == 0, result.output
+            done.write_text("ok\n", encoding="utf-8")
     return out
