@@ -66,11 +66,12 @@ def identified(pipeline) -> Path:
 def test_identify_writes_the_documented_folder(identified, pipeline):
     doc = TransferFunctionsFile.load(identified)
     assert doc.terms == PAPER_TERMS
-    assert list(doc.functions)[:1] == ["direct"]
-    assert {"Ridge", "SVR", "compact:Ridge", "compact:SVR"} <= set(doc.functions)
-    direct = doc.functions["direct"]
+    assert list(doc.functions)[:1] == ["poly2:direct"]
+    assert {"poly2:Ridge", "poly2:SVR", "compact:Ridge", "compact:SVR"} <= set(doc.functions)
+    assert all(entry.name == key for key, entry in doc.functions.items())
+    direct = doc.functions["poly2:direct"]
     assert direct.fidelity_r2 is None and direct.test_mse is not None and direct.test_mse > 0
-    svr_r2 = doc.functions["SVR"].fidelity_r2
+    svr_r2 = doc.functions["poly2:SVR"].fidelity_r2
     assert svr_r2 is not None and 0.9 < svr_r2 <= 1.0
     for key in ("equations.md", "equations.tex", "c/poly2_direct.h", "c/poly2_SVR.h"):
         assert (identified / key).is_file(), key

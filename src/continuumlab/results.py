@@ -13,7 +13,9 @@ The rules, the same for every result:
   refused with one line naming both versions (no silent guess at an old or a
   newer layout). A result that existed before versions were written declares
   ``UNVERSIONED_IS = 1``: a file without the key is read as version 1 (the same
-  layout); for a newer result a missing version is an error.
+  layout); for a newer result a missing version is an error. A result whose
+  layout changed lists the older versions it still reads in ``READS_VERSIONS``
+  and turns their documents into the current layout in :meth:`~SavedResult.upgrade`.
 * **Types.** Strict: a number where text belongs, text where a number belongs, a
   boolean for a number, are errors (nothing is coerced). Integers are accepted
   for floats.
@@ -95,6 +97,8 @@ class SavedResult(BaseModel):
     ERROR: ClassVar[type[ContinuumLabError]] = ResultFileError
     #: Version a file without ``schema_version`` is read as; None: such a file is refused.
     UNVERSIONED_IS: ClassVar[int | None] = None
+    #: Older versions still read (through :meth:`upgrade`); others are refused.
+    READS_VERSIONS: ClassVar[frozenset[int]] = frozenset()
 
     # ------------------------------------------------------------------ writing
     def to_document(self) -> dict[str, Any]:
@@ -171,6 +175,8 @@ class SavedResult(BaseModel):
                 f"{where}: no {VERSION_KEY!r}; not a {cls.WHAT} of this continuumlab "
                 f"(version {cls.VERSION})"
             )
+        if type(version) is int and version in cls.READS_VERSIONS and version != cls.VERSION:
+            return cls.upgrade(body, version, where=where)
         if type(version) is not int or version != cls.VERSION:
             shown = str(version) if type(version) is int else repr(version)
             raise cls.ERROR(
@@ -178,6 +184,16 @@ class SavedResult(BaseModel):
                 f"reads version {cls.VERSION} (rerun the stage that writes it)"
             )
         return body
+
+    @classmethod
+    def upgrade(cls, body: dict[str, Any], version: int, *, where: str) -> dict[str, Any]:
+        """A document of an older version (one of :attr:`READS_VERSIONS`) in this layout.
+
+        ``body`` comes without its ``schema_version``; the result is checked against
+        the current schema afterwards, like a current file. Subclasses that list
+        older versions override this.
+        """
+        raise cls.ERROR(f"{where}: {cls.WHAT} of schema version {version} cannot be upgraded")
 
     @classmethod
     def _file(cls, path: str | os.PathLike[str], *, must_exist: bool) -> Path:

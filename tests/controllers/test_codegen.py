@@ -65,8 +65,8 @@ def _function(inputs=("alpha", "beta"), outputs=("L1", "L2"), name="f", units=("
 
 def _loaded(tf: PolynomialTransferFunction) -> PolynomialTransferFunction:
     """The function as it comes back from an attacker's transfer_functions.json."""
-    doc = {"functions": {"k": json.loads(tf.to_json())}}
-    return read_transfer_functions(json.loads(json.dumps(doc)))["k"]
+    doc = {"functions": {tf.name: json.loads(tf.to_json())}}
+    return read_transfer_functions(json.loads(json.dumps(doc)))[tf.name]
 
 
 def _run_c(tmp_path, header: str, targets: np.ndarray, n_out: int) -> tuple[list, list]:

@@ -61,11 +61,16 @@ def test_a_damaged_function_file_is_one_line(edit, needle):
 def saved(tmp_path):
     """A transfer_functions.json of two functions, one with terms of its own."""
     compact = PolynomialTransferFunction.from_degree(1, np.ones((3, 3)), name="compact:KNN")
-    reports = {"KNN": {"kind": "distilled", "source": "KNN", "test_mse": float("nan")}}
+    reports = {"poly2:KNN": {"kind": "distilled", "source": "KNN", "test_mse": float("nan")}}
     doc = transfer_functions_document(
-        {"KNN": TF, "compact": compact},
+        {"poly2:KNN": TF, "compact:KNN": compact},
         reports,
-        {"best": "KNN", "noise_floor_mse": 0.01, "reachable_hull_deg": [[0, 0], [1, 0], [0, 1]]},
+        {
+            "best": "poly2:KNN",
+            "compacts": {"KNN": "compact:KNN"},
+            "noise_floor_mse": 0.01,
+            "reachable_hull_deg": [[0, 0], [1, 0], [0, 1]],
+        },
     )
     path = tmp_path / "transfer_functions.json"
     path.write_text(json.dumps(doc))
@@ -74,13 +79,14 @@ def saved(tmp_path):
 
 def test_the_set_round_trips_with_its_version(saved):
     raw = json.loads(saved.read_text())
-    assert raw["schema_version"] == 1 and raw["functions"]["KNN"]["test_mse"] is None
+    assert raw["schema_version"] == 2 and raw["functions"]["poly2:KNN"]["test_mse"] is None
     functions, doc = load_transfer_functions(saved)
-    assert functions["KNN"] == TF and functions["compact"].degree == 1
+    assert functions["poly2:KNN"] == TF and functions["compact:KNN"].degree == 1
+    assert all(tf.name == key for key, tf in functions.items())  # keyed by the names
     assert "schema_version" not in doc  # the content; its version was checked
     schema = TransferFunctionsFile.load(saved)
-    assert schema.functions["compact"].terms == ["1", "alpha", "beta"]
-    assert schema.functions["KNN"].test_mse is None  # NaN was written as null
+    assert schema.functions["compact:KNN"].terms == ["1", "alpha", "beta"]
+    assert schema.functions["poly2:KNN"].test_mse is None  # NaN was written as null
     assert schema.reachable_hull_deg == [[0, 0], [1, 0], [0, 1]]
 
 
@@ -88,8 +94,18 @@ def test_the_set_round_trips_with_its_version(saved):
     "edit, needle",
     [
         (lambda d: d.update(schema_version=7), "transfer-functions file of schema version 7"),
-        (lambda d: d["functions"]["KNN"].update(colour="red"), "functions.KNN.colour: unknown key"),
-        (lambda d: d["functions"]["KNN"].update(fidelity_r2="high"), "functions.KNN.fidelity_r2"),
+        (
+            lambda d: d["functions"]["poly2:KNN"].update(colour="red"),
+            "functions.poly2:KNN.colour: unknown key",
+        ),
+        (
+            lambda d: d["functions"]["poly2:KNN"].update(fidelity_r2="high"),
+            "functions.poly2:KNN.fidelity_r2",
+        ),
+        (
+            lambda d: d["functions"]["poly2:KNN"].update(name="poly2:GPR"),
+            "function 'poly2:KNN' is named 'poly2:GPR'; a function's key is its name",
+        ),
         (lambda d: d.update(reachable_hull_deg=[[0, 0, 0]]), "reachable_hull_deg.0"),
         (lambda d: d.update(noise_floor_mse=[1]), "noise_floor_mse: Input should be a valid"),
         (lambda d: d.update(functions=[]), "'functions'"),
@@ -105,21 +121,63 @@ def test_a_damaged_set_is_one_line(saved, edit, needle):
     assert line.startswith(f"{saved}: ") and "\n" not in line and needle in line
 
 
-def test_extra_top_level_facts_are_kept_and_an_old_file_reads(saved):
+def test_extra_top_level_facts_are_kept(saved):
     """Policy: an identification's free-form facts (split, grid, ...) are kept, not refused."""
     doc = json.loads(saved.read_text())
     doc["grid"] = {"step_deg": 5.0, "points": 100}
-    del doc["schema_version"]  # written before versions: read as version 1
     saved.write_text(json.dumps(doc))
     _, back = load_transfer_functions(saved)
     assert back["grid"] == {"step_deg": 5.0, "points": 100}
 
 
+def _version_1(doc: dict) -> dict:
+    """The same set as version 1 wrote it: keyed by model ("KNN", "compact"), best and
+    compacts by those keys."""
+    old = {"poly2:KNN": "KNN", "compact:KNN": "compact"}
+    doc = dict(doc, schema_version=1, best="KNN", compacts={"KNN": "compact"})
+    doc["functions"] = {old[k]: v for k, v in doc["functions"].items()}
+    return doc
+
+
+@pytest.mark.parametrize("versioned", [True, False])
+def test_a_version_1_file_reads_keyed_by_the_names(saved, versioned):
+    """Version 1 keyed the functions by model; read, they are keyed by their names, and
+    best and compacts follow (a file without schema_version is version 1 too)."""
+    current = load_transfer_functions(saved)
+    doc = _version_1(json.loads(saved.read_text()))
+    if not versioned:
+        del doc["schema_version"]
+    saved.write_text(json.dumps(doc))
+    functions, back = load_transfer_functions(saved)
+    assert functions == current[0] and list(functions) == ["poly2:KNN", "compact:KNN"]
+    assert back["best"] == "poly2:KNN" and back["compacts"] == {"KNN": "compact:KNN"}
+    assert TransferFunctionsFile.load(saved).functions.keys() == functions.keys()
+
+
+def test_a_version_1_file_without_names_keeps_its_keys(saved):
+    """An entry without a name (an old hand-written file) keeps its key as its name."""
+    doc = _version_1(json.loads(saved.read_text()))
+    for entry in doc["functions"].values():
+        del entry["name"]
+    saved.write_text(json.dumps(doc))
+    functions, back = load_transfer_functions(saved)
+    assert {k: f.name for k, f in functions.items()} == {"KNN": "KNN", "compact": "compact"}
+    assert back["best"] == "KNN"
+
+
+def test_a_version_1_file_of_two_functions_of_one_name_is_refused(saved):
+    doc = _version_1(json.loads(saved.read_text()))
+    doc["functions"]["compact"]["name"] = "poly2:KNN"
+    saved.write_text(json.dumps(doc))
+    with pytest.raises(TransferFunctionError, match="'KNN' and 'compact' are both named"):
+        load_transfer_functions(saved)
+
+
 def test_the_set_as_a_tidy_frame(saved):
     frame = TransferFunctionsFile.load(saved).to_frame()
-    assert frame.columns.tolist() == ["function", "name", "output", "term", "coefficient"]
+    assert frame.columns.tolist() == ["function", "output", "term", "coefficient"]
     assert len(frame) == 3 * 6 + 3 * 3  # KNN: 6 terms, compact: its own 3
-    knn = frame[frame["function"] == "KNN"]
+    knn = frame[frame["function"] == "poly2:KNN"]
     row = knn[(knn["output"] == "L2") & (knn["term"] == "beta")]
     assert row["coefficient"].item() == TF.coefficients[1][2]
-    assert set(frame[frame["function"] == "compact"]["term"]) == {"1", "alpha", "beta"}
+    assert set(frame[frame["function"] == "compact:KNN"]["term"]) == {"1", "alpha", "beta"}

@@ -39,12 +39,12 @@ def test_headers_of_colliding_identifiers_do_not_overwrite(tmp_path):
 
 def test_document_reports_are_strict_json():
     doc = transfer_functions_document(
-        {"a": _function()},
-        reports={"a": {"test_mse": np.float64("nan"), "r2": np.array([1.0, np.inf])}},
+        {"f": _function()},
+        reports={"f": {"test_mse": np.float64("nan"), "r2": np.array([1.0, np.inf])}},
         extra={"noise": (np.int64(2), float("-inf"))},
     )
     text = json.dumps(doc, allow_nan=False)
     back = json.loads(text)
-    assert back["functions"]["a"]["test_mse"] is None
-    assert back["functions"]["a"]["r2"] == [1.0, None]
+    assert back["functions"]["f"]["test_mse"] is None
+    assert back["functions"]["f"]["r2"] == [1.0, None]
     assert back["noise"] == [2, None]

@@ -11,10 +11,11 @@ from sklearn.neighbors import KNeighborsRegressor
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import PolynomialFeatures
 
-from continuumlab.controllers import TransferFunctionError
+from continuumlab.controllers import PolynomialTransferFunction, TransferFunctionError
 from continuumlab.data import Dataset
 from continuumlab.evaluate import split_by_target
 from continuumlab.identify import Identification, identify, load_transfer_functions
+from continuumlab.identify.identification import FunctionReport
 
 PAPER_TERMS = ["1", "alpha", "beta", "alpha^2", "alpha*beta", "beta^2"]
 NOISE_MM = 0.02
@@ -59,28 +60,34 @@ def ident(dataset, fitted, split):
 
 
 def test_direct_fit_recovers_the_law_and_sits_at_the_noise_floor(ident):
-    direct = ident.functions["direct"]
+    direct = ident.functions["poly2:direct"]
     assert list(direct.terms) == PAPER_TERMS
     expected = [[0, 1 / 1.5, 0, 0, 2e-4, 0], [0, -1 / 3, 1 / 1.732, 0, 0, 1e-3],
                 [1.0, -1 / 3, -1 / 1.732, 0, 0, 0]]  # fmt: skip
     np.testing.assert_allclose(direct.coefficients, expected, atol=3e-3)
     # the law is in the model class: the held-out MSE is the noise (0.02² mm²)
-    assert ident.reports["direct"].test_mse == pytest.approx(NOISE_MM**2, rel=0.3)
-    assert 0.7 < ident.reports["direct"].mse_ratio_to_noise_floor < 1.4
+    assert ident.reports["poly2:direct"].test_mse == pytest.approx(NOISE_MM**2, rel=0.3)
+    assert 0.7 < ident.reports["poly2:direct"].mse_ratio_to_noise_floor < 1.4
 
 
 def test_each_model_is_distilled_with_its_fidelity(ident):
-    quad, knn = ident.functions["quadratic"], ident.functions["KNN"]
+    quad, knn = ident.functions["poly2:quadratic"], ident.functions["poly2:KNN"]
     assert quad.name == "poly2:quadratic" and knn.name == "poly2:KNN"
     # a quadratic model distils exactly into a quadratic; KNN's steps do not
-    assert ident.reports["quadratic"].fidelity_r2 == pytest.approx(1.0, abs=1e-10)
-    assert ident.reports["KNN"].fidelity_r2 < ident.reports["quadratic"].fidelity_r2
+    assert ident.reports["poly2:quadratic"].fidelity_r2 == pytest.approx(1.0, abs=1e-10)
+    assert ident.reports["poly2:KNN"].fidelity_r2 < ident.reports["poly2:quadratic"].fidelity_r2
     assert not np.allclose(quad.coefficients, knn.coefficients, atol=1e-4)
-    assert ident.reports["direct"].fidelity_r2 is None
-    assert ident.fidelity_r2["KNN"] == ident.reports["KNN"].fidelity_r2
-    assert ident.test_mse["KNN"] == ident.reports["KNN"].test_mse
-    assert set(ident.controllers) == {"poly2:direct", "poly2:quadratic", "poly2:KNN",
-                                        "compact:quadratic", "compact:KNN"}  # fmt: skip
+    assert ident.reports["poly2:direct"].fidelity_r2 is None
+    assert ident.fidelity_r2["poly2:KNN"] == ident.reports["poly2:KNN"].fidelity_r2
+    assert ident.test_mse["poly2:KNN"] == ident.reports["poly2:KNN"].test_mse
+    # every dictionary is keyed by the names users see: the functions' own names
+    assert set(ident.functions) == {"poly2:direct", "poly2:quadratic", "poly2:KNN",
+                                    "compact:quadratic", "compact:KNN"}  # fmt: skip
+    assert all(key == tf.name for key, tf in ident.functions.items())
+    assert ident.reports.keys() == ident.functions.keys() == ident.controllers.keys()
+    assert ident.best in ident.functions and ident.to_frame().index.tolist() == list(
+        ident.functions
+    )
 
 
 def test_every_model_gets_a_compact_controller_near_the_noise_floor(ident):
@@ -95,9 +102,9 @@ def test_held_out_targets_are_the_given_splits(dataset, fitted, split):
     """Test MSE is computed on exactly the rows the split holds out."""
     clean = dataset.usable()
     ident = identify(dataset, fitted, split=split, grid_step_deg=5.0, compact=False)
-    tf = ident.functions["KNN"]
+    tf = ident.functions["poly2:KNN"]
     mse = np.mean((tf(clean.X[split.test]) - clean.Y[split.test]) ** 2)
-    assert ident.reports["KNN"].test_mse == pytest.approx(mse, rel=1e-12)
+    assert ident.reports["poly2:KNN"].test_mse == pytest.approx(mse, rel=1e-12)
     assert ident.info["split"]["n_test"] == len(split.test)
     # the training targets the closed loop keeps away from: one per training target
     assert len(ident.info["training_targets_deg"]) == len(np.unique(clean.groups[split.train]))
@@ -131,15 +138,15 @@ def test_identify_holds_out_exactly_the_benchmarks_rows_after_the_guard_merges()
     assert np.isin(pose[naive], pose[np.setdiff1d(np.arange(len(X)), naive)]).mean() > 0.5
     ident = identify(data, board.fitted, split=board.split, grid_step_deg=5.0, compact=False)
     assert np.array_equal(test, board.test_rows)
-    mse = np.mean((ident.functions["KNN"](X[test]) - Y[test]) ** 2)
-    assert ident.reports["KNN"].test_mse == pytest.approx(mse, rel=1e-12)
+    mse = np.mean((ident.functions["poly2:KNN"](X[test]) - Y[test]) ** 2)
+    assert ident.reports["poly2:KNN"].test_mse == pytest.approx(mse, rel=1e-12)
     assert ident.info["split"]["n_test"] == len(test) == board.info["n_test"]
 
 
 def test_degree_can_be_chosen_by_cross_validation(dataset, fitted, split):
     ident = identify(dataset, fitted, split=split, degree="cv", grid_step_deg=5.0, compact=False)
     assert ident.info["degree_selection"]["degree"] == 2
-    assert ident.functions["direct"].degree == 2
+    assert ident.functions["poly2:direct"].degree == 2
 
 
 def test_save_writes_the_documented_files_and_loads_back_identical(ident, tmp_path):
@@ -154,16 +161,45 @@ def test_save_writes_the_documented_files_and_loads_back_identical(ident, tmp_pa
     } <= names
     doc = json.loads((tmp_path / "transfer_functions.json").read_text())
     assert doc["terms"] == PAPER_TERMS
-    assert set(doc["functions"]) == {"direct", "quadratic", "KNN", "compact:quadratic",
-                                     "compact:KNN"}  # fmt: skip
-    entry = doc["functions"]["direct"]
+    assert doc["schema_version"] == 2
+    assert set(doc["functions"]) == {"poly2:direct", "poly2:quadratic", "poly2:KNN",
+                                     "compact:quadratic", "compact:KNN"}  # fmt: skip
+    assert all(entry["name"] == key for key, entry in doc["functions"].items())
+    entry = doc["functions"]["poly2:direct"]
     assert entry["fidelity_r2"] is None and entry["test_mse"] > 0
     assert [len(entry["coefficients"][o]) for o in ("L1", "L2", "L3")] == [6, 6, 6]
     back = Identification.load(tmp_path)
     for key, tf in ident.functions.items():
         assert back.functions[key] == tf
     assert back.best == ident.best and back.compacts == ident.compacts
+    assert back.reports == ident.reports
     assert "L1 = " in (tmp_path / "equations.md").read_text()
+
+
+def test_a_version_1_identification_loads_keyed_by_the_names(ident, tmp_path):
+    """Version 1 keyed functions by model ("KNN", "direct"); loaded, it is the same
+    identification as the current file gives: the same keys, best, compacts, reports."""
+    ident.save(tmp_path)
+    path = tmp_path / "transfer_functions.json"
+    doc = json.loads(path.read_text())
+    old = {k: (e["source"] if e["kind"] == "distilled" else k.removeprefix("poly2:"))
+           for k, e in doc["functions"].items()}  # fmt: skip
+    assert old["poly2:direct"] == "direct" and old["poly2:KNN"] == "KNN"
+    doc["functions"] = {old[k]: e for k, e in doc["functions"].items()}
+    doc.update(schema_version=1, best=old[doc["best"]])
+    path.write_text(json.dumps(doc))
+    back = Identification.load(tmp_path)
+    assert back.functions == ident.functions and list(back.functions) == list(ident.functions)
+    assert back.best == ident.best and back.compacts == ident.compacts
+    assert back.reports == ident.reports
+
+
+def test_an_identification_keyed_by_another_name_is_refused():
+    tf = PolynomialTransferFunction.from_degree(1, np.ones((3, 3)), name="poly1:GPR")
+    report = FunctionReport("distilled", "GPR", None, None, 0.0, {}, None)
+    with pytest.raises(TransferFunctionError, match="'poly1:GPR' is filed under 'GPR'"):
+        Identification(functions={"GPR": tf}, reports={"GPR": report}, noise_floor_mse=None,
+                       best="GPR")  # fmt: skip
 
 
 @pytest.mark.parametrize(
@@ -171,7 +207,7 @@ def test_save_writes_the_documented_files_and_loads_back_identical(ident, tmp_pa
     [
         (lambda d: d.update(terms=["1", "alpha", "gamma", "a", "b", "c"]), "'gamma'"),
         (lambda d: d.update(terms=PAPER_TERMS[:5]), "6 coefficients for 5 terms"),
-        (lambda d: d["functions"]["KNN"]["coefficients"].pop("L2"), "L2"),
+        (lambda d: d["functions"]["poly2:KNN"]["coefficients"].pop("L2"), "L2"),
         (lambda d: d.pop("functions"), "'functions'"),
     ],
 )
@@ -224,15 +260,18 @@ def test_deep_or_huge_json_is_one_line(tmp_path, text, needle):
             "noise_floor_mse: Input should be a valid number",
         ),
         (
-            lambda d: d["functions"]["KNN"].update(test_mse="x"),
-            "functions.KNN.test_mse: Input should be a valid number",
+            lambda d: d["functions"]["poly2:KNN"].update(test_mse="x"),
+            "functions.poly2:KNN.test_mse: Input should be a valid number",
         ),
-        (lambda d: d["functions"]["KNN"].update(test_mse_per_output=[1]), "test_mse_per_output"),
         (
-            lambda d: d["functions"]["KNN"].update(kind=3),
-            "functions.KNN.kind: Input should be a valid string",
+            lambda d: d["functions"]["poly2:KNN"].update(test_mse_per_output=[1]),
+            "test_mse_per_output",
         ),
-        (lambda d: d["functions"]["KNN"].update(name={"a": 1}), "'name' must be a string"),
+        (
+            lambda d: d["functions"]["poly2:KNN"].update(kind=3),
+            "functions.poly2:KNN.kind: Input should be a valid string",
+        ),
+        (lambda d: d["functions"]["poly2:KNN"].update(name={"a": 1}), "'name' must be a string"),
     ],
 )
 def test_malformed_figures_are_one_line_on_load(ident, tmp_path, edit, needle):
@@ -250,7 +289,7 @@ def test_best_or_compact_of_the_wrong_type_falls_back(ident, tmp_path):
     ident.save(tmp_path)
     path = tmp_path / "transfer_functions.json"
     doc = json.loads(path.read_text())
-    doc.update(best=["direct"], compacts={"a": 1})
+    doc.update(best=["poly2:direct"], compacts={"a": 1})
     path.write_text("\ufeff" + json.dumps(doc), encoding="utf-8")  # and a byte-order mark
     loaded = Identification.load(tmp_path)
     assert loaded.best == next(iter(loaded.functions)) and loaded.compacts == {}

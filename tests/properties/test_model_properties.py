@@ -276,7 +276,7 @@ def tf_document():
         name="compact:GPR",
     )
     reports = {
-        "direct": {
+        "poly2:direct": {
             "kind": "direct",
             "source": "measurements",
             "test_mse": 0.01,
@@ -285,7 +285,7 @@ def tf_document():
             "fidelity_mse": None,
             "mse_ratio_to_noise_floor": 1.1,
         },
-        "compact": {
+        "compact:GPR": {
             "kind": "compact",
             "source": "GPR",
             "test_mse": 0.02,
@@ -296,9 +296,9 @@ def tf_document():
         },
     }
     doc = transfer_functions_document(
-        {"direct": direct, "compact": compact},
+        {"poly2:direct": direct, "compact:GPR": compact},
         reports,
-        {"noise_floor_mse": 0.009, "best": "direct", "compact": "compact"},
+        {"noise_floor_mse": 0.009, "best": "poly2:direct", "compacts": {"GPR": "compact:GPR"}},
     )
     return json.dumps(doc, indent=2)
 

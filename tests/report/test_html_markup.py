@@ -88,8 +88,14 @@ def hostile_report(quick_run, tmp_path_factory) -> Path:
     (out / "run.json").write_text(json.dumps(run))
     tf = out / "identify" / "transfer_functions.json"
     doc = json.loads(tf.read_text())
-    for k, entry in enumerate(doc["functions"].values()):
-        entry["name"] = f"f{k}{PAYLOADS[k % len(PAYLOADS)]}"[:200]
+    new = {
+        key: f"f{k}{PAYLOADS[k % len(PAYLOADS)]}"[:200] for k, key in enumerate(doc["functions"])
+    }
+    for key, entry in doc["functions"].items():
+        entry["name"] = new[key]  # a function's key is its name: both hostile
+    doc["functions"] = {new[key]: entry for key, entry in doc["functions"].items()}
+    doc["best"] = new[doc["best"]]
+    doc["compacts"] = {model: new[key] for model, key in doc["compacts"].items()}
     tf.write_text(json.dumps(doc))
     write_report(out)
     return out

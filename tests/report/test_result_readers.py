@@ -60,9 +60,9 @@ def test_a_damaged_identification_stops_the_report_with_one_line(tmp_path):
     identification().save(tmp_path / "identify")
     path = tmp_path / "identify" / "transfer_functions.json"
     doc = json.loads(path.read_text())
-    doc["schema_version"] = 2
+    doc["schema_version"] = 3
     path.write_text(json.dumps(doc))
-    with pytest.raises(TransferFunctionError, match=r"transfer_functions.json: .*version 2"):
+    with pytest.raises(TransferFunctionError, match=r"transfer_functions.json: .*version 3"):
         equations_section(tmp_path, [])
 
 

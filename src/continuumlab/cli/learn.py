@@ -271,14 +271,12 @@ def identify_command(
     from rich.text import Text
 
     table = Table(title="Identified transfer functions on the held-out targets (MSE in mm²)")
-    for k, col in enumerate(("key", "name", "terms", "fidelity R²", "test MSE", "× floor")):
-        table.add_column(Text(col), justify="left" if k < 2 else "right")
-    for key, rep in ident.reports.items():
-        tf = ident.functions[key]
+    for k, col in enumerate(("function", "terms", "fidelity R²", "test MSE", "× floor")):
+        table.add_column(Text(col), justify="left" if k < 1 else "right")
+    for name, rep in ident.reports.items():
         table.add_row(
-            key,
-            tf.name,
-            str(len(tf.terms)),
+            name,
+            str(len(ident.functions[name].terms)),
             "–" if rep.fidelity_r2 is None else f"{rep.fidelity_r2:.6f}",
             f"{rep.test_mse:.4g}",
             "–" if rep.mse_ratio_to_noise_floor is None else f"{rep.mse_ratio_to_noise_floor:.3g}",

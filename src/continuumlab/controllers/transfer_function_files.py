@@ -16,14 +16,20 @@ Two files, each a :class:`~continuumlab.results.SavedResult` (the rules of
   (``split``, ``grid``, ``compact_rule``, ...: ``Identification.info``).
 
 Both existed before versions were written: a file without ``schema_version`` is
-version 1. What the schema cannot say (a term's name parses, one coefficient per
-term) :meth:`PolynomialTransferFunction.from_dict
+version 1. ``transfer_functions.json`` version 2 keys its functions by the names
+users see (``"poly2:GPR"``, ``"poly2:direct"``, ``"compact:GPR"``); version 1 keyed
+them by model (``"GPR"``, ``"direct"``) and is still read, its keys, ``best`` and
+``compacts`` turned into those names (:meth:`TransferFunctionsFile.upgrade`).
+
+What the schema cannot say (a term's name parses, one coefficient per term)
+:meth:`PolynomialTransferFunction.from_dict
 <continuumlab.controllers.polynomial.PolynomialTransferFunction.from_dict>` checks.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Literal
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, JsonValue
 
@@ -126,22 +132,24 @@ class TransferFunctionsFile(SavedResult):
         The terms every function uses unless its entry has its own.
     inputs, outputs : list of str
     functions : dict of str to FunctionEntry
-        By key (``"direct"``, a model's name, ``"compact:<model>"``).
+        By the function's name (``"poly2:direct"``, ``"poly2:GPR"``, ``"compact:GPR"``);
+        an entry's ``name``, where written, is its key.
     noise_floor_mse : float or None
         Noise floor of the held-out rows, mm².
     best : str or None
-        Key of the function with the lowest test error (``Identification.load`` falls
+        Name of the function with the lowest test error (``Identification.load`` falls
         back to the first function for anything else, so any JSON value passes here).
     compacts : dict of str to str, or None
-        Source model -> key of its compact controller (``"GPR": "compact:GPR"``).
+        Source model -> name of its compact controller (``"GPR": "compact:GPR"``).
     reachable_hull_deg : list of [alpha, beta], optional
         Corners of the reachable domain (the closed loop draws its targets inside).
     """
 
     model_config = ConfigDict(extra="allow")
 
-    VERSION = 1
+    VERSION = 2
     UNVERSIONED_IS = 1
+    READS_VERSIONS = frozenset({1})
     FILE = "transfer_functions.json"
     WHAT = "transfer-functions file"
     ERROR = TransferFunctionError
@@ -157,23 +165,59 @@ class TransferFunctionsFile(SavedResult):
         None
     )
 
+    @classmethod
+    def upgrade(cls, body: dict[str, Any], version: int, *, where: str) -> dict[str, Any]:
+        """Version 1 (functions keyed ``"GPR"``, ``"direct"``) keyed by their names.
+
+        Each function's new key is its entry's ``name`` (its old key where it has
+        none); ``best`` and the values of ``compacts`` follow their functions. A
+        malformed document is passed on unchanged for the checks to name.
+
+        Raises
+        ------
+        TransferFunctionError
+            Two functions of the same name (one would hide the other).
+        """
+        functions = body.get("functions")
+        if version != 1 or not isinstance(functions, Mapping):
+            return body
+        renamed: dict[str, Any] = {}
+        new_key: dict[str, str] = {}
+        for key, entry in functions.items():
+            name = entry.get("name", key) if isinstance(entry, Mapping) else key
+            name = name if isinstance(name, str) else key
+            if name in renamed:
+                raise cls.ERROR(
+                    f"{where}: functions {_old_key(new_key, name)!r} and {key!r} are both "
+                    f"named {name!r}; rename one"
+                )
+            renamed[name], new_key[key] = entry, name
+        out = {**body, "functions": renamed}
+        if isinstance(body.get("best"), str):
+            out["best"] = new_key.get(body["best"], body["best"])
+        if isinstance(body.get("compacts"), Mapping):
+            out["compacts"] = {
+                m: new_key.get(k, k) if isinstance(k, str) else k
+                for m, k in body["compacts"].items()
+            }
+        return out
+
     def to_frame(self) -> pd.DataFrame:
         """Tidy coefficients: one row per function, output and term.
 
-        Columns: ``function`` (its key), ``name``, ``output``, ``term``, ``coefficient``.
+        Columns: ``function`` (its name), ``output``, ``term``, ``coefficient``.
         """
         import pandas as pd
 
         rows = [
-            {
-                "function": key,
-                "name": entry.name or key,
-                "output": out,
-                "term": term,
-                "coefficient": c,
-            }
+            {"function": key, "output": out, "term": term, "coefficient": c}
             for key, entry in self.functions.items()
             for out, coefs in entry.coefficients.items()
             for term, c in zip(entry.terms or self.terms or [], coefs, strict=False)
         ]
-        return pd.DataFrame(rows, columns=["function", "name", "output", "term", "coefficient"])
+        return pd.DataFrame(rows, columns=["function", "output", "term", "coefficient"])
+
+
+def _old_key(new_key: Mapping[str, str], name: str) -> str:
+    """The old key that was given ``name`` (for the message naming both)."""
+    return next(old for old, new in new_key.items() if new == name)

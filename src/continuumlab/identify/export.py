@@ -2,11 +2,16 @@
 
 ``transfer_functions.json`` holds every function of an identification::
 
-    {"terms": ["1", "alpha", "beta", "alpha^2", "alpha*beta", "beta^2"],
+    {"schema_version": 2,
+     "terms": ["1", "alpha", "beta", "alpha^2", "alpha*beta", "beta^2"],
      "inputs": ["alpha", "beta"], "outputs": ["L1", "L2", "L3"],
-     "functions": {"direct": {"coefficients": {"L1": [...], "L2": [...], "L3": [...]},
-                              "fidelity_r2": null, "test_mse": ...},
-                   "GPR": {...}, ...}}
+     "functions": {"poly2:direct": {"coefficients": {"L1": [...], "L2": [...], "L3": [...]},
+                                    "name": "poly2:direct", "fidelity_r2": null, ...},
+                   "poly2:GPR": {...}, "compact:GPR": {...}, ...}}
+
+Functions are keyed by their names, the names users see everywhere (the closed
+loop, the report, ``--functions``); version 1 files, keyed by model (``"GPR"``),
+are read too (:class:`~continuumlab.controllers.transfer_function_files.TransferFunctionsFile`).
 
 Coefficients are in the order of ``terms``; a function with terms of its own
 (the compact controller, a sparse fit) carries its own ``terms`` list, which
@@ -50,7 +55,8 @@ def transfer_functions_document(
     Parameters
     ----------
     functions : mapping of str to PolynomialTransferFunction
-        Key -> function (keys: ``"direct"``, model names, ``"compact"``).
+        By name (``"poly2:direct"``, ``"poly2:GPR"``, ``"compact:GPR"``): each key
+        must be its function's ``name``.
     reports : mapping of str to mapping, optional
         Per key, figures to write beside the coefficients (``fidelity_r2``,
         ``test_mse``, ...). NaN is written as null.
@@ -69,6 +75,10 @@ def transfer_functions_document(
         "functions": {},
     }
     for key, tf in functions.items():
+        if key != tf.name:
+            raise TransferFunctionError(
+                f"function {tf.name!r} is filed under {key!r}: key every function by its name"
+            )
         entry: dict[str, Any] = {
             "coefficients": {
                 o: [float(c) for c in row]
@@ -90,13 +100,14 @@ def transfer_functions_document(
 def read_transfer_functions(
     doc: Any, where: str = "transfer_functions.json"
 ) -> dict[str, PolynomialTransferFunction]:
-    """Functions of a parsed ``transfer_functions.json`` document, by key.
+    """Functions of a parsed ``transfer_functions.json`` document (current layout), by name.
 
     Raises
     ------
     TransferFunctionError
-        Not an object with ``functions``, or a function with unknown terms, the
-        wrong number of coefficients, or non-numbers (the message names the key).
+        Not an object with ``functions``, a function whose ``name`` is not its key,
+        or a function with unknown terms, the wrong number of coefficients, or
+        non-numbers (the message names the key).
     """
     if not isinstance(doc, Mapping) or not isinstance(doc.get("functions"), Mapping):
         raise TransferFunctionError(f"{where}: expected an object with a 'functions' object")
@@ -116,6 +127,10 @@ def read_transfer_functions(
         label = entry.get("name", key)
         if not isinstance(label, str):
             raise TransferFunctionError(f"{where}: {key!r}: 'name' must be a string")
+        if label != key:
+            raise TransferFunctionError(
+                f"{where}: function {key!r} is named {label!r}; a function's key is its name"
+            )
         out[str(key)] = PolynomialTransferFunction.from_dict(
             spec, terms=terms, name=label, where=f"{where}: {key!r}"
         )
@@ -125,8 +140,8 @@ def read_transfer_functions(
 def load_transfer_functions(
     path: str | os.PathLike[str],
 ) -> tuple[dict[str, PolynomialTransferFunction], dict[str, Any]]:
-    """Read ``transfer_functions.json``: the functions by key, and the whole document
-    (without its ``schema_version``), checked against
+    """Read ``transfer_functions.json``: the functions by name, and the whole document
+    (without its ``schema_version``, in the current layout), checked against
     :class:`~continuumlab.controllers.transfer_function_files.TransferFunctionsFile`.
 
     Raises
@@ -149,9 +164,11 @@ def load_transfer_functions(
     doc = parse_json(text, str(p))
     # the version first (a newer layout is named as such), the schema after the
     # functions' own checks (their messages name the term or the output)
-    body = TransferFunctionsFile.check_version(doc, where=str(p))
-    functions = read_transfer_functions(doc, where=str(p))
-    TransferFunctionsFile.from_document(doc, where=str(p))
+    body = TransferFunctionsFile.check_version(doc, where=str(p))  # a version 1 upgraded
+    functions = read_transfer_functions(body, where=str(p))
+    TransferFunctionsFile.from_document(
+        {"schema_version": TransferFunctionsFile.VERSION, **body}, where=str(p)
+    )
     return functions, body
 
 
@@ -173,7 +190,7 @@ def equations_markdown(
     lines.append("")
     for key, tf in functions.items():
         rep = (reports or {}).get(key, {})
-        lines.append(f"## {key} ({tf.name}, degree {tf.degree}, {len(tf.terms)} terms)")
+        lines.append(f"## {tf.name} (degree {tf.degree}, {len(tf.terms)} terms)")
         lines.append("")
         facts = []
         if rep.get("fidelity_r2") is not None and math.isfinite(rep["fidelity_r2"]):
@@ -194,7 +211,7 @@ def equations_latex(functions: Mapping[str, PolynomialTransferFunction]) -> str:
     parts = ["% Identified transfer functions (alpha, beta in deg; L in mm). Generated."]
     for key, tf in functions.items():
         label = key.replace("_", r"\_").replace("&", r"\&").replace("%", r"\%")
-        parts.append(f"% {key}: {tf.name}, degree {tf.degree}")
+        parts.append(f"% {tf.name}, degree {tf.degree}")
         parts.append(rf"\paragraph{{{label}}}")
         parts.append("\\begin{equation*}\n" + tf.to_latex() + "\n\\end{equation*}")
     return "\n".join(parts) + "\n"

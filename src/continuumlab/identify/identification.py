@@ -97,17 +97,19 @@ class Identification:
     Attributes
     ----------
     functions : dict of str to PolynomialTransferFunction
-        ``"direct"``, one per model (by the model's name), and ``"compact"``.
+        By the names users see (the closed loop's, the report's, the files'):
+        ``"poly2:direct"``, one ``"poly2:<model>"`` per model and one
+        ``"compact:<model>"`` per model (``poly2`` for degree 2).
     reports : dict of str to FunctionReport
         Same keys.
     noise_floor_mse : float or None
         Noise floor of the held-out rows (mm²).
     best : str
-        Key of the paper-form (``degree``) function with the lowest test MSE
+        Name of the paper-form (``degree``) function with the lowest test MSE
         (the identification's own ranking; the controller to use is chosen in
         closed loop).
     compacts : dict of str to str
-        Source model -> key of its compact controller (``"compact:GPR"``).
+        Source model -> name of its compact controller (``"GPR": "compact:GPR"``).
     info : dict
         Degree, split, grid, degree selection, the reachable hull (deg).
     """
@@ -141,11 +143,22 @@ class Identification:
 
     @property
     def controllers(self) -> dict[str, PolynomialTransferFunction]:
-        """The functions by the names users see (``poly2:GPR``, ``compact:GPR``, ...)."""
-        return {tf.name: tf for tf in self.functions.values()}
+        """The functions as controllers, by name: :attr:`functions` (a copy).
+
+        Kept beside ``functions`` for the closed loop's vocabulary
+        (``closed_loop(robot, ident.controllers, targets)``); the keys are the same.
+        """
+        return dict(self.functions)
+
+    def __post_init__(self) -> None:
+        for key, tf in self.functions.items():
+            if key != tf.name:
+                raise TransferFunctionError(
+                    f"function {tf.name!r} is filed under {key!r}: key every function by its name"
+                )
 
     def to_frame(self) -> pd.DataFrame:
-        """One row per function (index: key): name, degree, terms and its report's figures."""
+        """One row per function (index: its name): degree, terms and its report's figures."""
         import pandas as pd
 
         rows = []
@@ -153,11 +166,11 @@ class Identification:
             rep = self.reports[key].to_dict()
             per = rep.pop("test_mse_per_output")
             rows.append(
-                {"key": key, "name": tf.name, "degree": tf.degree, "n_terms": len(tf.terms)}
+                {"name": key, "degree": tf.degree, "n_terms": len(tf.terms)}
                 | rep
                 | {f"test_mse_{o}": v for o, v in per.items()}
             )
-        return pd.DataFrame(rows).set_index("key")
+        return pd.DataFrame(rows).set_index("name")
 
     def to_json_dict(self) -> dict[str, Any]:
         """The content of ``transfer_functions.json``."""
@@ -240,6 +253,7 @@ def _report_from(entry: Mapping[str, Any], key: str, where: str) -> FunctionRepo
     for name, value in (("kind", kind), ("source", source)):
         if value is not None and not isinstance(value, str):
             raise TransferFunctionError(f"{where}: {label}: {name} must be a string")
+    direct = key == "direct" or key.endswith(":direct")
     per_output = entry.get("test_mse_per_output") or {}
     if not isinstance(per_output, Mapping):
         raise TransferFunctionError(
@@ -247,8 +261,8 @@ def _report_from(entry: Mapping[str, Any], key: str, where: str) -> FunctionRepo
         )
     test_mse = _number_or_none(entry.get("test_mse"), f"{label}: test_mse", where)
     return FunctionReport(
-        kind=kind or ("direct" if key == "direct" else "distilled"),
-        source=source or key,
+        kind=kind or ("direct" if direct else "distilled"),
+        source=source or ("measurements" if direct else key.partition(":")[2] or key),
         fidelity_r2=_number_or_none(entry.get("fidelity_r2"), f"{label}: fidelity_r2", where),
         fidelity_mse=_number_or_none(entry.get("fidelity_mse"), f"{label}: fidelity_mse", where),
         test_mse=math.nan if test_mse is None else test_mse,
@@ -388,9 +402,9 @@ def identify(
     }
 
     direct = fit_polynomial(X[tr], Y[tr], **common, name=f"{tag}:direct")
-    functions["direct"] = direct
+    functions[direct.name] = direct
     mse, per, ratio = _test_scores(direct, X[te], Y[te], outputs, floor)
-    reports["direct"] = FunctionReport("direct", "measurements", None, None, mse, per, ratio)
+    reports[direct.name] = FunctionReport("direct", "measurements", None, None, mse, per, ratio)
 
     predictions: dict[str, NDArray[np.float64]] = {}
     model_mse: dict[str, float] = {}
@@ -399,9 +413,9 @@ def identify(
         predictions[name] = ctrl(grid)
         model_mse[name] = _test_scores(ctrl, X[te], Y[te], outputs, floor)[0]
         d = distill(None, grid, predictions=predictions[name], **common, name=f"{tag}:{name}")
-        functions[name] = d.function
+        functions[d.function.name] = d.function
         mse, per, ratio = _test_scores(d.function, X[te], Y[te], outputs, floor)
-        reports[name] = FunctionReport(
+        reports[d.function.name] = FunctionReport(
             "distilled", name, d.fidelity_r2, d.fidelity_mse, mse, per, ratio, model_mse[name]
         )
     best_key = min(functions, key=lambda k: reports[k].test_mse)
