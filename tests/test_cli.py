@@ -393,6 +393,11 @@ def test_inspect_user_csv_with_custom_columns(tmp_path):
     out = cli("inspect", path, "--inputs", "yaw,pitch", "--outputs", "a,b,c")
     assert_ok(out)
     assert "range yaw" in out.stdout and "range c" in out.stdout
+    # the repeated form reads the same columns
+    again = cli("inspect", path, "--inputs", "yaw", "--inputs", "pitch",
+                "--outputs", "a", "--outputs", "b", "--outputs", "c")  # fmt: skip
+    assert_ok(again)
+    assert again.stdout == out.stdout
 
 
 def test_inspect_missing_file(tmp_path):

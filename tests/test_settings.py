@@ -132,6 +132,87 @@ def test_models_is_a_repeated_option_and_reads_the_comma_form_too(tmp_path, monk
     assert seen["config"].get("benchmark", "models") == ["GPR", "Ridge"]
 
 
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--inputs", "yaw", "--inputs", "pitch", "--outputs", "a", "--outputs", "b,c"],
+        ["--inputs", "yaw,pitch", "--outputs", "a,b,c"],
+        ["--inputs", "yaw, pitch", "--outputs", "a", "--outputs", "b", "--outputs", "c"],
+    ],
+)
+def test_inputs_and_outputs_are_repeated_options_and_read_the_comma_form_too(
+    tmp_path, monkeypatch, args
+):
+    import continuumlab.pipeline as pipeline
+    from continuumlab.cli import app
+
+    seen = {}
+    real = pipeline.resolve
+
+    def resolve(**kw):
+        seen["config"] = real(**kw)
+        raise SystemExit(0)  # the options were read and checked; no run
+
+    monkeypatch.setattr(pipeline, "resolve", resolve)
+    csv = tmp_path / "mine.csv"
+    csv.write_text("yaw,pitch,a,b,c\n0,0,1,2,3\n")
+    out = CliRunner().invoke(app, ["run", "--out", str(tmp_path / "r"), "--data", str(csv), *args])
+    assert out.exit_code == 0, out.output
+    assert seen["config"].get("data", "inputs") == ["yaw", "pitch"]
+    assert seen["config"].get("data", "outputs") == ["a", "b", "c"]
+
+
+@pytest.mark.parametrize("command", ["inspect", "benchmark", "run"])
+def test_list_options_show_as_lists_in_help(command):
+    from continuumlab.cli import app
+
+    out = CliRunner().invoke(app, [command, "--help"], terminal_width=400)
+    words = " ".join(out.stdout.split())
+    for flag in ("--inputs", "--outputs"):
+        assert f"{flag} NAME[,NAME...]" in words
+        assert f"a list of names. Repeat the option ({flag} A {flag} B)" in words
+    if command == "benchmark":
+        assert "Default: by --direction, alpha,beta (inverse) or L1,L2,L3 (forward)" in words
+
+
+@pytest.mark.parametrize(
+    ("values", "expected"),
+    [
+        (None, None),
+        ([], None),
+        (["yaw"], ["yaw"]),
+        (["yaw", "pitch"], ["yaw", "pitch"]),
+        (["yaw,pitch", " roll "], ["yaw", "pitch", "roll"]),
+    ],
+)
+def test_list_option_reads_repeats_and_commas(values, expected):
+    from continuumlab.cli.options import list_option
+
+    assert list_option("--inputs", values) == expected
+
+
+@pytest.mark.parametrize(
+    ("values", "needle"),
+    [
+        ([""], "--inputs takes comma-separated names (or the option repeated"),
+        (["yaw", ""], "--inputs takes comma-separated names"),
+        (["yaw,"], "--inputs takes comma-separated names"),
+        (["yaw", "yaw"], "--inputs names a column twice: 'yaw'"),
+        (["yaw,pitch", "pitch"], "--inputs names a column twice: 'pitch'"),
+    ],
+)
+def test_list_option_refuses_empty_and_repeated_names_in_one_line(capsys, values, needle):
+    import typer
+
+    from continuumlab.cli.options import list_option
+
+    with pytest.raises(typer.Exit) as exit_info:
+        list_option("--inputs", values, what="a column")
+    assert exit_info.value.exit_code == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1
+
+
 def test_a_resolved_configuration_reads_back_as_the_typed_settings():
     from continuumlab.pipeline.config import resolve
 

@@ -250,19 +250,23 @@ DIRECTION_HELP = (
     "learn poses from commands (a model of the robot: L1,L2,L3 -> alpha,beta). Sets the "
     "default --inputs/--outputs; explicit ones win."
 )
-INPUTS_HELP = "Input columns, comma-separated (default by --direction: alpha,beta)."
-OUTPUTS_HELP = "Output columns, comma-separated (default by --direction: L1,L2,L3)."
+#: What --inputs/--outputs not given mean where --direction sets them (``default_text``
+#: of :func:`continuumlab.cli.options.option`).
+INPUTS_DEFAULT = "by --direction, alpha,beta (inverse) or L1,L2,L3 (forward)"
+OUTPUTS_DEFAULT = "by --direction, L1,L2,L3 (inverse) or alpha,beta (forward)"
 UNITS_HELP = "one unit for all columns or one per column, comma-separated (default: from names)"
-DIRECTIONS = {"inverse": ("alpha,beta", "L1,L2,L3"), "forward": ("L1,L2,L3", "alpha,beta")}
+DIRECTIONS = {"inverse": (["alpha", "beta"], ["L1", "L2", "L3"]),
+              "forward": (["L1", "L2", "L3"], ["alpha", "beta"])}  # fmt: skip
 
 
 def column_list(option: str, text: str, example: str = "alpha,beta") -> list[str]:
-    """``"alpha, beta"`` -> ``["alpha", "beta"]``; empty or repeated names are an error."""
-    names = [part.strip() for part in text.split(",")]
-    if not names or any(not n for n in names):
-        raise fail(f"{option} takes comma-separated names, e.g. {example!r}; got {text!r}")
-    if len(set(names)) != len(names):
-        raise fail(f"{option} names a column twice: {text!r}")
+    """``"alpha, beta"`` -> ``["alpha", "beta"]`` for an option of one comma-separated
+    text (``--order``); empty or repeated names are an error
+    (:func:`continuumlab.cli.options.list_option`, which list options use)."""
+    from continuumlab.cli.options import list_option
+
+    names = list_option(option, [text], example=example, what="a column")
+    assert names is not None  # a text, even empty, is a value
     return names
 
 

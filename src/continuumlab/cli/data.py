@@ -10,9 +10,9 @@ from continuumlab.cli.app import (
     DIRECTION_HELP,
     DIRECTIONS,
     GROUPS_HELP,
-    INPUTS_HELP,
+    INPUTS_DEFAULT,
     ORDER_HELP,
-    OUTPUTS_HELP,
+    OUTPUTS_DEFAULT,
     ROBOT_HELP,
     SCHEDULER_HELP,
     SEGMENTS_HELP,
@@ -25,7 +25,7 @@ from continuumlab.cli.app import (
     robot_design,
     user_errors,
 )
-from continuumlab.cli.options import option
+from continuumlab.cli.options import list_option, option
 from continuumlab.errors import ContinuumLabError
 from continuumlab.io import (
     check_output_file,
@@ -173,18 +173,20 @@ def collect_command(
 
 
 def columns_for(
-    direction: str, inputs: str | None, outputs: str | None
+    direction: str, inputs: list[str] | None, outputs: list[str] | None
 ) -> tuple[list[str], list[str]]:
     """Input and output columns from --direction and any explicit --inputs/--outputs.
 
-    None (the option not given) takes the direction's default; an explicit empty
-    list (``--inputs ""``) is an error, not the default.
+    The options as typer passes them (repeated, comma-separated or both:
+    :func:`~continuumlab.cli.options.list_option`). None (the option not given)
+    takes the direction's default; an explicit empty name (``--inputs ""``) is an
+    error, not the default.
     """
     if direction not in DIRECTIONS:
         raise fail(f"--direction must be one of {', '.join(DIRECTIONS)}; got {direction!r}")
     default_in, default_out = DIRECTIONS[direction]
-    ins = column_list("--inputs", default_in if inputs is None else inputs)
-    outs = column_list("--outputs", default_out if outputs is None else outputs)
+    ins = list_option("--inputs", inputs, example="alpha,beta", what="a column") or default_in
+    outs = list_option("--outputs", outputs, example="L1,L2,L3", what="a column") or default_out
     from continuumlab.data.dataset import check_model_columns
 
     try:
@@ -273,8 +275,10 @@ def _collect_variants(base, vary, doe, out: Path, *, scheduler: str | None, **kw
 @app.command("inspect")
 def inspect_command(
     file: str = typer.Argument(..., help="A .parquet from 'continuumlab collect' or a .csv."),
-    inputs: str | None = typer.Option(None, help=INPUTS_HELP),
-    outputs: str | None = typer.Option(None, help=OUTPUTS_HELP),
+    inputs: list[str] | None = option("data", "inputs", default=None, default_text=INPUTS_DEFAULT),
+    outputs: list[str] | None = option(
+        "data", "outputs", default=None, default_text=OUTPUTS_DEFAULT
+    ),
     direction: Direction = typer.Option("inverse", help=DIRECTION_HELP, case_sensitive=False),
     groups: str = typer.Option("", "--groups", help=GROUPS_HELP),
     order: str = typer.Option("", "--order", help=ORDER_HELP),

@@ -9,22 +9,21 @@ import typer
 from continuumlab.cli.app import (
     DIRECTION_HELP,
     GROUPS_HELP,
-    INPUTS_HELP,
+    INPUTS_DEFAULT,
     ORDER_HELP,
-    OUTPUTS_HELP,
+    OUTPUTS_DEFAULT,
     ROBOT_HELP,
     SCHEDULER_HELP,
     SEGMENTS_HELP,
     UNITS_HELP,
     app,
     check_shared_options,
-    column_list,
     fail,
     robot_design,
     user_errors,
 )
 from continuumlab.cli.data import columns_for, load_dataset
-from continuumlab.cli.options import option
+from continuumlab.cli.options import list_option, option
 from continuumlab.errors import ContinuumLabError
 from continuumlab.io import check_output_folder
 from continuumlab.jobsize import DEFAULT_MAX_ROWS, MAX_ROWS_VAR
@@ -46,8 +45,10 @@ def benchmark_command(
     out: Path = typer.Option(
         ..., "--out", "-o", help="Output folder: leaderboard.*, models/, figures/."
     ),
-    inputs: str | None = typer.Option(None, help=INPUTS_HELP),
-    outputs: str | None = typer.Option(None, help=OUTPUTS_HELP),
+    inputs: list[str] | None = option("data", "inputs", default=None, default_text=INPUTS_DEFAULT),
+    outputs: list[str] | None = option(
+        "data", "outputs", default=None, default_text=OUTPUTS_DEFAULT
+    ),
     direction: Direction = typer.Option("inverse", help=DIRECTION_HELP, case_sensitive=False),
     groups: str = typer.Option("", "--groups", help=GROUPS_HELP),
     order: str = typer.Option("", "--order", help=ORDER_HELP),
@@ -56,12 +57,7 @@ def benchmark_command(
         "", "--output-units", help="Units of the outputs: " + UNITS_HELP
     ),
     on_leak: LeakAction = option("benchmark", "on_leak", "--on-leak", extra="Refuse exits 2."),
-    models: list[str] | None = option(
-        "benchmark",
-        "models",
-        default=None,
-        extra="Repeat the option (--models GB --models GPR) or separate by commas.",
-    ),
+    models: list[str] | None = option("benchmark", "models", default=None),
     folds: int = option("benchmark", "folds"),
     test_size: float = option("benchmark", "test_size"),
     seed: int = option("run", "seed"),
@@ -97,7 +93,7 @@ def benchmark_command(
     if max_rows is not None and max_rows < 1:
         raise fail(f"--max-rows must be a whole number of rows >= 1, got {max_rows}")
     in_cols, out_cols = columns_for(direction, inputs, outputs)
-    names = column_list("--models", ",".join(models), "GB,GPR") if models else list(MODEL_NAMES)
+    names = list_option("--models", models, example="GB,GPR", what="a model") or list(MODEL_NAMES)
     # Resolved through the zoo's registry (case-insensitive), so that models added with
     # register_model are known here too.
     known = available_models()

@@ -16,7 +16,7 @@ from continuumlab.cli.app import (
     fail,
     robot_design,
 )
-from continuumlab.cli.options import option
+from continuumlab.cli.options import list_option, option
 from continuumlab.io import check_output_folder
 from continuumlab.jobsize import MAX_ROWS_HELP
 from continuumlab.settings import LeakAction, Preset
@@ -42,8 +42,8 @@ def run_command(
     data: Path | None = typer.Option(
         None, "--data", "-d", help="Your own measurements (CSV): skip the simulator stages."
     ),
-    inputs: str | None = typer.Option(None, help="--data: input columns [deg], comma-separated."),
-    outputs: str | None = typer.Option(None, help="--data: output columns [mm], comma-separated."),
+    inputs: list[str] | None = option("data", "inputs", default=None, extra="With --data."),
+    outputs: list[str] | None = option("data", "outputs", default=None, extra="With --data."),
     drop_invalid: bool | None = typer.Option(
         None, "--drop-invalid", help="--data: drop bad CSV rows (and say how many), don't fail."
     ),
@@ -60,12 +60,7 @@ def run_command(
         None, "--output-units", help="--data: units of the outputs (one, or one per column)."
     ),
     on_leak: LeakAction | None = option("benchmark", "on_leak", "--on-leak", default=None),
-    models: list[str] | None = option(
-        "benchmark",
-        "models",
-        default=None,
-        extra="Repeat the option (--models GB --models GPR) or separate by commas.",
-    ),
+    models: list[str] | None = option("benchmark", "models", default=None),
     folds: int | None = option("benchmark", "folds", default=None),
     test_size: float | None = option("benchmark", "test_size", default=None),
     tune: bool | None = option("benchmark", "tune", "--tune", default=None),
@@ -100,17 +95,14 @@ def run_command(
 
     from continuumlab.pipeline import print_summary, resolve, run_pipeline
 
-    def names(option: str, text: str | None) -> list[str] | None:
-        return None if text is None else column_list(option, text, "GB,GPR")
-
     overrides: dict[str, dict[str, object]] = {
         "run": {"seed": seed, "workers": workers, "scheduler": scheduler},
         "robot": {"preset": preset, "design_file": robot, "segments": segments},
         "collect": {"repeats": repeats},
         "data": {
             "path": None if data is None else str(data),
-            "inputs": names("--inputs", inputs),
-            "outputs": names("--outputs", outputs),
+            "inputs": list_option("--inputs", inputs, example="yaw,pitch", what="a column"),
+            "outputs": list_option("--outputs", outputs, example="L1,L2,L3", what="a column"),
             "drop_invalid": drop_invalid,
             "groups": groups,
             "order": None if order is None else ",".join(column_list("--order", order, "a,b")),
@@ -119,7 +111,7 @@ def run_command(
         },
         "benchmark": {
             "on_leak": on_leak,
-            "models": None if not models else names("--models", ",".join(models)),
+            "models": list_option("--models", models, example="GB,GPR", what="a model"),
             "folds": folds,
             "test_size": test_size,
             "tune": tune,
