@@ -61,6 +61,14 @@ markdown_extensions:
   - pymdownx.highlight
   - pymdownx.superfences
 
+# docs/_render.py renders the committed benchmark and run figures (benchmarks/results/);
+# as a hook it puts itself on sys.path for the pages' executed blocks.
+hooks:
+  - docs/_render.py
+
+exclude_docs: |
+  _render.py
+
 plugins:
   - search
   - markdown-exec

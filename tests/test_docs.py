@@ -113,3 +113,98 @@ def test_api_reference_covers_every_exported_name(page_name: str, module: str):
         where = getattr(getattr(package, export), "__module__", "")
         directives = {f"::: {module}.{export}.{export}", f"::: {where}.{export}"}
         assert any(d in text for d in directives), f"{page.relative_to(ROOT)} lacks {directives}"
+
+
+# -- figures produced, not typed: benchmarks/results/*.json through docs/_render.py ------
+
+RESULTS = ROOT / "benchmarks" / "results"
+_EXEC_BLOCK = re.compile(r'^```python exec="on"[^\n]*\n(.*?)^```', re.S | re.M)
+
+
+def _renderer():
+    import sys
+
+    spec = importlib.util.spec_from_file_location("_render", DOCS / "_render.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["_render"] = module  # as the mkdocs hook makes it importable
+    spec.loader.exec_module(module)
+    return module
+
+
+def _rendering_blocks() -> list[tuple[str, str]]:
+    return [
+        (page.name, code)
+        for page in PAGES
+        for code in _EXEC_BLOCK.findall(page.read_text(encoding="utf-8"))
+        if "_render" in code
+    ]
+
+
+def test_every_figure_block_renders_from_the_committed_json():
+    """Each page block that quotes figures runs on the committed JSON alone (no robot,
+    no run), prints Markdown, and leaves no placeholder unfilled."""
+    import contextlib
+    import io
+    import json
+
+    _renderer()
+    blocks = _rendering_blocks()
+    assert {name for name, _ in blocks} >= {"results.md", "benchmarks.md", "simulated-robot.md"}
+    for name, code in blocks:
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            exec(compile(code, name, "exec"), {})  # our own pages
+        text = out.getvalue()
+        assert text.strip(), name
+        assert not re.search(r"\{[a-z_]+\}", text), (name, text[:200])
+    for path in RESULTS.glob("*.json"):
+        json.loads(path.read_text(encoding="utf-8"))  # strict JSON, every committed file
+
+
+def test_the_rendered_run_agrees_with_its_json_and_the_best_rule():
+    """The closed-loop table is the run's: the best controller is the lowest RMS among
+    those within the operation budget, its row is first and marked, and every figure of
+    the row is the JSON's, formatted."""
+    import json
+
+    render = _renderer()
+    run = json.loads((RESULTS / "run.json").read_text(encoding="utf-8"))
+    loop = run["closed_loop"]
+    within = [c for c in loop["controllers"]
+              if c["operations_per_command"] <= loop["operation_budget"]]  # fmt: skip
+    assert min(within, key=lambda c: c["rms_error_deg"])["name"] == loop["best"]
+    rows = [line for line in render.closed_loop_table().splitlines()[2:]]
+    best = next(c for c in loop["controllers"] if c["name"] == loop["best"])
+    assert rows[0].startswith(f"| {loop['best']} (best) | {render.num(best['rms_error_deg'])} |")
+    shown = {"model", "baseline"}
+    expected = [c for c in loop["controllers"] if c["kind"] in shown] + [
+        c for c in loop["controllers"]
+        if c["name"] in {loop["compact"], f"poly2:{loop['best_model']}", "poly2:direct"}
+    ]  # fmt: skip
+    assert len(rows) == len(expected)
+    board = render.leaderboard_table().splitlines()[2:]
+    assert [r.split("|")[1].strip() for r in board] == [
+        m["model"] for m in run["benchmark"]["models"]
+    ]
+    facts = render.run_facts()
+    assert facts["reachable"] == f"{run['data']['reachable_targets']:,}"
+    assert facts["best_gain"] == render.num(
+        next(c for c in loop["controllers"] if c["name"] == "baseline")["rms_error_deg"]
+        / best["rms_error_deg"]
+    )
+
+
+@pytest.mark.parametrize(
+    ("value", "digits", "shown"),
+    [(0.18034, 2, "0.18"), (97878.0, 3, "97,878"), (2.636, 3, "2.64"), (None, 3, "–"),
+     (float("nan"), 3, "–"), (6.5134, 2, "6.5"), (1708.64, 3, "1,709")],
+)  # fmt: skip
+def test_numbers_are_rounded_to_significant_figures(value, digits, shown):
+    assert _renderer().num(value, digits) == shown
+
+
+def test_the_readme_table_is_the_runs():
+    """GitHub runs no code: the README holds exactly the table rendered from run.json."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert _renderer().readme_table() in readme

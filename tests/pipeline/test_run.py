@@ -205,10 +205,12 @@ def test_report_equations_and_closed_loop_equal_their_files(quick_run):
 
 def test_the_best_model_sweeps_no_worse_than_the_baseline(quick_run):
     """Inside the collected targets the learned map corrects what the baseline misses."""
-    doc = json.loads((quick_run / "animation" / "animation.json").read_text())
-    rms = doc["rms_deviation_deg"]
-    assert doc["best"] in rms
-    assert rms[doc["best"]] < rms["baseline"]
+    from continuumlab.report.run_files import AnimationSummary
+
+    doc = AnimationSummary.load(quick_run / "animation")  # written through its schema
+    rms = doc.rms_deviation_deg
+    assert doc.best in rms
+    assert rms[doc.best] < rms["baseline"]
 
 
 def test_rerun_reuses_every_stage(quick_run, tmp_path):

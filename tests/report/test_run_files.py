@@ -1,4 +1,4 @@
-"""``run.json`` and ``environment.json`` as the report reads them: schemas with versions."""
+"""The run's records as the report reads them: run.json, environment.json, animation.json."""
 
 from __future__ import annotations
 
@@ -96,3 +96,61 @@ def test_the_environment_as_written_reads_back_and_is_shown(tmp_path):
     (tmp_path / "environment.json").write_text(json.dumps(doc))
     with pytest.raises(ResultFileError, match=r"environment\.json: cores: Input should be"):
         RunEnvironment.load(tmp_path)
+
+
+# -- animation.json ---------------------------------------------------------------------
+
+
+def test_the_animation_summary_round_trips_and_the_report_reads_it(tmp_path):
+    from continuumlab.report.run_files import AnimationSummary
+    from continuumlab.report.sections import closed_loop_section
+
+    folder = tmp_path / "animation"
+    written = AnimationSummary(
+        best="poly2:GPR", rms_deviation_deg={"baseline": 4.25, "poly2:GPR": 1.5}
+    ).save(folder)
+    assert written == folder / "animation.json"
+    raw = json.loads(written.read_text())
+    assert raw == {
+        "schema_version": 1,
+        "best": "poly2:GPR",
+        "rms_deviation_deg": {"baseline": 4.25, "poly2:GPR": 1.5},
+    }
+    files: list = []
+    section = closed_loop_section(tmp_path, files)  # no closed loop: the sweep alone
+    assert section["animation"]["best"] == "poly2:GPR"
+    assert section["animation"]["rows"] == [["baseline", "4.250"], ["poly2:GPR", "1.500"]]
+    assert (tmp_path / "tables" / "sweep_under_best.csv").is_file()
+
+
+def test_an_animation_summary_written_before_versions_reads(tmp_path):
+    from continuumlab.report.run_files import AnimationSummary
+
+    (tmp_path / "animation.json").write_text('{"best": "GB", "rms_deviation_deg": '
+                                             '{"baseline": 3.0, "GB": null}}')  # fmt: skip
+    back = AnimationSummary.load(tmp_path)
+    assert back.best == "GB" and back.rms_deviation_deg == {"baseline": 3.0, "GB": None}
+
+
+@pytest.mark.parametrize(
+    ("doc", "needle"),
+    [
+        ({"best": "GB", "rms_deviation_deg": {"baseline": 3.0}}, "has no 'GB'"),
+        ({"best": "GB", "rms_deviation_deg": {"GB": 1.0}}, "has no 'baseline'"),
+        ({"best": "GB", "rms_deviation_deg": {"baseline": "3", "GB": 1}}, "baseline"),
+        ({"best": "GB", "rms_deviation_deg": {"baseline": -1.0, "GB": 1}}, "greater than"),
+        ({"best": "GB", "rms_deviation_deg": {"baseline": 1, "GB": 1}, "x": 1}, "x: unknown"),
+        ({"rms_deviation_deg": {"baseline": 1.0}}, "best: missing key"),
+        ({"schema_version": 2, "best": "GB", "rms_deviation_deg": {}}, "schema version 2"),
+    ],
+)
+def test_a_damaged_animation_summary_stops_the_report_with_one_line(tmp_path, doc, needle):
+    from continuumlab.report.sections import closed_loop_section
+
+    (tmp_path / "animation").mkdir()
+    path = tmp_path / "animation" / "animation.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ResultFileError) as err:
+        closed_loop_section(tmp_path, [])
+    line = str(err.value)
+    assert line.startswith(f"{path}: ") and needle in line and "\n" not in line

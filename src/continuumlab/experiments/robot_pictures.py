@@ -9,12 +9,15 @@ the report only draws them, and never builds a simulator.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from continuumlab.controllers.decoupled import DecoupledTransferFunction
 from continuumlab.robot.poses import RobotPoses
+
+if TYPE_CHECKING:
+    from continuumlab.robot.design import RobotDesign
 
 __all__ = ["PICTURE_TARGETS", "picture_label", "picture_poses"]
 
@@ -31,7 +34,7 @@ def picture_label(target_deg: tuple[float, float]) -> str:
 
 
 def picture_poses(
-    design: Any, targets_deg: tuple[tuple[float, float], ...] = PICTURE_TARGETS
+    design: RobotDesign, targets_deg: tuple[tuple[float, float], ...] = PICTURE_TARGETS
 ) -> RobotPoses:
     """Static equilibria of ``design`` under the paper's baseline at each target.
 

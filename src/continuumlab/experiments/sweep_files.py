@@ -16,7 +16,7 @@ import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import pandas as pd
@@ -25,6 +25,9 @@ from numpy.typing import NDArray
 from continuumlab.errors import ResultFileError
 from continuumlab.io import atomic_path
 from continuumlab.results import check_columns, read_csv_table
+
+if TYPE_CHECKING:
+    from continuumlab.experiments.sweep import SweepResult
 
 __all__ = ["DEVIATION_COLUMNS", "SweepRecording", "SweepRecordings", "load_deviations"]
 
@@ -126,7 +129,7 @@ class SweepRecordings:
     FILE: ClassVar[str] = "trajectories.npz"
 
     @classmethod
-    def from_result(cls, result: Any) -> SweepRecordings:
+    def from_result(cls, result: SweepResult) -> SweepRecordings:
         """The recordings of a :class:`~continuumlab.experiments.sweep.SweepResult`."""
         runs = {}
         for run in result.runs:

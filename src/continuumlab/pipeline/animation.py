@@ -17,8 +17,8 @@ from continuumlab.pipeline.stage import (
     StageOutput,
     fitted_models,
     write_csv,
-    write_json,
 )
+from continuumlab.report.run_files import AnimationSummary
 
 # ---------------------------------------------------------------------------
 # 4. animation: the sweep under the baseline and under the best model
@@ -141,7 +141,11 @@ def run_animation(ctx: StageContext) -> StageOutput:
         label: float(np.sqrt(np.mean(frame["deviation_deg"].to_numpy() ** 2)))
         for label, (frame, _) in results.items()
     }
-    files.append(write_json({"best": name, "rms_deviation_deg": rms}, folder / "animation.json"))
+    # NaN (a sweep that reached nothing) is written as null, read back as None
+    summary = AnimationSummary(
+        best=name, rms_deviation_deg={k: v if math.isfinite(v) else None for k, v in rms.items()}
+    )
+    files.append(summary.save(folder / AnimationSummary.FILE))
     files.append(
         write_sweep_animation(
             results["baseline"][1],

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from continuumlab.pipeline.animation import run_animation
 from continuumlab.pipeline.config import RunConfig
@@ -42,6 +42,11 @@ from continuumlab.pipeline.stage import (
     write_csv,
 )
 from continuumlab.pipeline.variants import check_variants, run_variants, vary_enabled
+
+if TYPE_CHECKING:
+    from continuumlab.evaluate.leaderboard import Leaderboard
+    from continuumlab.evaluate.splits import TargetSplit
+    from continuumlab.experiments.sweep import SweepResult
 
 __all__ = ["Stage", "StageContext", "StageOutput", "default_stages"]
 
@@ -82,7 +87,7 @@ def run_sweep(ctx: StageContext) -> StageOutput:
     return StageOutput(files, {"baseline RMS deviation": f"{worst:.2f}° at N = {n_max}"})
 
 
-def _save_trajectories(result: Any, path: Path) -> Path:
+def _save_trajectories(result: SweepResult, path: Path) -> Path:
     """The sweep's time histories (for the animation and the rotatable shapes)."""
     from continuumlab.experiments.sweep_files import SweepRecordings
 
@@ -240,7 +245,7 @@ def run_identify(ctx: StageContext) -> StageOutput:
     return StageOutput(files, {"transfer functions": f"{len(ident.functions)} identified"})
 
 
-def _board_and_models(out: Path) -> tuple[Any, dict[str, Any]]:
+def _board_and_models(out: Path) -> tuple[Leaderboard, dict[str, Any]]:
     """The benchmark's Leaderboard (through its own loader) and its saved final fits."""
     from continuumlab.evaluate.leaderboard import Leaderboard
     from continuumlab.models.zoo import load_model
@@ -249,7 +254,7 @@ def _board_and_models(out: Path) -> tuple[Any, dict[str, Any]]:
     return board, {n: load_model(out / "benchmark" / "models" / n) for n in board.models}
 
 
-def _saved_split(board: Any, out: Path) -> Any:
+def _saved_split(board: Leaderboard, out: Path) -> TargetSplit:
     from continuumlab.errors import DatasetError
 
     if board.split is None:

@@ -12,9 +12,10 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # the CLI imports this module at start; pandas and friends come later
     from continuumlab.data.dataset import Dataset
     from continuumlab.evaluate.leaderboard import Leaderboard
+    from continuumlab.experiments.sweep import SweepResult
 
 
-def print_sweep_summary(result: Any) -> None:
+def print_sweep_summary(result: SweepResult) -> None:
     """The validation sweep: RMS and largest deviation and cross-coupling per N and axis."""
     from rich.console import Console
     from rich.table import Table
@@ -31,13 +32,15 @@ def print_sweep_summary(result: Any) -> None:
         "RMS tip error \\[mm]",
     ):
         table.add_column(col, justify="right")
-    cross = result.frame.groupby(["segments", "axis"])["cross_deg"].apply(
-        lambda c: float(c.abs().max())
+    cross: dict[Any, float] = dict(
+        result.frame.groupby(["segments", "axis"])["cross_deg"]
+        .apply(lambda c: float(c.abs().max()))
+        .items()
     )
     for row in result.rms_deviation().itertuples():
         table.add_row(
             str(row.segments),
-            row.axis,
+            str(row.axis),
             f"{row.rms_deg:.2f}",
             f"{row.max_abs_deg:.2f}",
             f"{cross[(row.segments, row.axis)]:.2f}",

@@ -1,29 +1,32 @@
-"""How a run was made, as the report reads it back: ``DIR/run.json`` and ``DIR/environment.json``.
+"""A run's own records, as the report reads them back: ``DIR/run.json``,
+``DIR/environment.json`` and ``DIR/animation/animation.json``.
 
-Both are versioned :class:`~continuumlab.results.SavedResult` schemas (the rules
+All are versioned :class:`~continuumlab.results.SavedResult` schemas (the rules
 of :mod:`continuumlab.results`), written by the pipeline (the runner and
 :func:`continuumlab.pipeline.environment.write_environment`) and read only
 through :meth:`~continuumlab.results.SavedResult.load`. Files written before
 versions are version 1.
 
-Extra keys: both records describe a run for people (what ran, on which
+Extra keys: run.json and environment.json describe a run for people (what ran, on which
 machine), and the runner may record more about a stage over time; keys this
 version does not know are **kept** (not refused), so that a newer record still
 shows. The keys the report uses are checked (types, allowed values).
+``animation.json`` is a result (two figures and the name they belong to): unknown
+keys are refused, as :mod:`continuumlab.results` does by default.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, JsonValue
+from pydantic import BaseModel, ConfigDict, Field, JsonValue, model_validator
 
 from continuumlab.results import SavedResult
 
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["RunEnvironment", "RunRecord", "StageEntry"]
+__all__ = ["AnimationSummary", "RunEnvironment", "RunRecord", "StageEntry"]
 
 
 class StageEntry(BaseModel):
@@ -117,3 +120,43 @@ class RunEnvironment(SavedResult):
     threads: dict[str, str | None] = Field(default_factory=dict)
     packages: dict[str, str | None] = Field(default_factory=dict)
     started: str = ""
+
+
+class AnimationSummary(SavedResult):
+    """``DIR/animation/animation.json``: the validation sweep under the baseline and the
+    best controller (what the GIF beside it shows), as RMS deviations.
+
+    Written by the pipeline's ``animation`` stage, read by the report's closed-loop
+    section.
+
+    Attributes
+    ----------
+    best : str
+        The controller swept beside the baseline: the closed loop's best (a name as
+        in ``closed_loop.json``, ``"poly2:GPR"``, ``"compact:GPR"``, a model's name)
+        or, without a closed loop, the benchmark's best model.
+    rms_deviation_deg : dict of str to float or None
+        RMS deviation of the reached tip angle from the target over the sweep (deg),
+        by controller: ``"baseline"`` and ``best`` (None: not a number).
+
+    Examples
+    --------
+    >>> doc = AnimationSummary(best="GPR", rms_deviation_deg={"baseline": 4.0, "GPR": 1.5})
+    >>> AnimationSummary.from_json(doc.to_json()).rms_deviation_deg["GPR"]
+    1.5
+    """
+
+    VERSION = 1
+    UNVERSIONED_IS = 1  # written before versions with the same two keys
+    FILE = "animation.json"
+    WHAT = "animation summary"
+
+    best: Annotated[str, Field(min_length=1, max_length=200)]
+    rms_deviation_deg: dict[str, Annotated[float, Field(ge=0)] | None]
+
+    @model_validator(mode="after")
+    def _both_swept(self) -> AnimationSummary:
+        missing = [k for k in ("baseline", self.best) if k not in self.rms_deviation_deg]
+        if missing:
+            raise ValueError(f"rms_deviation_deg has no {missing[0]!r} (the sweep of 'best')")
+        return self

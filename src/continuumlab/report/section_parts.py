@@ -7,7 +7,6 @@ stage's result files (their owners' ``load`` does that).
 from __future__ import annotations
 
 import base64
-import json
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -50,13 +49,6 @@ def write_table(root: Path, name: str, header: list[str], rows: list[list[str]])
         writer.writerow(header)
         writer.writerows(rows)
     return path
-
-
-def read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (FileNotFoundError, json.JSONDecodeError):
-        return None
 
 
 def script_safe(text: str) -> str:

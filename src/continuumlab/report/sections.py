@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from continuumlab.report.run_files import AnimationSummary
 from continuumlab.report.section_parts import (
     closed_loop_caption,
     figure_both,
@@ -25,7 +26,6 @@ from continuumlab.report.section_parts import (
     fmt_value,
     image_entry,
     polynomial_text,
-    read_json,
     script_safe,
     sort_key,
     unit_of,
@@ -195,7 +195,7 @@ def load_closed_loop(root: Path) -> ClosedLoopResult | None:
     return ClosedLoopResult.load(root / "closed_loop")
 
 
-def leaderboard_section(root: Path, board: Any, files: list[Path]) -> dict[str, Any]:
+def leaderboard_section(root: Path, board: Leaderboard | None, files: list[Path]) -> dict[str, Any]:
     if board is None:
         return {"present": False}
     from continuumlab.report.tables import HEADER, summary_rows
@@ -225,7 +225,7 @@ def leaderboard_section(root: Path, board: Any, files: list[Path]) -> dict[str, 
     }
 
 
-def models_section(root: Path, board: Any) -> dict[str, Any]:
+def models_section(root: Path, board: Leaderboard | None) -> dict[str, Any]:
     if board is None:
         return {"present": False}
     figs = root / "benchmark" / "figures"
@@ -243,7 +243,9 @@ def models_section(root: Path, board: Any) -> dict[str, Any]:
     return {"present": True, "models": models}
 
 
-def surfaces_section(root: Path, board: Any, points: int, files: list[Path]) -> dict[str, Any]:
+def surfaces_section(
+    root: Path, board: Leaderboard | None, points: int, files: list[Path]
+) -> dict[str, Any]:
     if board is None:
         return {"present": False}
     from continuumlab.report.interactive import surfaces_figure, surfaces_static
@@ -368,17 +370,17 @@ def closed_loop_section(root: Path, files: list[Path]) -> dict[str, Any]:
             csv="tables/closed_loop.csv",
             figures=[image_entry(root, p, closed_loop_caption(p.stem)) for p in figs],
         )
-    anim = read_json(root / "animation" / "animation.json")
-    if anim is not None:
-        rms = anim["rms_deviation_deg"]
-        rows = [[k, f"{v:.3f}"] for k, v in rms.items()]
+    anim_file = root / "animation" / AnimationSummary.FILE
+    if anim_file.is_file():
+        anim = AnimationSummary.load(anim_file)  # a damaged file is one line, not a guess
+        rows = [[k, "–" if v is None else f"{v:.3f}"] for k, v in anim.rms_deviation_deg.items()]
         files.append(
             write_table(root, "sweep_under_best", ["controller", "RMS deviation [deg]"], rows)
         )
         section["animation"] = {
             "gif": image_entry(root, root / "animation" / "sweep.gif", "The sweep, side by side"),
             "rows": rows,
-            "best": anim["best"],
+            "best": anim.best,
             "csv": "tables/sweep_under_best.csv",
         }
     return section
@@ -431,7 +433,7 @@ def variants_section(root: Path, files: list[Path]) -> dict[str, Any]:
 
 
 def recommendation(
-    board: Any, ctx: dict[str, Any], files: list[Path], root: Path
+    board: Leaderboard | None, ctx: dict[str, Any], files: list[Path], root: Path
 ) -> dict[str, Any]:
     """One recommendation: the best controller by :data:`~continuumlab.experiments.cost.BEST_RULE`.
 

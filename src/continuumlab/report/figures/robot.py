@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from continuumlab.report.figures.style import COLORS, save
 
 if TYPE_CHECKING:
+    from continuumlab.robot.design import RobotDesign
     from continuumlab.robot.poses import RobotPoses
 
 #: Angle of each tendon's hole in a disk's frame, degrees (the project's convention).
@@ -85,7 +86,9 @@ def _rotation(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.floa
     return np.eye(3) + s * K + (1 - c) * K @ K
 
 
-def robot_geometry(design: Any, backbone_mm: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+def robot_geometry(
+    design: RobotDesign, backbone_mm: NDArray[np.float64]
+) -> dict[str, NDArray[np.float64]]:
     """Disk outlines and tendon paths of one pose, mm.
 
     Returns
@@ -114,7 +117,9 @@ def _reached(pose: Any) -> str:
     return f"reached α = {a:.1f}°, β = {b:.1f}°"
 
 
-def pose_views(design: Any, poses: RobotPoses) -> list[tuple[str, dict[str, NDArray[np.float64]]]]:
+def pose_views(
+    design: RobotDesign, poses: RobotPoses
+) -> list[tuple[str, dict[str, NDArray[np.float64]]]]:
     """Each saved pose's title (what it is, where the tip went) and geometry, mm."""
     return [
         (
@@ -125,7 +130,7 @@ def pose_views(design: Any, poses: RobotPoses) -> list[tuple[str, dict[str, NDAr
     ]
 
 
-def robot_figure(design: Any, path: str | os.PathLike[str], poses: RobotPoses) -> Path:
+def robot_figure(design: RobotDesign, path: str | os.PathLike[str], poses: RobotPoses) -> Path:
     """Write the picture of the robot in its saved poses (side by side) to ``path``.
 
     Parameters
