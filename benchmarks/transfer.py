@@ -106,8 +106,9 @@ def gb_and_functions(models: str | None, tf_path: str | None):
         gb = make_model("GB", seed=0).fit(X, Y)
     if tf_path:
         functions, _ = load_transfer_functions(tf_path)
-        poly2 = functions.get("GB") or next(f for f in functions.values() if f.degree == 2)
-        compact = functions.get("compact")
+        # keyed by the names users see (transfer_functions.json schema 2)
+        poly2 = functions.get("poly2:GB") or next(f for f in functions.values() if f.degree == 2)
+        compact = functions.get("compact:GB")
     else:
         grid = reachable_grid(
             X if X is not None else np.array([[-90, -90], [90, -90], [90, 90], [-90, 90.0]]),
