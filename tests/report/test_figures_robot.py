@@ -167,6 +167,27 @@ def test_animation_has_one_frame_per_sample_up_to_the_cap(tmp_path):
         assert im.width > 2 * im.height * 0.8  # two panels side by side
 
 
+def test_blitted_animation_frames_equal_frames_drawn_whole(tmp_path):
+    """The fast path (axes drawn once, moving parts blitted) changes no frame's pixels.
+
+    Against every frame drawn whole, over a sweep whose tip moves across the view.
+    """
+    runs = (fake_run(8, 30), fake_run(8, 60))
+    fast = write_sweep_animation(*runs, tmp_path / "fast.gif", max_frames=8)
+    whole = write_sweep_animation(*runs, tmp_path / "whole.gif", max_frames=8, blit=False)
+    with Image.open(fast) as a, Image.open(whole) as b:
+        assert a.n_frames == b.n_frames == 8
+        for k in range(8):
+            a.seek(k)
+            b.seek(k)
+            pa = np.asarray(a.convert("RGB"), dtype=int)
+            pb = np.asarray(b.convert("RGB"), dtype=int)
+            assert pa.shape == pb.shape
+            # the same picture: a pixel or two may round differently where
+            # anti-aliased edges meet, never a line or a label
+            assert np.mean(np.any(pa != pb, axis=2)) < 1e-3, k
+
+
 def test_surfaces_of_a_linear_model_are_the_model():
     """A model with a history window gets the held target; the grid is z[beta][alpha]."""
 

@@ -27,6 +27,7 @@ def write_sweep_animation(
     *,
     labels: tuple[str, str] = ("baseline", "best"),
     max_frames: int = MAX_FRAMES,
+    blit: bool = True,
 ) -> Path:
     """Write the side-by-side GIF of two sweeps of the same robot.
 
@@ -42,6 +43,10 @@ def write_sweep_animation(
         Panel titles.
     max_frames : int
         Most frames; the motion is sampled evenly in time.
+    blit : bool
+        Draw the fixed axes once and only the moving parts per frame (default);
+        False draws every frame whole (slower, the same pixels: the check of the
+        fast path).
 
     Returns
     -------
@@ -75,14 +80,22 @@ def write_sweep_animation(
         ax.tick_params(labelsize=6, pad=-2)
         ax.set_title(label, fontsize=10)
         ax.view_init(elev=20, azim=-60)
-        (line,) = ax.plot([], [], [], "o-", color="#1f77b4", lw=2.2, ms=2.5)
-        (trail,) = ax.plot([], [], [], "-", color="#d62728", lw=0.8, alpha=0.7)
+        # animated: left out of the full draw, drawn on the saved background per frame
+        (line,) = ax.plot([], [], [], "o-", color="#1f77b4", lw=2.2, ms=2.5, animated=True)
+        (trail,) = ax.plot([], [], [], "-", color="#d62728", lw=0.8, alpha=0.7, animated=True)
         axes.append(ax)
         lines.append(line)
         trails.append(trail)
-        texts.append(ax.text2D(0.02, 0.02, "", transform=ax.transAxes, fontsize=8))
-    header = fig.suptitle("", fontsize=10)
+        texts.append(ax.text2D(0.02, 0.02, "", transform=ax.transAxes, fontsize=8, animated=True))
+    header = fig.suptitle("", fontsize=10, animated=True)
     fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.86, wspace=0.02)
+    # The axes, panes and ticks never change (fixed limits and view): draw them once
+    # and blit the moving parts over a copy of them, instead of laying out every
+    # tick label of both 3-D axes again for each frame (most of a frame's time).
+    # The 3-D projection the lines use is the axes' own, set by that first draw.
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    moving = [*lines, *trails, *texts, header]
 
     frames = []
     for i in picks:
@@ -99,7 +112,14 @@ def write_sweep_animation(
             f"N = {runs[0].segments}, validation sweep: t = {traj.t[i]:.1f} s, "
             f"target α = {target[0]:.0f}°, β = {target[1]:.0f}°"
         )
-        canvas.draw()
+        if blit:
+            canvas.restore_region(background)
+            for artist in moving:
+                fig.draw_artist(artist)
+        else:
+            for artist in moving:
+                artist.set_animated(False)
+            canvas.draw()
         rgba = np.asarray(canvas.buffer_rgba())
         frames.append(Image.fromarray(rgba[..., :3]).quantize(colors=64, dither=Image.Dither.NONE))
     plt.close(fig)
