@@ -24,6 +24,7 @@ no temporary file or staging folder is left.
 from __future__ import annotations
 
 import errno
+import importlib
 import os
 import signal
 import stat
@@ -456,13 +457,20 @@ def test_python_writers_refuse_special_targets(results, tmp_path):
     assert stat.S_ISFIFO(fifo.lstat().st_mode) and os.readlink(link) == "/dev/null"
 
 
-def test_a_foreign_out_folder_is_refused_before_the_benchmark(results, tmp_path):
+def test_a_foreign_out_folder_is_refused_before_the_benchmark(results, tmp_path, monkeypatch):
     ds, _, _ = results
     data = ds.save(tmp_path / "d.parquet")
-    start = time.perf_counter()
+
+    def no_fit(*args, **kwargs):
+        raise AssertionError("the models were fitted before the folder was refused")
+
+    # refused before the fits, not after: a fit is a failure (not a clock, which a
+    # busy machine would fail)
+    # (the module, not the package's benchmark function of the same name)
+    module = importlib.import_module("continuumlab.evaluate.benchmark")
+    monkeypatch.setattr(module, "run_fits", no_fit)
     line = _user_error(
         _cli("benchmark", "--data", data, "--models", "GPR", "--out", tmp_path), "d.parquet"
     )
     assert "not empty" in line or "holds the input" in line
-    assert time.perf_counter() - start < 30  # refused before the fits, not after
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.parquet"]
