@@ -542,3 +542,38 @@ def load_model(path: str | os.PathLike[str]) -> BaseEstimator:
     if meta.is_file():
         return _load_torch(meta)
     raise ModelError(f"{stem}: no model file ({stem.name}.skops or {stem.name}.json + .pt)")
+
+
+#: Models :func:`load_model_once` has read: resolved stem -> (file stamp, model); the
+#: newest last. A few runs' worth (a run's stages read the same eight fits).
+_LOADED: dict[str, tuple[tuple[tuple[str, int, int], ...], BaseEstimator]] = {}
+_LOADED_MAX = 16
+
+
+def load_model_once(path: str | os.PathLike[str]) -> BaseEstimator:
+    """:func:`load_model`, read once per process while the model's files are unchanged.
+
+    The stages of a run (transfer functions, closed loop, report) read the same
+    saved fits; skops audits every node of a forest on each load (seconds per
+    model). A file written again (another size or modification time) is read
+    again. The model is shared: callers only predict with it.
+
+    Parameters
+    ----------
+    path : path-like
+        As for :func:`load_model`.
+
+    Returns
+    -------
+    estimator
+    """
+    stem = _stem(path)
+    files = [stem.with_suffix(s) for s in _SUFFIXES if stem.with_suffix(s).is_file()]
+    stamp = tuple((f.name, f.stat().st_size, f.stat().st_mtime_ns) for f in files)
+    key = str(stem.resolve()) + "|" + Path(path).suffix
+    hit = _LOADED.pop(key, None)
+    model = hit[1] if hit is not None and hit[0] == stamp else load_model(path)
+    _LOADED[key] = (stamp, model)
+    while len(_LOADED) > _LOADED_MAX:
+        _LOADED.pop(next(iter(_LOADED)))
+    return model

@@ -40,11 +40,11 @@ def best_controller(out: Path) -> tuple[str, Any]:
         if best in controllers and best != "baseline":
             return best, controllers[best]
     from continuumlab.evaluate.leaderboard import Leaderboard
-    from continuumlab.models.zoo import load_model
+    from continuumlab.models.zoo import load_model_once
     from continuumlab.report.surfaces import FittedModelCommand
 
     name = Leaderboard.load(out / "benchmark").best
-    return name, FittedModelCommand(load_model(out / "benchmark" / "models" / name), name)
+    return name, FittedModelCommand(load_model_once(out / "benchmark" / "models" / name), name)
 
 
 def animation_targets(config: RunConfig) -> tuple[float, float]:

@@ -128,11 +128,12 @@ def write_json(obj: Any, path: Path) -> Path:
 def fitted_models(out: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     """The leaderboard (as JSON) and every saved final fit, in its order."""
     from continuumlab.evaluate.leaderboard import Leaderboard
-    from continuumlab.models.zoo import load_model
+    from continuumlab.models.zoo import load_model_once
 
     # Read through the leaderboard's own loader (its schema is checked there).
     board = Leaderboard.load(out / "benchmark")
-    fitted = {n: load_model(out / "benchmark" / "models" / n) for n in board.models}
+    # the same fits the identify and closed-loop stages read: loaded once per run
+    fitted = {n: load_model_once(out / "benchmark" / "models" / n) for n in board.models}
     return board.to_json_dict(), fitted
 
 

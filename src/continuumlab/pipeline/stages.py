@@ -243,30 +243,12 @@ def run_identify(ctx: StageContext) -> StageOutput:
 def _board_and_models(out: Path) -> tuple[Any, dict[str, Any]]:
     """The benchmark's Leaderboard (through its own loader) and its saved final fits."""
     from continuumlab.evaluate.leaderboard import Leaderboard
-    from continuumlab.models.zoo import load_model
+    from continuumlab.models.zoo import load_model_once
 
     board = Leaderboard.load(out / "benchmark")
+    # identify, closed_loop and the report read the same fits: loaded once per run
     folder = out / "benchmark" / "models"
-    # identify and closed_loop read the same saved fits in one run: load them once
-    # (skops audits every node of a forest, seconds per model) while their files
-    # are unchanged (same names, sizes and modification times)
-    stamp = tuple(
-        (p.name, p.stat().st_size, p.stat().st_mtime_ns)
-        for n in board.models
-        for p in sorted(folder.glob(f"{n}.*"))
-    )
-    key = str(folder.resolve())
-    cached = _LOADED_FITS.get(key)
-    if cached is None or cached[0] != stamp:
-        _LOADED_FITS.clear()  # only the latest run's fits are kept
-        fits = {n: load_model(folder / n) for n in board.models}
-        _LOADED_FITS[key] = (stamp, fits)
-        return board, dict(fits)
-    return board, dict(cached[1])
-
-
-#: The saved fits :func:`_board_and_models` loaded last, by folder: (file stamp, fits).
-_LOADED_FITS: dict[str, tuple[tuple[tuple[str, int, int], ...], dict[str, Any]]] = {}
+    return board, {n: load_model_once(folder / n) for n in board.models}
 
 
 def _saved_split(board: Any, out: Path) -> Any:

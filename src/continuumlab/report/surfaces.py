@@ -43,12 +43,14 @@ class FittedModelCommand:
 def load_commands(benchmark_dir: str | Path, names: list[str]) -> dict[str, FittedModelCommand]:
     """The saved final fits of ``names`` from ``DIR/benchmark/models`` (missing ones left out)."""
     from continuumlab.errors import ModelError
-    from continuumlab.models.zoo import load_model
+    from continuumlab.models.zoo import load_model_once
 
     out = {}
     for name in names:
         try:
-            out[name] = FittedModelCommand(load_model(Path(benchmark_dir) / "models" / name), name)
+            out[name] = FittedModelCommand(
+                load_model_once(Path(benchmark_dir) / "models" / name), name
+            )
         except ModelError:
             continue
     return out
