@@ -248,10 +248,12 @@ def run_identify(ctx: StageContext) -> StageOutput:
 def _board_and_models(out: Path) -> tuple[Leaderboard, dict[str, Any]]:
     """The benchmark's Leaderboard (through its own loader) and its saved final fits."""
     from continuumlab.evaluate.leaderboard import Leaderboard
-    from continuumlab.models.zoo import load_model
+    from continuumlab.models.zoo import load_model_once
 
     board = Leaderboard.load(out / "benchmark")
-    return board, {n: load_model(out / "benchmark" / "models" / n) for n in board.models}
+    # identify, closed_loop and the report read the same fits: loaded once per run
+    folder = out / "benchmark" / "models"
+    return board, {n: load_model_once(folder / n) for n in board.models}
 
 
 def _saved_split(board: Leaderboard, out: Path) -> TargetSplit:
