@@ -462,7 +462,7 @@ def _validate_one(tf, models, out, design, threads, refine, how, figures, worker
     if models is not None:
         board = _leaderboard_beside(models)
         fitted = _load_models(models, board.models if board else [])
-    controllers = standard_controllers(functions, fitted)
+    controllers = standard_controllers(functions, fitted, design)
     sim = Simulator(design, threads=threads)
     targets = _validation_targets(doc, how)
     result = closed_loop(sim, controllers, targets, refine=refine, workers=workers)

@@ -232,7 +232,7 @@ def collect(
     if len(unreachable):
         n_t = len(targets)
         log.info("%d of %d targets unreachable (kept, reachable=False)", len(unreachable), n_t)
-    return Dataset(frame, meta)
+    return Dataset(frame, meta, outputs=tendon_outputs(runner.n_tendons))
 
 
 def collect_forward(
@@ -292,7 +292,7 @@ def collect_forward(
         runner.bar = bar
         rows = runner.run_phase(store, "forward", tasks, bar.add("settling", n * repeats))
     meta = _run_meta(sim, design, repeats, noise, seed, use_path, "simulation (forward)")
-    return Dataset(_frame(rows), meta)
+    return Dataset(_frame(rows), meta, outputs=tendon_outputs(_n_tendons(sim)))
 
 
 # ---------------------------------------------------------------------------
@@ -308,6 +308,7 @@ class _Runner:
             client = current_client()
         parallel = workers > 1 or client is not None
         self.sim_ref = SimSpec.of(sim) if parallel else sim
+        self.n_tendons = _n_tendons(sim)
         self.workers, self.client = workers, client
         self.bar = Progress(False)
 
@@ -371,7 +372,7 @@ def _solve_all(
     task_id = runner.bar.add("solving targets", len(targets))
     sol: Arrays = {
         k: np.empty((len(targets), *shape), dtype=_SOLUTION_DTYPES.get(k, np.float64))
-        for k, shape in _SOLUTION_SHAPES.items()
+        for k, shape in _solution_shapes(runner.n_tendons).items()
     }
     solved = np.zeros(0, dtype=np.int64)
     for level, idx in enumerate(levels):
@@ -426,7 +427,8 @@ def _solve_phase(
             )
         )
     if not tasks:
-        return {k: np.empty((0, *shape)) for k, shape in _SOLUTION_SHAPES.items()}
+        shapes = _solution_shapes(runner.n_tendons)
+        return {k: np.empty((0, *shape)) for k, shape in shapes.items()}
     done = runner.run_phase(store, phase, tasks, task_id)
     return {k: np.concatenate([d[k] for d in done]) for k in done[0]}
 
@@ -559,6 +561,21 @@ def _path_chunks(
         ids = np.array([paths[r][k] for r, k in rk], dtype=np.int64)
         prev = np.array([paths[r][k - 1] if k > 0 else -1 for r, k in rk], dtype=np.int64)
         yield rk, ids, prev, np.random.SeedSequence(entropy, spawn_key=(j,))
+
+
+def tendon_outputs(n_tendons: int) -> tuple[str, ...]:
+    """The command columns of a robot of ``n_tendons``: ``("L1", ..., "Ln")``."""
+    return tuple(f"L{j + 1}" for j in range(n_tendons))
+
+
+def _n_tendons(sim: object) -> int:
+    """Tendons (command columns) of the robot: its design's, 3 for one without a design."""
+    return int(getattr(getattr(sim, "design", None), "n_tendons", 3))
+
+
+def _solution_shapes(n_tendons: int) -> dict[str, tuple[int, ...]]:
+    """Shape of one target's entry in each solution array (L: one per tendon)."""
+    return {**_SOLUTION_SHAPES, "L": (n_tendons,)}
 
 
 def _frame(chunks: Sequence[Arrays]) -> pd.DataFrame:

@@ -1,12 +1,30 @@
-"""The inverse solve: tendon lengths that make the robot reach given tip angles.
+"""The inverse solve: tendon commands that make the robot reach given tip angles.
 
 For every target (yaw, pitch) at once, Broyden's method in the two unknowns
-c, the *commanded* angles of the paper's baseline (L = baseline(c), which keeps
-L1 + L2 + L3 = 0): it starts at c = target (exactly the baseline transfer
-function) with the baseline's Jacobian, the identity, and improves both with
+c, the *commanded* angles of a linear law L = M·c (:class:`CommandMap`): it
+starts at c = target with the identity as Jacobian and improves both with
 Broyden updates, batched through ``settle_many``, so each iteration costs one
 settle per unfinished target. A target whose error stays above ``tol_deg``
 (bend limit, buckling, stroke limit) is returned with ``reachable = False``.
+
+The law M. The paper's three-tendon robot (the default routing, or a robot
+without a design) uses the paper's baseline exactly (L1 + L2 + L3 = 0). Any
+other routing has more tendons than the task's two dimensions (tip yaw and
+pitch), and the redundancy is resolved by one rule: **the cables' length
+changes are those of a uniform constant-curvature bend of the whole robot by
+c** (every segment bent by c/N; a tendon ending on segment e changes by e/N of a
+full-length tendon's r·θ), i.e. M is
+:func:`~continuumlab.robot.constant_curvature.uniform_influence`. Broyden
+corrects only c, so the n − 2 free directions stay on that rule: for one segment
+it is the length change of least norm that the constant-curvature law maps to the
+bend c (antagonistic tendons move by equal and opposite amounts: 0°/180° pulled
+and released alike; no common pull, so the pretension stays as designed); for
+several segments, the least-norm change among those bending every segment
+alike. Per-section targets are not offered: the task stays the tip. The
+design's drive (spool scale, length offset, slack) turns the lengths into
+commands in the data's units (:meth:`TendonDrive.commands
+<continuumlab.robot.routing.TendonDrive.commands>`), and the stroke limit is
+kept on the drive's pull.
 """
 
 from __future__ import annotations
@@ -20,11 +38,64 @@ from numpy.typing import ArrayLike, NDArray
 
 from continuumlab.controllers.decoupled import COEFFICIENTS
 from continuumlab.errors import ContinuumLabError
+from continuumlab.robot.constant_curvature import uniform_influence
+from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.protocols import PoseBatch, SettlesMany
+from continuumlab.robot.routing import TendonDrive
 from continuumlab.validation import check_count, check_targets
 
 #: L = BASELINE @ c: the paper's decoupled transfer function as a (3, 2) matrix (mm/deg).
 BASELINE = COEFFICIENTS
+
+
+@dataclass(frozen=True)
+class CommandMap:
+    """How the inverse solve's two commanded angles become tendon commands.
+
+    Attributes
+    ----------
+    matrix : ndarray of shape (n_tendons, 2)
+        M in L = M·c, mm per degree: the cables' length changes of commanded angles c.
+    drive : TendonDrive or None
+        The design's command path (None: commands are the lengths, mm).
+    lower, upper : ndarray of shape (n_tendons,)
+        Range of each cable's length change that keeps the drive's pull within the
+        stroke, mm (a pull also takes up the slack).
+    """
+
+    matrix: NDArray[np.float64]
+    drive: TendonDrive | None
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+
+    def lengths(self, c: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Cable length changes (n, n_tendons) mm of commanded angles c (n, 2) deg.
+
+        Elementwise, so every process rounds it alike (see :func:`_newton_step`).
+        """
+        c = np.asarray(c, dtype=float)
+        M = self.matrix
+        return c[:, 0, None] * M[None, :, 0] + c[:, 1, None] * M[None, :, 1]
+
+    def commands(self, c: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Commands (n, n_tendons) in the data's units of commanded angles c (n, 2) deg."""
+        L = self.lengths(c)
+        return L if self.drive is None else self.drive.commands(L)
+
+
+def command_map(sim: object) -> CommandMap:
+    """The :class:`CommandMap` of a robot: the paper's baseline or its routing's law."""
+    design = getattr(sim, "design", None)
+    stroke = _stroke_mm(sim)
+    if not isinstance(design, RobotDesign) or design.default_routing:
+        drive = None if design is None or design.drive.identity else design.drive
+        matrix = BASELINE
+    else:
+        drive = None if design.drive.identity else design.drive
+        matrix = uniform_influence(design.tendon_layout, design.segments)
+    n_t = len(matrix)
+    slack = np.zeros(n_t) if drive is None else drive.slack
+    return CommandMap(matrix, drive, -(stroke - slack), np.full(n_t, stroke))
 
 
 @dataclass
@@ -36,9 +107,11 @@ class InverseSolution:
     targets : ndarray of shape (n, 2)
         Target yaw and pitch (deg).
     commands : ndarray of shape (n, 2)
-        Commanded angles of the baseline law that reach them (deg).
-    L : ndarray of shape (n, 3)
-        Tendon length changes (mm), ``BASELINE @ commands``; they sum to zero.
+        Commanded angles of the law (:class:`CommandMap`) that reach them (deg).
+    L : ndarray of shape (n, n_tendons)
+        Tendon commands in the data's units (mm unless the design's drive says
+        otherwise) of those angles: ``BASELINE @ commands`` for the paper's robot
+        (they sum to zero).
     reached : ndarray of shape (n, 2)
         Tip angles the robot settled at (deg).
     error_deg : ndarray of shape (n,)
@@ -95,8 +168,8 @@ def solve_targets(
 ) -> InverseSolution:
     """Find, for every target at once, tendon lengths that make the robot reach it.
 
-    Broyden's method in the two commanded angles of the baseline law (so the
-    lengths stay on the sum-zero plane), batched: each iteration settles all
+    Broyden's method in the two commanded angles of the law (the paper's baseline,
+    or the routing's uniform bend: see the module), batched: each iteration settles all
     unfinished targets in one ``settle_many`` call. Every target's iterates
     depend on that target alone, so the answer does not depend on the batch.
 
@@ -174,11 +247,11 @@ def _broyden(
         if jacobian0 is None
         else np.array(jacobian0, dtype=float).reshape(n, 2, 2)
     )
-    stroke = _stroke_mm(sim)
-    c = _clip_to_stroke(np.zeros_like(c), c, stroke)
+    cmap = command_map(sim)
+    c = _clip_to_stroke(np.zeros_like(c), c, cmap)
     settles = np.zeros(n, dtype=np.int64)
 
-    a, flags = _settle(sim, c, start, np.arange(n))
+    a, flags = _settle(sim, cmap, c, start, np.arange(n))
     settles += 1
     r = t - a
     err = np.hypot(r[:, 0], r[:, 1])
@@ -198,9 +271,9 @@ def _broyden(
         step = _newton_step(J[idx], r[idx])
         norm = np.hypot(step[:, 0], step[:, 1])
         step *= (damping[idx] * np.minimum(1.0, max_step_deg / np.maximum(norm, 1e-300)))[:, None]
-        c_new = _clip_to_stroke(c[idx], c[idx] + step, stroke)
+        c_new = _clip_to_stroke(c[idx], c[idx] + step, cmap)
         dc = c_new - c[idx]
-        a_new, fl = _settle(sim, c_new, start, idx)
+        a_new, fl = _settle(sim, cmap, c_new, start, idx)
         settles[idx] += 1
         da = a_new - a[idx]
         # Good Broyden update: the secant condition J dc = da, least change in J.
@@ -229,7 +302,7 @@ def _broyden(
     return InverseSolution(
         targets=t,
         commands=best["c"],
-        L=baseline_lengths(best["c"]),
+        L=cmap.commands(best["c"]),
         reached=best["a"],
         error_deg=best["err"],
         converged=best["converged"],
@@ -276,12 +349,13 @@ def rowwise(J: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float6
     return J[:, :, 0] * x[:, 0, None] + J[:, :, 1] * x[:, 1, None]
 
 
-def _clip_to_stroke(c0: NDArray[np.float64], c1: NDArray[np.float64], stroke: float):
-    """Shorten the move c0 -> c1 so no tendon command exceeds ±stroke (mm)."""
-    L0, L1 = baseline_lengths(c0), baseline_lengths(c1)
+def _clip_to_stroke(c0: NDArray[np.float64], c1: NDArray[np.float64], cmap: CommandMap):
+    """Shorten the move c0 -> c1 so no tendon's pull leaves the stroke (mm)."""
+    L0, L1 = cmap.lengths(c0), cmap.lengths(c1)
     dL = L1 - L0
+    hi, lo = cmap.upper, cmap.lower
     with np.errstate(divide="ignore", invalid="ignore"):
-        room = np.where(dL > 0, (stroke - L0) / dL, np.where(dL < 0, (-stroke - L0) / dL, np.inf))
+        room = np.where(dL > 0, (hi - L0) / dL, np.where(dL < 0, (lo - L0) / dL, np.inf))
     s = np.clip(np.min(room, axis=1), 0.0, 1.0)
     # 0.999: stay strictly inside, where the simulator accepts the command.
     s = np.where(s < 1.0, 0.999 * s, 1.0)
@@ -296,14 +370,18 @@ def _stroke_mm(sim: object) -> float:
 
 
 def _settle(
-    sim: SettlesMany, c: NDArray[np.float64], start: Any, idx: NDArray[np.int64]
+    sim: SettlesMany,
+    cmap: CommandMap,
+    c: NDArray[np.float64],
+    start: Any,
+    idx: NDArray[np.int64],
 ) -> tuple[NDArray[np.float64], dict[str, NDArray[Any]]]:
-    """Settle commands c (baseline angles, deg); return reached angles, flags and pose.
+    """Settle commanded angles c (deg); return reached angles, flags and pose.
 
     The second dict holds the flags and the pose fields the dataset records
     (:func:`pose_fields`), each indexed like ``c``.
     """
-    L = baseline_lengths(c)
+    L = cmap.commands(c)
     if start is None:
         poses = sim.settle_many(L)
     else:

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from continuumlab import __version__
 from continuumlab.collection.checkpoint import Checkpoint
 from continuumlab.collection.designs import TargetDesign
-from continuumlab.collection.inverse import baseline_lengths, check_solver, solve_targets
+from continuumlab.collection.inverse import check_solver, solve_targets
 from continuumlab.data.dataset import Dataset
 from continuumlab.progress import Progress
 from continuumlab.robot.interface import Measurement, Robot
@@ -203,7 +203,8 @@ def collect_on_robot(
 
     frame = pd.DataFrame({c: np.concatenate([row[c] for row in rows]) for c in frame_cols})
     frame["trajectory"] = frame["repeat"]
-    frame = frame[_COLUMNS]
+    n_t = robot.design.n_tendons
+    frame = frame[_COLUMNS[:2] + [f"L{j + 1}" for j in range(n_t)] + _COLUMNS[5:]]
     reached_all = frame.groupby("target_id")["reachable"].all()
     unreachable = reached_all.index[~reached_all.to_numpy()].to_numpy()
     meta = {
@@ -218,7 +219,7 @@ def collect_on_robot(
         "solver": {"tol_deg": tol_deg, "max_iter": max_iter},
         "unreachable_targets": targets[unreachable].tolist(),
     }
-    return Dataset(frame, meta)
+    return Dataset(frame, meta, outputs=tuple(f"L{j + 1}" for j in range(n_t)))
 
 
 _COLUMNS = [
@@ -241,13 +242,14 @@ def _row(
     sol = solve_targets(
         settler, target[None, :], commands0=c0, jacobian0=J0, tol_deg=tol_deg, max_iter=max_iter
     )
-    m, still = settler.measured[baseline_lengths(sol.commands)[0].tobytes()]
+    # sol.L: the commands settled at the best iterate (the routing's law, the drive's units)
+    m, still = settler.measured[np.ascontiguousarray(sol.L[0]).tobytes()]
     tip = np.full(3, np.nan) if m.tip_mm is None else m.tip_mm
     axis = _tip_axis(m.alpha, m.beta)
     out: Arrays = {
         "alpha": np.array([m.alpha]),
         "beta": np.array([m.beta]),
-        **{f"L{j + 1}": np.array([m.L_mm[j]]) for j in range(3)},
+        **{f"L{j + 1}": np.array([m.L_mm[j]]) for j in range(len(m.L_mm))},
         "converged": np.array([bool(m.ok and still)]),
         "reachable": sol.reachable.copy(),
         "twist_deg": np.array([m.twist_deg]),

@@ -302,9 +302,7 @@ def measured_rows(
     return {
         "alpha": noisy_a[:, 0],
         "beta": noisy_a[:, 1],
-        "L1": noisy_L[:, 0],
-        "L2": noisy_L[:, 1],
-        "L3": noisy_L[:, 2],
+        **{f"L{j + 1}": noisy_L[:, j] for j in range(noisy_L.shape[1])},
         "target_id": task.target_id,
         "repeat": task.repeat,
         "trajectory": task.repeat,

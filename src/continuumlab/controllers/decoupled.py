@@ -16,10 +16,15 @@ array([[ 60., -30., -30.],
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from continuumlab.validation import check_targets
+
+if TYPE_CHECKING:
+    from continuumlab.robot.design import RobotDesign
 
 #: The paper's three divisors (deg/mm): L1 = α/A, L2 = β/C − α/B, L3 = −β/C − α/B.
 A, B, C = 1.5, 3.0, 1.732
@@ -61,3 +66,65 @@ class DecoupledTransferFunction:
 
     def __repr__(self) -> str:
         return "DecoupledTransferFunction()"
+
+
+class RoutingBaseline:
+    """The baseline of any tendon routing: the constant-curvature law of a uniform bend.
+
+    The paper's law is for its three tendons; a robot with another routing
+    (4 tendons at 90°, 3 segments × 3 tendons, ...) gets the same idea: the length
+    changes of the whole robot bent uniformly to the target (each of N segments
+    by target/N; :func:`~continuumlab.robot.constant_curvature.uniform_influence`),
+    the redundancy resolved as the inverse solve resolves it
+    (:mod:`continuumlab.collection.inverse`), turned into commands in the data's
+    units by the design's drive. For the default routing with a spool scale,
+    offset or slack it is the paper's law through that drive.
+
+    Parameters
+    ----------
+    design : RobotDesign
+
+    Examples
+    --------
+    >>> from continuumlab.robot.design import RobotDesign
+    >>> four = [{"angle_deg": a} for a in (0, 90, 180, 270)]
+    >>> d = RobotDesign.preset("ideal", segments=1, tendons=four, tendon_radius_mm=20.0)
+    >>> RoutingBaseline(d)([[10.0, 0.0]]).round(3)   # tendon 1 (+x) in, tendon 3 out
+    array([[-3.491,  0.   ,  3.491,  0.   ]])
+    """
+
+    #: Label in tables, legends and file names.
+    name = "baseline"
+
+    def __init__(self, design: RobotDesign) -> None:
+        from continuumlab.robot.constant_curvature import uniform_influence
+
+        self.design = design
+        if design.default_routing:
+            self.coefficients = COEFFICIENTS
+        else:
+            self.coefficients = uniform_influence(design.tendon_layout, design.segments)
+        self.drive = design.drive
+
+    def __call__(self, targets: ArrayLike) -> NDArray[np.float64]:
+        arr, single = check_targets(targets)
+        M = self.coefficients
+        L = arr[:, 0, None] * M[None, :, 0] + arr[:, 1, None] * M[None, :, 1]
+        out = np.asarray(self.drive.commands(L), dtype=float)
+        return out[0] if single else out
+
+    def equations(self) -> list[str]:
+        """One equation per tendon, as text (lengths in mm before the drive)."""
+        return [f"L{i + 1} = {a:+.4g}·α {b:+.4g}·β" for i, (a, b) in enumerate(self.coefficients)]
+
+    def __repr__(self) -> str:
+        return f"RoutingBaseline({self.design.n_tendons} tendons)"
+
+
+def baseline_controller(
+    design: RobotDesign | None,
+) -> DecoupledTransferFunction | RoutingBaseline:
+    """The design's baseline: the paper's law for its robot, else :class:`RoutingBaseline`."""
+    if design is None or (design.default_routing and design.drive.identity):
+        return DecoupledTransferFunction()
+    return RoutingBaseline(design)

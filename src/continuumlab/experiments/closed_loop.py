@@ -83,6 +83,7 @@ from continuumlab.experiments.targets import (
     workspace_targets,
 )
 from continuumlab.parallel import current_client, pmap
+from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.protocols import SimulatedRobot
 
 __all__ = [
@@ -161,6 +162,7 @@ def _draw_scores(
 def standard_controllers(
     functions: Mapping[str, PolynomialTransferFunction] | None = None,
     models: Mapping[str, Any] | None = None,
+    design: RobotDesign | None = None,
 ) -> dict[str, Callable[[FloatArray], Any]]:
     """The controllers the paper's comparison needs, by their closed-loop names.
 
@@ -173,17 +175,26 @@ def standard_controllers(
     Raises
     ------
     ContinuumLabError
-        A function that does not map (alpha, beta) to three tendon lengths.
+        A function that does not map (alpha, beta) to one length per tendon.
+
+    Notes
+    -----
+    ``design`` (default: the paper's robot) sets the baseline: the paper's law for
+    its three tendons, the routing's constant-curvature law for any other
+    (:func:`~continuumlab.controllers.decoupled.baseline_controller`), and the
+    number of tendon commands every function must give.
     """
-    from continuumlab.controllers.decoupled import DecoupledTransferFunction
+    from continuumlab.controllers.decoupled import baseline_controller
     from continuumlab.controllers.model import ModelController
 
-    out: dict[str, Callable[[FloatArray], Any]] = {"baseline": DecoupledTransferFunction()}
+    n_t = 3 if design is None else design.n_tendons
+    out: dict[str, Callable[[FloatArray], Any]] = {"baseline": baseline_controller(design)}
     for key, fn in (functions or {}).items():
-        if len(fn.inputs) != 2 or len(fn.outputs) != 3:
+        if len(fn.inputs) != 2 or len(fn.outputs) != n_t:
+            names = ", ".join(f"L{j + 1}" for j in range(n_t))
             raise ContinuumLabError(
                 f"transfer function {key!r} maps {fn.inputs} -> {fn.outputs}; the robot "
-                "needs (alpha, beta) -> (L1, L2, L3)"
+                f"needs (alpha, beta) -> ({names})"
             )
         out[fn.name] = fn
     for name, model in (models or {}).items():
@@ -225,7 +236,8 @@ class MappedPoseSource:
         self.spec, self.workers = SimSpec.of(sim), workers
 
     def __call__(self, L: FloatArray) -> Measurement:
-        L = np.asarray(L, dtype=float).reshape(-1, 3)
+        L = np.asarray(L, dtype=float)
+        L = L.reshape(-1, L.shape[-1] if L.ndim else 1)
         parts = [(self.spec, L[i : i + CHUNK]) for i in range(0, len(L), CHUNK)]
         if not parts:
             return SimulatorPoseSource(_resolve(self.spec))(L)

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from continuumlab.controllers.decoupled import DecoupledTransferFunction
+from continuumlab.controllers.decoupled import baseline_controller
 from continuumlab.robot.poses import RobotPoses
 
 __all__ = ["PICTURE_TARGETS", "picture_label", "picture_poses"]
@@ -51,7 +51,7 @@ def picture_poses(
     targets = np.asarray(targets_deg, dtype=float)
     return RobotPoses.settle(
         Simulator(design),
-        DecoupledTransferFunction()(targets),
+        baseline_controller(design)(targets),
         targets_deg=targets,
         labels=[picture_label((float(a), float(b))) for a, b in targets],
     )

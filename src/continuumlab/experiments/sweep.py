@@ -39,7 +39,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from continuumlab.controllers.base import Controller
-from continuumlab.controllers.decoupled import DecoupledTransferFunction
+from continuumlab.controllers.decoupled import baseline_controller
 from continuumlab.errors import CommandError
 from continuumlab.io import atomic_path
 from continuumlab.robot.constant_curvature import discrete_tip_position
@@ -258,7 +258,7 @@ def sweep(
         ``converged=False``); before a run expected to take minutes.
     """
     design = design or RobotDesign.preset("tensegrity-spine")
-    controller = controller or DecoupledTransferFunction()
+    controller = controller or baseline_controller(design)
     seg_list = _segment_list(segments)
     axis_targets = sweep_targets(limit_deg, step_deg)
     zeros = np.zeros_like(axis_targets)
@@ -463,7 +463,7 @@ def hysteresis(
         _check_angle("amplitude_deg", amplitude_deg)
     segments = _segment_list(segments)
     design = design or RobotDesign.preset("tensegrity-spine-friction")
-    controller = controller or DecoupledTransferFunction()
+    controller = controller or baseline_controller(design)
     col = 0 if axis == "yaw" else 1
     loops = []
     for n in segments:

@@ -19,13 +19,14 @@ from continuumlab.pipeline.stage import (
     write_csv,
     write_json,
 )
+from continuumlab.robot.design import RobotDesign
 
 # ---------------------------------------------------------------------------
 # 4. animation: the sweep under the baseline and under the best model
 # ---------------------------------------------------------------------------
 
 
-def best_controller(out: Path) -> tuple[str, Any]:
+def best_controller(out: Path, design: RobotDesign | None = None) -> tuple[str, Any]:
     """The closed loop's best controller when that stage ran, else the benchmark's best
     model (by CV MSE), loaded from ``DIR/benchmark/models``."""
     loop = out / "closed_loop" / "closed_loop.json"
@@ -36,7 +37,7 @@ def best_controller(out: Path) -> tuple[str, Any]:
 
         best = ClosedLoopResult.load(loop.parent).best  # through its schema-checked loader
         functions, _ = load_transfer_functions(out / "identify")
-        controllers = standard_controllers(functions, fitted_models(out)[1])
+        controllers = standard_controllers(functions, fitted_models(out)[1], design)
         if best in controllers and best != "baseline":
             return best, controllers[best]
     from continuumlab.evaluate.leaderboard import Leaderboard
@@ -100,7 +101,7 @@ def run_animation(ctx: StageContext) -> StageOutput:
 
     cfg = ctx.config["sweep"]
     design = ctx.design()
-    name, controller = best_controller(ctx.out)
+    name, controller = best_controller(ctx.out, ctx.design())
     limit, step = animation_targets(ctx.config)
     folder = ctx.out / "animation"
     import pandas as pd

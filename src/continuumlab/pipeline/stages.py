@@ -236,7 +236,10 @@ def run_identify(ctx: StageContext) -> StageOutput:
     folder = ctx.out / "identify"
     files = ident.save(folder)
     ctx.progress(1, 1, "figures")
-    files += write_identify_figures(ident, folder / "figures")
+    from continuumlab.controllers.decoupled import baseline_controller
+
+    baseline = baseline_controller(ctx.design())
+    files += write_identify_figures(ident, folder / "figures", baseline=baseline)
     return StageOutput(files, {"transfer functions": f"{len(ident.functions)} identified"})
 
 
@@ -291,7 +294,7 @@ def run_closed_loop(ctx: StageContext) -> StageOutput:
     )
     result = closed_loop(
         Simulator(ctx.design()),
-        standard_controllers(functions, fitted),
+        standard_controllers(functions, fitted, ctx.design()),
         targets,
         refine=cfg["refine"],
         workers=ctx.config.get("run", "workers"),  # the run's workers: the same answers

@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from continuumlab.report.figures.style import tendon_color
+
 #: Colour of each tendon's surface and points (the figures' L1..L3 colours).
 _SCALES = {"L1": "Greens", "L2": "Oranges", "L3": "Purples"}
 _COLORS = {"L1": "#1b9e77", "L2": "#d95f02", "L3": "#7570b3"}
@@ -250,7 +252,7 @@ def robot_json(views: list[tuple[str, dict[str, NDArray[np.float64]]]]) -> str:
                     y=tendon[:, 1],
                     z=tendon[:, 2],
                     mode="lines",
-                    line={"color": _COLORS[out], "width": 4},
+                    line={"color": _COLORS.get(out, tendon_color(out)), "width": 4},
                     name=f"tendon {j + 1}",
                 )
             )

@@ -231,7 +231,7 @@ def routing_influence(tendons: tuple[TendonSpec, ...], segments: int) -> NDArray
     for i, t in enumerate(tendons):
         k = t.radius_mm * np.pi / 180.0
         c, s = t.direction
-        for seg in range(t.end_segment):
+        for seg in range(t.end_segment or segments):
             A[i, 2 * seg] = -k * c
             A[i, 2 * seg + 1] = k * s
     A.flags.writeable = False

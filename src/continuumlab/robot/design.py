@@ -196,8 +196,9 @@ class RobotDesign:
         ``tendon_radius_mm``, ending on the tip disk, commands in mm; it follows
         ``tendon_radius_mm`` and ``segments`` when they change. A listed layout is
         fixed as listed (a file's tendon without ``radius_mm`` takes
-        ``tendon_radius_mm`` when the file is read, one without ``end_segment`` the
-        last segment). A listed layout equal to the default is stored as None, so
+        ``tendon_radius_mm`` when the file is read), except that a tendon ending
+        on the last segment (or without ``end_segment``) ends on the tip whatever
+        ``segments`` becomes. A listed layout equal to the default is stored as None, so
         both spellings are one design. Refused: a tendon ending beyond
         ``segments``, two tendons through one hole (same angle and radius), a
         segment with fewer than two non-collinear tendons running through it.
@@ -315,7 +316,7 @@ class RobotDesign:
                 f"disk_radius_mm must be at least the widest tendon radius ({widest:g}), "
                 f"got {self.disk_radius_mm!r}"
             )
-        default = default_layout(self.tendon_radius_mm, self.segments)
+        default = default_layout(self.tendon_radius_mm)
         # the default layout spelt out is the default design: one design, one set of numbers
         object.__setattr__(self, "tendons", None if tendons == default else tendons)
 
@@ -338,9 +339,8 @@ class RobotDesign:
     @property
     def tendon_layout(self) -> tuple[TendonSpec, ...]:
         """Every tendon, in command order (the default layout spelt out if ``tendons`` is None)."""
-        if self.tendons is None:
-            return default_layout(self.tendon_radius_mm, self.segments)
-        return self.tendons
+        layout = default_layout(self.tendon_radius_mm) if self.tendons is None else self.tendons
+        return tuple(t.ending(self.segments) for t in layout)
 
     @property
     def n_tendons(self) -> int:

@@ -213,7 +213,7 @@ def build_mjcf(
     n_t = len(tendons)
     vps = design.vertebrae_per_segment
     # the last disk each tendon reaches (its anchor), 1-based
-    ends = [t.end_segment * vps for t in tendons]
+    ends = [(t.end_segment or design.segments) * vps for t in tendons]
     stroke = design.max_stroke_mm * 1e-3
     gravity = "0 0 -9.81" if design.gravity else "0 0 0"
     limit = design.joint_limit_deg if cone else None

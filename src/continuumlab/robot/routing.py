@@ -34,6 +34,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -77,9 +78,11 @@ class TendonSpec:
         toward +y in the base frame).
     radius_mm : float
         Distance of its holes from the backbone, mm, 1 to 200.
-    end_segment : int
+    end_segment : int or None
         The segment (1-based) on whose last disk it is anchored; it runs through
-        the holes of every disk from the base to there.
+        the holes of every disk from the base to there. None: the last segment,
+        whatever their number (a design stores a tendon ending on its last
+        segment so, and it stays on the tip when ``segments`` changes).
     length_offset_mm : float
         Added to the scaled command, mm, −1000 to 1000: the drive's zero in the
         data is not the straight pretensioned state.
@@ -92,7 +95,7 @@ class TendonSpec:
 
     angle_deg: float
     radius_mm: float
-    end_segment: int
+    end_segment: int | None = None
     length_offset_mm: float = 0.0
     slack_mm: float = 0.0
     spool_scale_mm_per_unit: float = 1.0
@@ -114,6 +117,8 @@ class TendonSpec:
                 f"got {self.spool_scale_mm_per_unit!r}"
             )
         seg: object = self.end_segment
+        if seg is None:
+            return
         if isinstance(seg, float) and seg.is_integer():
             seg = int(seg)
         if isinstance(seg, np.integer):
@@ -128,14 +133,26 @@ class TendonSpec:
         phi = math.radians(self.angle_deg)
         return math.cos(phi), math.sin(phi)
 
-    def to_dict(self) -> dict[str, float | int]:
+    def to_dict(self) -> dict[str, float | int | None]:
         """Every field by name (the design file's form)."""
         return {k: getattr(self, k) for k in TENDON_KEYS}
 
+    def ending(self, segments: int) -> TendonSpec:
+        """This tendon with ``end_segment`` a number (None: ``segments``, the last)."""
+        if self.end_segment is not None:
+            return self
+        return dataclasses.replace(self, end_segment=segments)
 
-def default_layout(radius_mm: float, segments: int) -> tuple[TendonSpec, ...]:
+    def on_tip_as_none(self, segments: int) -> TendonSpec:
+        """This tendon with an end on the last segment stored as None (it follows the tip)."""
+        if self.end_segment == segments:
+            return dataclasses.replace(self, end_segment=None)
+        return self
+
+
+def default_layout(radius_mm: float) -> tuple[TendonSpec, ...]:
     """The paper's three tendons (180°, +60°, −60°) at one radius, ending on the tip disk."""
-    return tuple(TendonSpec(a, radius_mm, segments) for a in DEFAULT_ANGLES_DEG)
+    return tuple(TendonSpec(a, radius_mm) for a in DEFAULT_ANGLES_DEG)
 
 
 def parse_tendons(raw: Any, radius_mm: float, segments: int) -> tuple[TendonSpec, ...]:
@@ -143,6 +160,7 @@ def parse_tendons(raw: Any, radius_mm: float, segments: int) -> tuple[TendonSpec
 
     ``radius_mm`` defaults to the design's ``tendon_radius_mm``, ``end_segment`` to
     its last segment, the drive to commands in mm (offset 0, slack 0, scale 1).
+    A tendon ending on the last segment comes back with ``end_segment`` None (the tip).
     """
     if isinstance(raw, dict) or isinstance(raw, str | bytes) or not hasattr(raw, "__iter__"):
         raise DesignError(
@@ -155,7 +173,7 @@ def parse_tendons(raw: Any, radius_mm: float, segments: int) -> tuple[TendonSpec
     out = []
     for i, item in enumerate(items, start=1):
         if isinstance(item, TendonSpec):
-            out.append(item)
+            out.append(item.on_tip_as_none(segments))
             continue
         if not isinstance(item, dict):
             raise DesignError(
@@ -169,9 +187,9 @@ def parse_tendons(raw: Any, radius_mm: float, segments: int) -> tuple[TendonSpec
             )
         if "angle_deg" not in item:
             raise DesignError(f"tendons.{i} needs angle_deg (degrees around the backbone)")
-        params = {"radius_mm": radius_mm, "end_segment": segments, **item}
+        params = {"radius_mm": radius_mm, **item}
         try:
-            out.append(TendonSpec(**params))
+            out.append(TendonSpec(**params).on_tip_as_none(segments))
         except DesignError as exc:
             raise DesignError(f"tendons.{i}.{exc}") from None
     return tuple(out)
@@ -179,6 +197,8 @@ def parse_tendons(raw: Any, radius_mm: float, segments: int) -> tuple[TendonSpec
 
 def check_layout(tendons: tuple[TendonSpec, ...], segments: int) -> None:
     """Refuse a layout that cannot be built or cannot bend every segment in both axes.
+
+    A tendon with ``end_segment`` None ends on the last segment.
 
     Raises
     ------
@@ -189,7 +209,7 @@ def check_layout(tendons: tuple[TendonSpec, ...], segments: int) -> None:
         warned, since every stage asks for yaw and pitch).
     """
     for i, t in enumerate(tendons, start=1):
-        if t.end_segment > segments:
+        if t.end_segment is not None and t.end_segment > segments:
             raise DesignError(
                 f"tendons.{i}.end_segment must be from 1 to segments ({segments}), "
                 f"got {t.end_segment}"
@@ -204,7 +224,7 @@ def check_layout(tendons: tuple[TendonSpec, ...], segments: int) -> None:
                     f"radius {a.radius_mm:g} mm); give each tendon its own angle or radius"
                 )
     for seg in range(1, segments + 1):
-        through = [t for t in tendons if t.end_segment >= seg]
+        through = [t for t in tendons if (t.end_segment or segments) >= seg]
         if not _spans_plane(through):
             angles = ", ".join(f"{t.angle_deg:g}°" for t in through) or "none"
             raise DesignError(

@@ -71,7 +71,7 @@ class CapstanTendons:
         n = design.n_vertebrae
         self.n = n
         vps = design.vertebrae_per_segment
-        ends = [t.end_segment * vps for t in design.tendon_layout]
+        ends = [(t.end_segment or design.segments) * vps for t in design.tendon_layout]
         n_t = len(ends)
         self.mask = np.arange(n)[None, :] < np.array(ends)[:, None]  # (n_t, n): chord exists
         self.full = bool(self.mask.all())
@@ -163,7 +163,7 @@ class StaticSolver:
         self.length0 = model.tendon_length0[: self.n_t].copy()
         # passes[i, j]: tendon i runs through vertebra j's joint (None: all do, the default)
         vps = design.vertebrae_per_segment
-        ends = np.array([t.end_segment * vps for t in design.tendon_layout])
+        ends = np.array([(t.end_segment or design.segments) * vps for t in design.tendon_layout])
         passes = np.arange(jmap.n)[None, :] < ends[:, None]
         self.passes: FloatArray | None = None if passes.all() else passes.astype(float)
         self.diag = np.diag_indices(2 * jmap.n)

@@ -10,6 +10,7 @@ Every figure is written as PNG and SVG.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -124,13 +125,19 @@ def test_mse_figure(ident: Identification, stem: str | os.PathLike[str]) -> list
 
 
 def write_identify_figures(
-    ident: Identification, out_dir: str | os.PathLike[str], *, step_deg: float = 3.0
+    ident: Identification,
+    out_dir: str | os.PathLike[str],
+    *,
+    step_deg: float = 3.0,
+    baseline: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> list[Path]:
     """Write every identification figure (PNG and SVG) into ``out_dir``.
 
     ``surfaces_baseline``, ``surfaces_best`` (the best paper-form function),
     ``surfaces_compact`` (when made), ``surfaces_difference`` (best − baseline,
     inside the reachable domain) and ``test_mse``. ``step_deg``: the surfaces' grid step.
+    ``baseline``: the robot's baseline controller (default the paper's law); a
+    robot of another tendon count without one gets no baseline surfaces.
 
     Returns
     -------
@@ -140,15 +147,20 @@ def write_identify_figures(
     A, B, P = _grid(step_deg)
     shape = (*A.shape, -1)
     inside = _inside(P, ident.info.get("reachable_hull_deg"))
-    baseline = DecoupledTransferFunction()(P).reshape(shape)
     best = ident.functions[ident.best]
-    written = surface_figure(
-        baseline,
-        A,
-        B,
-        out / "surfaces_baseline",
-        title="Original (baseline) transfer function: L = decoupled law of α, β",
-    )
+    law = baseline or DecoupledTransferFunction()
+    base = np.asarray(law(P), dtype=float)
+    has_baseline = base.shape[1] == len(best.outputs)
+    written: list[Path] = []
+    if has_baseline:
+        written += surface_figure(
+            base.reshape(shape),
+            A,
+            B,
+            out / "surfaces_baseline",
+            title="Original (baseline) transfer function: L = decoupled law of α, β",
+            outputs=tuple(f"L{j + 1}" for j in range(base.shape[1])),
+        )
     written += surface_figure(
         np.where(inside[:, None], best(P), np.nan).reshape(shape),
         A,
@@ -170,15 +182,16 @@ def write_identify_figures(
             title=f"Compact controller {comp.name}, degree {comp.degree} (reachable domain)",
             outputs=comp.outputs,
         )
-    diff = np.where(inside[:, None], best(P) - DecoupledTransferFunction()(P), np.nan)
-    written += surface_figure(
-        diff.reshape(shape),
-        A,
-        B,
-        out / "surfaces_difference",
-        title=f"Difference {best.name} − baseline (what the identification adds)",
-        outputs=tuple(f"Δ{o}" for o in best.outputs),
-        cmap="coolwarm",
-    )
+    if has_baseline:
+        diff = np.where(inside[:, None], best(P) - base, np.nan)
+        written += surface_figure(
+            diff.reshape(shape),
+            A,
+            B,
+            out / "surfaces_difference",
+            title=f"Difference {best.name} − baseline (what the identification adds)",
+            outputs=tuple(f"Δ{o}" for o in best.outputs),
+            cmap="coolwarm",
+        )
     written += test_mse_figure(ident, out / "test_mse")
     return written

@@ -19,13 +19,23 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from continuumlab.report.figures.style import COLORS, save
+from continuumlab.report.figures.style import save, tendon_color
 
 if TYPE_CHECKING:
+    from continuumlab.robot.design import RobotDesign
     from continuumlab.robot.poses import RobotPoses
 
 #: Angle of each tendon's hole in a disk's frame, degrees (the project's convention).
 TENDON_ANGLES_DEG = (180.0, 60.0, -60.0)
+
+
+def _tendons_in_words(design: RobotDesign) -> str:
+    """'tendons at r = 38.2 mm' (the default) or '4 tendons at r = 20 mm' / '... r = 6–9 mm'."""
+    if design.default_routing:
+        return f"tendons at r = {design.tendon_radius_mm:g} mm"
+    radii = sorted({t.radius_mm for t in design.tendon_layout})
+    r = f"{radii[0]:g} mm" if len(radii) == 1 else f"{radii[0]:g}–{radii[-1]:g} mm"
+    return f"{design.n_tendons} tendons at r = {r}"
 
 
 def disk_frames(backbone_mm: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -102,9 +112,13 @@ def robot_geometry(design: Any, backbone_mm: NDArray[np.float64]) -> dict[str, N
         ring[None, :, 0:1] * frames[:, None, 0] + ring[None, :, 1:2] * frames[:, None, 1]
     )
     tendons = []
-    for deg in TENDON_ANGLES_DEG:
-        c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-        tendons.append(b + design.tendon_radius_mm * (c * frames[:, 0] + s * frames[:, 1]))
+    vps = design.vertebrae_per_segment
+    for t in design.tendon_layout:
+        c, s = t.direction
+        path = b + t.radius_mm * (c * frames[:, 0] + s * frames[:, 1])
+        # a tendon anchored before the tip is drawn to its anchor disk only
+        path[(t.end_segment or design.segments) * vps + 1 :] = np.nan
+        tendons.append(path)
     return {"disks": disks, "tendons": np.array(tendons), "backbone": b}
 
 
@@ -157,7 +171,7 @@ def robot_figure(design: Any, path: str | os.PathLike[str], poses: RobotPoses) -
         ax.plot(b[:, 0], b[:, 1], b[:, 2], "-", color="k", lw=1.6, label="backbone")
         for i, tendon in enumerate(geo["tendons"]):
             name = f"L{i + 1}"
-            ax.plot(*tendon.T, "-", color=COLORS[name], lw=1.4, label=f"tendon {i + 1}")
+            ax.plot(*tendon.T, "-", color=tendon_color(name), lw=1.4, label=f"tendon {i + 1}")
         for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
             setter(c - span / 2, c + span / 2)
         ax.set_box_aspect((1, 1, 1))
@@ -171,7 +185,7 @@ def robot_figure(design: Any, path: str | os.PathLike[str], poses: RobotPoses) -
     fig.suptitle(
         f"The robot: N = {design.segments} segments × {design.vertebrae_per_segment} vertebrae, "
         f"{design.length_mm:.0f} mm long, disks Ø {2 * design.disk_radius_mm:.0f} mm, "
-        f"tendons at r = {design.tendon_radius_mm:g} mm\n"
+        f"{_tendons_in_words(design)}\n"
         f"static equilibria from the simulator, base frame; mounting {design.mounting}, "
         f"gravity {'on' if design.gravity else 'off'}"
     )

@@ -26,7 +26,20 @@ COLORS = {
     "L1": "#1b9e77",
     "L2": "#d95f02",
     "L3": "#7570b3",
+    # tendons 4.. of robots with more tendons (Dark2's next colours)
+    **{f"L{i}": c for i, c in enumerate(("#e7298a", "#66a61e", "#e6ab02", "#a6761d"), start=4)},
 }
+
+
+def tendon_color(name: str) -> str:
+    """The colour of output/tendon ``name`` (``"L5"``); tendons past the palette cycle it."""
+    if name in COLORS:
+        return COLORS[name]
+    palette = [COLORS[f"L{i}"] for i in range(1, 8)]
+    digits = "".join(ch for ch in name if ch.isdigit())
+    return palette[(int(digits) - 1) % len(palette)] if digits else COLORS["actual"]
+
+
 #: One colour per number of segments N = 1..8.
 SEGMENT_COLORS = [
     "#4c72b0",
