@@ -268,9 +268,14 @@ def _parse(path: Path, raw: dict[str, Any]) -> HardwareConfig:
         latency_timer_ms=bus_t.number("latency_timer_ms", 16.0, 1.0, 1000.0),
     )
     servos_raw = raw["servo"]
-    if not isinstance(servos_raw, list) or len(servos_raw) != 3:
+    n_t = design.n_tendons  # one servo per tendon of the design, in command order
+    if not isinstance(servos_raw, list) or len(servos_raw) != n_t:
         n = len(servos_raw) if isinstance(servos_raw, list) else "no list of"
-        raise HardwareError(f"{path}: needs exactly 3 [[servo]] tables (L1, L2, L3), got {n}")
+        names = ", ".join(f"L{j + 1}" for j in range(n_t))
+        raise HardwareError(
+            f"{path}: needs exactly {n_t} [[servo]] tables ({names}), one per tendon of the "
+            f"design, got {n}"
+        )
     servos = []
     for k, s in enumerate(servos_raw):
         t = _Table(
@@ -288,7 +293,7 @@ def _parse(path: Path, raw: dict[str, Any]) -> HardwareConfig:
             )
         )
     ids = [s.id for s in servos]
-    if len(set(ids)) != 3:
+    if len(set(ids)) != n_t:
         raise HardwareError(f"{path}: [[servo]] ids must differ, got {ids}")
     tr = _Table(path, "tracker", raw["tracker"], ("kind", "listen", "max_age_s"))
     host, port = _address(tr, tr.text("listen", None))

@@ -48,16 +48,22 @@ class SafetyEnvelope:
     Parameters
     ----------
     limits : Limits
+    n_tendons : int
+        Tendons (servos) of the robot: the length of every command.
     """
 
-    def __init__(self, limits: Limits) -> None:
+    def __init__(self, limits: Limits, n_tendons: int = 3) -> None:
         self.limits = limits
+        self.n_tendons = n_tendons
 
     def check_command(self, L_mm: ArrayLike) -> FloatArray:
-        """The command as an array (3,), or HardwareError naming the tendon and the limit."""
-        L = as_numbers(L_mm, "L", "(L1, L2, L3 in mm)")
-        if L.shape != (3,):
-            raise HardwareError(f"a command is three lengths L1, L2, L3 in mm, got shape {L.shape}")
+        """The command as an array (n_tendons,), or HardwareError naming the tendon and the limit."""
+        n_t = self.n_tendons
+        names = ", ".join(f"L{j + 1}" for j in range(n_t))
+        L = as_numbers(L_mm, "L", f"({names} in mm)")
+        if L.shape != (n_t,):
+            words = "three" if n_t == 3 else str(n_t)
+            raise HardwareError(f"a command is {words} lengths {names} in mm, got shape {L.shape}")
         stroke = self.limits.stroke_mm
         for k, v in enumerate(L):
             if not math.isfinite(v) or abs(v) > stroke:

@@ -117,7 +117,8 @@ def robot_geometry(design: Any, backbone_mm: NDArray[np.float64]) -> dict[str, N
         c, s = t.direction
         path = b + t.radius_mm * (c * frames[:, 0] + s * frames[:, 1])
         # a tendon anchored before the tip is drawn to its anchor disk only
-        path[(t.end_segment or design.segments) * vps + 1 :] = np.nan
+        if t.end_segment is not None and t.end_segment < design.segments:
+            path[t.end_segment * vps + 1 :] = np.nan
         tendons.append(path)
     return {"disks": disks, "tendons": np.array(tendons), "backbone": b}
 
