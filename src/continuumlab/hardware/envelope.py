@@ -57,7 +57,7 @@ class SafetyEnvelope:
         self.n_tendons = n_tendons
 
     def check_command(self, L_mm: ArrayLike) -> FloatArray:
-        """The command as an array (n_tendons,), or HardwareError naming the tendon and the limit."""
+        """The command as an array (n_tendons,), or HardwareError naming tendon and limit."""
         n_t = self.n_tendons
         names = ", ".join(f"L{j + 1}" for j in range(n_t))
         L = as_numbers(L_mm, "L", f"({names} in mm)")
