@@ -99,7 +99,7 @@ def check_command(
     try:
         models = bus.ping()
         reading = bus.read_sensors()
-        mode = [bus.read(k, "operating_mode") for k in range(3)]
+        mode = [bus.read(k, "operating_mode") for k in range(len(cfg.servos))]
     finally:
         bus.close()
     for k, s in enumerate(cfg.servos):
@@ -126,13 +126,20 @@ def check_command(
     )
 
 
-def _lengths(text: str) -> list[float]:
+def _lengths(text: str, n_tendons: int = 3) -> list[float]:
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         values = []
-    if len(values) != 3:
-        raise fail(f"--lengths takes three numbers L1,L2,L3 in mm, e.g. -5,2.5,2.5; got {text!r}")
+    if len(values) != n_tendons:
+        if n_tendons == 3:
+            raise fail(
+                f"--lengths takes three numbers L1,L2,L3 in mm, e.g. -5,2.5,2.5; got {text!r}"
+            )
+        raise fail(
+            f"--lengths takes {n_tendons} numbers L1..L{n_tendons} in mm (one per [[servo]]), "
+            f"got {text!r}"
+        )
     return values
 
 
@@ -148,7 +155,9 @@ def move_command(
     from continuumlab.hardware.robot import HardwareRobot
 
     cfg = _load(hardware)
-    L = SafetyEnvelope(cfg.limits).check_command(_lengths(lengths))  # before anything is sent
+    n_t = len(cfg.servos)
+    # before anything is sent
+    L = SafetyEnvelope(cfg.limits, n_t).check_command(_lengths(lengths, n_t))
     with signals_interrupt(), HardwareRobot(cfg, confirm_hardware=confirm_hardware) as robot:
         robot.command(L)
         still = robot.wait_still()
@@ -257,7 +266,7 @@ def validate_command(
 ) -> None:
     """Closed loop on the robot: the baseline and the chosen transfer functions, sent to
     unseen targets through the valid region stored with the functions and the envelope."""
-    from continuumlab.controllers.decoupled import DecoupledTransferFunction
+    from continuumlab.controllers.decoupled import baseline_controller
     from continuumlab.errors import ContinuumLabError
     from continuumlab.experiments.on_robot import (
         closed_loop_on_robot,
@@ -288,11 +297,11 @@ def validate_command(
         raise fail(
             f"--functions: {unknown[0]!r} is not in {tf}; known: {', '.join(ident.functions)}"
         )
-    controllers: dict[str, Any] = {"baseline": DecoupledTransferFunction()}
+    cfg = _load(hardware)
+    controllers: dict[str, Any] = {"baseline": baseline_controller(cfg.design)}
     controllers |= {ident.functions[k].name: ident.functions[k] for k in keys}
     # unseen targets, drawn over the region grown by 30 % so that its rule shows
     goals = random_targets(region.vertices * 1.3, targets, seed=seed).targets
-    cfg = _load(hardware)
     with signals_interrupt(), HardwareRobot(cfg, confirm_hardware=confirm_hardware) as robot:
         rows = closed_loop_on_robot(
             robot, controllers, goals, region=region, region_mode="clamp" if clamp else "refuse"

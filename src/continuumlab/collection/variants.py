@@ -186,14 +186,38 @@ def _parse_value(name: str, text: str, default: Any, spec: str) -> Any:
     return number
 
 
+def _routed_design(ds: Dataset) -> RobotDesign | None:
+    """The dataset's design when it has a routing other than the paper's (else None)."""
+    raw = ds.meta.get("design")
+    if not isinstance(raw, dict) or "tendons" not in raw:
+        return None
+    design = RobotDesign.from_dict(raw)
+    return None if design.default_routing and design.drive.identity else design
+
+
+def _tendons_of(ds: Dataset) -> int:
+    design = _routed_design(ds)
+    return 3 if design is None else design.n_tendons
+
+
+def _baseline_of(ds: Dataset) -> Any:
+    """The baseline law of the dataset's robot: the paper's, or its routing's (commands)."""
+    from continuumlab.controllers.decoupled import RoutingBaseline
+
+    design = _routed_design(ds)
+    if design is None:
+        return lambda X: X @ BASELINE.T
+    return RoutingBaseline(design)
+
+
 def variant_summary(ds: Dataset) -> dict[str, Any]:
     """Reach, the paper's baseline error and the noise floor of one variant's dataset."""
     s = ds.summary()
     good = ds.usable()
     X, Y = good.X, good.Y
     baseline = (
-        float(np.sqrt(np.mean((Y - X @ BASELINE.T) ** 2)))
-        if len(good) and X.shape[1] == 2 and Y.shape[1] == 3
+        float(np.sqrt(np.mean((Y - _baseline_of(ds)(X)) ** 2)))
+        if len(good) and X.shape[1] == 2 and Y.shape[1] == _tendons_of(ds)
         else float("nan")
     )
     floor = s["noise_floor"]

@@ -402,7 +402,8 @@ def polynomial_notes(result: ClosedLoopResult) -> list[str]:
                 rows = frame[frame["controller"] == name]
                 if len(rows) != n:
                     break
-                cmd = rows[[c for c in ("L1", "L2", "L3") if c in rows]].to_numpy(float)
+                n_t = ref_L.shape[1]
+                cmd = rows[[f"L{j + 1}" for j in range(n_t) if f"L{j + 1}" in rows]].to_numpy(float)
                 miss = np.linalg.norm(cmd - ref_L[:, : cmd.shape[1]], axis=1)
                 reach = rows["reachable"].to_numpy(bool)
                 grid = rows["set"].isin(ON_GRID_SETS).to_numpy()

@@ -97,9 +97,7 @@ def closed_loop_on_robot(
                 alpha=m.alpha,
                 beta=m.beta,
                 error_deg=math.hypot(m.alpha - target[0], m.beta - target[1]),
-                L1=float(m.L_mm[0]),
-                L2=float(m.L_mm[1]),
-                L3=float(m.L_mm[2]),
+                **{f"L{j + 1}": float(v) for j, v in enumerate(m.L_mm)},
                 still=bool(still),
                 **{f"tip_{a}_mm": float(tip[j]) for j, a in enumerate("xyz")},
             )
@@ -170,7 +168,7 @@ def refine_on_robot(
                 "target_beta": float(target[1]), "input_alpha": float(u[0]),
                 "input_beta": float(u[1]), "alpha": m.alpha, "beta": m.beta,
                 "error_deg": float(np.hypot(*miss)),
-                **{f"L{j + 1}": float(m.L_mm[j]) for j in range(3)},
+                **{f"L{j + 1}": float(v) for j, v in enumerate(m.L_mm)},
             })  # fmt: skip
             u = u + gain * miss
     return pd.DataFrame(rows)
