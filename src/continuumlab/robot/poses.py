@@ -113,7 +113,7 @@ class Pose:
         Tip disk centre in the base frame, mm.
     backbone_mm : ndarray of shape (n_vertebrae + 1, 3)
         Base disk and every vertebra centre in the base frame, mm.
-    tensions_N : ndarray of shape (3,)
+    tensions_N : ndarray of shape (n_tendons,)
         Tendon tensions at the actuators, N (≥ 0; 0 = slack).
     converged : bool
         The solve met its tolerance (static: step; dynamic: joint velocities) and no
@@ -158,7 +158,8 @@ class Poses:
     Attributes
     ----------
     alpha, beta, twist_deg : ndarray of shape (n,)
-    tip_axis, tip_mm, tensions_N : ndarray of shape (n, 3)
+    tip_axis, tip_mm : ndarray of shape (n, 3)
+    tensions_N : ndarray of shape (n, n_tendons)
     backbone_mm : ndarray of shape (n, n_vertebrae + 1, 3)
     converged, buckled, at_bend_limit : ndarray of bool, shape (n,)
     steps : ndarray of int, shape (n,)
@@ -227,13 +228,13 @@ class Trajectory:
         The tip's z axis in the base frame.
     twist_deg : ndarray of shape (k,)
         Twist of the tip about its axis, degrees.
-    commands : ndarray of shape (k, 3)
-        The command (L1, L2, L3 in mm) active at each sample.
+    commands : ndarray of shape (k, n_tendons)
+        The command (L1, L2, ... in mm or the data's units) active at each sample.
     command_index : ndarray of int, shape (k,)
         Row of the command schedule active at each sample.
     backbone_mm : ndarray of shape (k, n_vertebrae + 1, 3)
         Backbone points in the base frame, mm.
-    tensions_N : ndarray of shape (k, 3)
+    tensions_N : ndarray of shape (k, n_tendons)
         Tendon tensions, N.
     end_poses : Poses
         The pose at the end of each hold (m of them), with converged flags.

@@ -79,7 +79,7 @@ class SettlesMany(Protocol):
     """Settles a batch of tendon commands: what the inverse solve and the collection need."""
 
     def settle_many(self, L: ArrayLike, start: Any = None) -> PoseBatch:
-        """Poses for tendon lengths ``L`` of shape (n, 3) in mm (from ``start``, if given)."""
+        """Poses for tendon commands ``L`` (n, n_tendons), mm (from ``start``, if given)."""
         ...
 
 
@@ -97,11 +97,11 @@ class SimulatedRobot(SettlesMany, Protocol):
     def design(self) -> RobotDesign: ...
 
     def settle_many(self, L: ArrayLike, start: Any = None) -> Poses:
-        """Poses (every field, backbones too) for tendon lengths ``L`` (n, 3) mm."""
+        """Poses (every field, backbones too) for tendon commands ``L`` (n, n_tendons)."""
         ...
 
     def settle(self, L: ArrayLike, start: Any = None) -> Pose:
-        """The pose for one tendon command ``L`` of shape (3,) in mm."""
+        """The pose for one tendon command ``L`` of shape (n_tendons,)."""
         ...
 
 
