@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from continuumlab.robot.constant_curvature import bend_from_lengths, segment_bends_from_lengths
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.mjcf import joint_names
 from continuumlab.robot.poses import Pose, swing_twist
@@ -198,6 +199,8 @@ class PoseReader:
         self.tracker = design.tracker_matrix  # None: the tracker is the base frame
         self.tendons = design.tendon_layout
         self.n_tendons = len(self.tendons)
+        self.default_routing = design.default_routing
+        self.radius_mm = design.tendon_radius_mm
 
     def tip_rotation(self, d: mujoco.MjData) -> FloatArray:
         """Tip frame in the base frame (after kinematics)."""
@@ -212,13 +215,8 @@ class PoseReader:
 
     def predicted_bend(self, L_mm: FloatArray) -> FloatArray:
         """The constant-curvature tip bend (α, β) of the cables' length changes, deg."""
-        from continuumlab.robot.constant_curvature import (
-            bend_from_lengths,
-            segment_bends_from_lengths,
-        )
-
-        if self.design.default_routing:
-            return bend_from_lengths(L_mm, self.design.tendon_radius_mm)
+        if self.default_routing:
+            return bend_from_lengths(L_mm, self.radius_mm)
         segs = segment_bends_from_lengths(L_mm, self.tendons, self.design.segments)
         return np.asarray(segs.sum(axis=0))
 
