@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from continuumlab.controllers.decoupled import DecoupledTransferFunction
+from continuumlab.controllers.decoupled import baseline_controller
 from continuumlab.robot.poses import RobotPoses
 
 if TYPE_CHECKING:
@@ -54,7 +54,7 @@ def picture_poses(
     targets = np.asarray(targets_deg, dtype=float)
     return RobotPoses.settle(
         Simulator(design),
-        DecoupledTransferFunction()(targets),
+        baseline_controller(design)(targets),
         targets_deg=targets,
         labels=[picture_label((float(a), float(b))) for a, b in targets],
     )
