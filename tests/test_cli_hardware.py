@@ -22,7 +22,9 @@ def test_emulate_writes_a_hardware_file_that_check_reads_then_stops_on_ctrl_c(tm
         line = proc.stdout.readline()
         assert "servo bus /dev/pts/" in line and hw.is_file(), line + proc.stderr.read()
         assert run_cli(["hardware", "check", "--hardware", str(hw)]) == 0
-        assert capsys.readouterr().out.count("model 1060") == 3
+        checked = capsys.readouterr().out
+        # the default tracker is OptiTrack's NatNet stream, read through Motive's frame
+        assert checked.count("model 1060") == 3 and "tracker natnet://127.0.0.1:" in checked
         pinged = [json.loads(x)["id"] for x in log.read_text().splitlines()]
         assert pinged[:3] == [1, 2, 3]
         time.sleep(0.2)

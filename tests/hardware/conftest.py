@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 
 from continuumlab.hardware.config import HardwareConfig, Limits
-from continuumlab.hardware.emulator import SERVOS, Emulator
+from continuumlab.hardware.emulator import SERVOS, Emulator, emulated_tracker
 from continuumlab.robot.design import RobotDesign
 
 #: Fast limits for tests: the ramps and waits of a default file would take minutes.
@@ -38,6 +38,10 @@ def _serve(design: RobotDesign, log_path: str, kw: dict[str, Any], conn: Any) ->
                 em.tracker_paused.set()
             elif op == "resume":
                 em.tracker_paused.clear()
+            elif op == "hide":
+                em.tip_hidden.set()
+            elif op == "show":
+                em.tip_hidden.clear()
             elif op == "pose":
                 with em.sim_lock:
                     pose = em.robot.pose()
@@ -61,19 +65,20 @@ class EmulatorProcess:
             raise RuntimeError("the emulator did not start")
         self.port_name, self.tracker_port = self.conn.recv()
         self._servos = SERVOS
+        self.tracker_kind = kw.get("tracker_kind", "udp-json")
 
     def config(self, path: Path, **limits: Any) -> HardwareConfig:
         """The hardware file pointing at the emulator, written to ``path``."""
         from dataclasses import replace
 
-        from continuumlab.hardware.config import BusConfig, TrackerConfig
+        from continuumlab.hardware.config import BusConfig
 
         cfg = HardwareConfig(
             path=path,
             design=self.design,
             bus=BusConfig(port=self.port_name, latency_timer_ms=100.0),
             servos=self._servos,
-            tracker=TrackerConfig(port=self.tracker_port, max_age_s=1.0),
+            tracker=emulated_tracker(self.tracker_kind, self.tracker_port, max_age_s=1.0),
             limits=replace(self.limits, **limits),
         )
         path.write_text(cfg.to_toml())
@@ -107,6 +112,16 @@ def design() -> RobotDesign:
 @pytest.fixture
 def emulator(tmp_path: Path, design: RobotDesign):
     em = EmulatorProcess(design, tmp_path / "events.jsonl", seed=1)
+    try:
+        yield em
+    finally:
+        em.close()
+
+
+@pytest.fixture
+def natnet_emulator(tmp_path: Path, design: RobotDesign):
+    """The emulator with an OptiTrack tracker: NatNet frames of data, Motive's y-up frame."""
+    em = EmulatorProcess(design, tmp_path / "events.jsonl", seed=1, tracker_kind="natnet")
     try:
         yield em
     finally:

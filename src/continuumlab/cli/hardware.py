@@ -47,11 +47,15 @@ def emulate_command(
     log: str = typer.Option(
         "", "--log", help="JSON-lines log of every instruction the emulated bus receives."
     ),
+    tracker: str = typer.Option(
+        "natnet", "--tracker", help="Tracker protocol: natnet (OptiTrack Motive) or udp-json."
+    ),
     angle_noise: float = typer.Option(0.1, help="Tracker noise on yaw and pitch, std [deg]."),
     seed: int = typer.Option(0, help="Seed of the tracker noise."),
     force: bool = typer.Option(False, "--force", help="Overwrite --hardware-out if it exists."),
 ) -> None:
-    """Emulate the robot: a Dynamixel bus on a pseudo-terminal and a UDP tracker, backed by
+    """Emulate the robot: a Dynamixel bus on a pseudo-terminal and a tracker (OptiTrack NatNet
+    frames, or the UDP JSON-lines stream) on 127.0.0.1, backed by
     the simulator with real dynamics. Runs until Ctrl-C (or SIGTERM)."""
     import contextlib
 
@@ -65,16 +69,19 @@ def emulate_command(
         raise fail(
             f"--angle-noise must be a standard deviation in [0, 10] deg, got {angle_noise:g}"
         )
+    if tracker not in ("natnet", "udp-json"):
+        raise fail(f"--tracker must be natnet or udp-json, got {tracker!r}")
     design = robot_design(preset, robot, segments)
     with contextlib.ExitStack() as stack:
         log_file = stack.enter_context(open(log, "w", encoding="utf-8")) if log else None
         em = stack.enter_context(Emulator(design, log=log_file, angle_noise_deg=angle_noise,
-                                          seed=seed))  # fmt: skip
+                                          seed=seed, tracker_kind=tracker))  # fmt: skip
         with atomic_path(out) as tmp:
             tmp.write_text(em.config(out).to_toml(), encoding="utf-8")
         typer.echo(
             f"emulating {design.segments}-segment robot: servo bus {em.port_name}, tracker "
-            f"udp://127.0.0.1:{em.tracker_port}; wrote {out}; Ctrl-C to stop"
+            f"{'natnet' if tracker == 'natnet' else 'udp'}://127.0.0.1:{em.tracker_port}; "
+            f"wrote {out}; Ctrl-C to stop"
         )
         try:
             with signals_interrupt():
@@ -91,7 +98,7 @@ def check_command(
 ) -> None:
     """Ping every servo, read every sensor, print the limits. Moves nothing."""
     from continuumlab.hardware.dynamixel import DynamixelBus
-    from continuumlab.hardware.tracker import UdpJsonTracker
+    from continuumlab.hardware.tracker import open_tracker
 
     cfg = _load(hardware)
     bus = DynamixelBus(cfg.bus, cfg.servos)
@@ -110,13 +117,13 @@ def check_command(
             f"{reading.current_mA[k]:.0f} mA"
         )
     t = cfg.tracker
-    tracker = UdpJsonTracker(t.host, t.port, t.max_age_s)
+    tracker = open_tracker(t)
     try:
         sample = tracker.wait(2.0)
     finally:
         tracker.close()
     typer.echo(
-        f"tracker udp://{t.host}:{t.port}: alpha {sample.alpha:+.2f} deg, beta "
+        f"tracker {tracker.url}: alpha {sample.alpha:+.2f} deg, beta "
         f"{sample.beta:+.2f} deg, tip ({', '.join(f'{v:.1f}' for v in sample.tip_mm)}) mm"
     )
     lim = cfg.limits

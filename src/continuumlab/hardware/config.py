@@ -52,7 +52,9 @@ __all__ = ["BusConfig", "HardwareConfig", "Limits", "ServoConfig", "TrackerConfi
 
 #: Baud rates the SDK's port handler accepts.
 BAUD_RATES = (9600, 57600, 115200, 1000000, 2000000, 3000000, 4000000)
-TRACKER_KINDS = ("udp-json",)
+TRACKER_KINDS = ("udp-json", "natnet")
+#: Keys of [tracker] that only OptiTrack NatNet has.
+NATNET_KEYS = ("version", "tip_id", "base_id", "up_axis", "interface")
 
 
 @dataclass(frozen=True)
@@ -92,12 +94,24 @@ class BusConfig:
 
 @dataclass(frozen=True)
 class TrackerConfig:
-    """Where the tracker's stream arrives and how old a pose may be (s)."""
+    """Where the tracker's stream arrives and how old a pose may be (s).
+
+    For ``kind = "natnet"`` (OptiTrack Motive): the bitstream ``version`` Motive
+    streams, the streaming ids of the tip's and (optionally) the base's rigid
+    bodies, the ``up_axis`` of Motive's frame (``"y"``, Motive's default, or ``"z"``)
+    and, for a multicast ``host``, the local ``interface`` that joins the group
+    (see :mod:`continuumlab.hardware.optitrack`).
+    """
 
     kind: str = "udp-json"
     host: str = "127.0.0.1"
     port: int = 5005
     max_age_s: float = 0.2
+    version: str = "4.1"
+    tip_id: int = 1
+    base_id: int | None = None
+    up_axis: str = "y"
+    interface: str = "0.0.0.0"
 
 
 @dataclass(frozen=True)
@@ -167,6 +181,16 @@ class HardwareConfig:
             f"kind = {_q(t.kind)}",
             f"listen = {_q(f'{t.host}:{t.port}')}",
             f"max_age_s = {t.max_age_s!r}",
+        ]
+        if t.kind == "natnet":
+            lines += [
+                f"version = {_q(t.version)}  # Motive's bitstream version",
+                f"tip_id = {t.tip_id}  # streaming id of the tip's rigid body",
+                *([] if t.base_id is None else [f"base_id = {t.base_id}  # the base's"]),
+                f"up_axis = {_q(t.up_axis)}  # Motive's up axis (its default: y)",
+                f"interface = {_q(t.interface)}",
+            ]
+        lines += [
             "",
             "[limits]",
             f"stroke_mm = {lim.stroke_mm!r}",
@@ -290,13 +314,8 @@ def _parse(path: Path, raw: dict[str, Any]) -> HardwareConfig:
     ids = [s.id for s in servos]
     if len(set(ids)) != 3:
         raise HardwareError(f"{path}: [[servo]] ids must differ, got {ids}")
-    tr = _Table(path, "tracker", raw["tracker"], ("kind", "listen", "max_age_s"))
-    host, port = _address(tr, tr.text("listen", None))
-    tracker = TrackerConfig(
-        kind=tr.text("kind", "udp-json", TRACKER_KINDS),
-        host=host,
-        port=port,
-        max_age_s=tr.number("max_age_s", 0.2, 1e-3, 60.0),
+    tracker = _tracker(
+        _Table(path, "tracker", raw["tracker"], ("kind", "listen", "max_age_s", *NATNET_KEYS))
     )
     lim_t = _Table(
         path,
@@ -312,6 +331,35 @@ def _parse(path: Path, raw: dict[str, Any]) -> HardwareConfig:
         still_deg=lim_t.number("still_deg", 0.2, 1e-4, 10.0),
     )
     return HardwareConfig(path, design, bus, tuple(servos), tracker, limits)
+
+
+def _tracker(tr: _Table) -> TrackerConfig:
+    kind = tr.text("kind", "udp-json", TRACKER_KINDS)
+    host, port = _address(tr, tr.text("listen", None))
+    max_age_s = tr.number("max_age_s", 0.2, 1e-3, 60.0)
+    if kind != "natnet":
+        extra = [k for k in NATNET_KEYS if k in tr.raw]
+        if extra:
+            raise HardwareError(f'{tr.where(extra[0])} is for kind = "natnet" only')
+        return TrackerConfig(kind=kind, host=host, port=port, max_age_s=max_age_s)
+    from continuumlab.hardware.natnet import VERSIONS
+
+    versions = tuple(f"{a}.{b}" for a, b in VERSIONS)
+    tip = tr.integer("tip_id", 1, 0, 2**31 - 1)
+    base = tr.integer("base_id", None, 0, 2**31 - 1) if "base_id" in tr.raw else None
+    if base == tip:
+        raise HardwareError(f"{tr.where('base_id')} must differ from tip_id ({tip})")
+    return TrackerConfig(
+        kind=kind,
+        host=host,
+        port=port,
+        max_age_s=max_age_s,
+        version=tr.text("version", "4.1", versions),
+        tip_id=tip,
+        base_id=base,
+        up_axis=tr.text("up_axis", "y", ("y", "z")),
+        interface=tr.text("interface", "0.0.0.0"),
+    )
 
 
 def _design(path: Path, t: _Table) -> RobotDesign:

@@ -43,11 +43,20 @@ from continuumlab.hardware.config import (
 )
 from continuumlab.hardware.control_table import TICKS_PER_REV, VELOCITY_UNIT_RPM
 from continuumlab.hardware.emulated_bus import EmulatedBus, EmulatedServo
+from continuumlab.hardware.natnet import (
+    LabeledMarker,
+    MarkerSet,
+    NatNetFrame,
+    RigidBody,
+    pack_frame,
+    parse_version,
+)
+from continuumlab.hardware.optitrack import BODY_TO_ROBOT
 from continuumlab.hardware.tracker import pose_message
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.interface import SimulatedRobot
 
-__all__ = ["SERVOS", "Emulator", "free_udp_port"]
+__all__ = ["SERVOS", "Emulator", "emulated_tracker", "free_udp_port"]
 
 #: The emulated servos: ids 1-3, spools of 10 mm, and signs and zero offsets that are not
 #: trivial, so that a driver must apply them.
@@ -68,6 +77,24 @@ CURRENT_UNIT_MA = 2.69
 #: Where the emulated tracker sees the robot's base: rotated and shifted, as a rig is.
 BASE_ROTATION = Rotation.from_euler("xyz", [180.0, 0.0, 30.0], degrees=True).as_matrix()
 BASE_MM = np.array([250.0, -120.0, 900.0])
+#: The emulated OptiTrack: Motive's y-up frame, the robot standing on its floor and
+#: turned 30 deg about its up axis; the base's rigid body 1, the tip's 2.
+NATNET_BASE_ROTATION = Rotation.from_euler("y", 30.0, degrees=True).as_matrix() @ BODY_TO_ROBOT["y"]
+NATNET_BASE_MM = np.array([250.0, 120.0, -900.0])
+NATNET_BASE_ID, NATNET_TIP_ID = 1, 2
+NATNET_VERSION = "4.1"
+#: Where a body's three markers sit in its own frame, mm.
+MARKER_OFFSETS_MM = np.array([[20.0, 0.0, 0.0], [-10.0, 0.0, 17.3], [-10.0, 0.0, -17.3]])
+TRACKER_KINDS = ("udp-json", "natnet")
+
+
+def emulated_tracker(kind: str, port: int, max_age_s: float = 1.0) -> TrackerConfig:
+    """The ``[tracker]`` of an emulator streaming ``kind`` to 127.0.0.1:``port``."""
+    if kind == "natnet":
+        return TrackerConfig(kind="natnet", host="127.0.0.1", port=port, max_age_s=max_age_s,
+                             version=NATNET_VERSION, tip_id=NATNET_TIP_ID,
+                             base_id=NATNET_BASE_ID)  # fmt: skip
+    return TrackerConfig(host="127.0.0.1", port=port, max_age_s=max_age_s)
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:
@@ -97,6 +124,9 @@ class Emulator:
         Seed of the tracker noise.
     limits : Limits, optional
         The limits written into :meth:`config`.
+    tracker_kind : str
+        "udp-json" (the plain stream) or "natnet" (OptiTrack Motive's frames of data,
+        bitstream NATNET_VERSION, y-up).
     """
 
     def __init__(
@@ -110,7 +140,11 @@ class Emulator:
         servo_speed_rpm: float = 50.0,
         seed: int = 0,
         limits: Limits | None = None,
+        tracker_kind: str = "udp-json",
     ) -> None:
+        if tracker_kind not in TRACKER_KINDS:
+            raise ValueError(f"tracker_kind must be one of {TRACKER_KINDS}, got {tracker_kind!r}")
+        self.tracker_kind = tracker_kind
         self.robot = SimulatedRobot(design)
         self.design = self.robot.design
         self.servo_configs = SERVOS
@@ -123,8 +157,12 @@ class Emulator:
         self.tracker_hz = float(tracker_hz)
         self.max_ticks_per_s = servo_speed_rpm / 60.0 * TICKS_PER_REV
         self.limits = limits or Limits(stroke_mm=min(30.0, self.design.max_stroke_mm))
-        #: Set to stop the tracker stream (a marker hidden, a tracker switched off).
+        #: Set to stop the tracker stream (a tracker switched off, a cable pulled).
         self.tracker_paused = threading.Event()
+        #: Set to hide the tip's markers: NatNet frames go on, the tip's tracking-valid
+        #: flag off (the plain stream sends "tip": null).
+        self.tip_hidden = threading.Event()
+        self._t0 = time.monotonic()
         self._stop = threading.Event()
         self.sim_lock = threading.Lock()
         self._threads: list[threading.Thread] = []
@@ -178,9 +216,13 @@ class Emulator:
             servos=self.servo_configs,
             # a second: the emulator shares its host's CPU with the driver, which may fall
             # behind; a real tracker's file keeps the default of 0.2 s
-            tracker=TrackerConfig(host="127.0.0.1", port=self.tracker_port, max_age_s=1.0),
+            tracker=self.tracker_config(max_age_s=1.0),
             limits=self.limits,
         )
+
+    def tracker_config(self, max_age_s: float = 1.0) -> TrackerConfig:
+        """The hardware file's ``[tracker]`` for this emulator's stream."""
+        return emulated_tracker(self.tracker_kind, self.tracker_port, max_age_s)
 
     # ------------------------------------------------------------------ threads
     def _serve(self) -> None:
@@ -252,15 +294,58 @@ class Emulator:
             swing = Rotation.from_rotvec([b, a, 0.0]).as_matrix()
             R_tip = swing @ Rotation.from_euler("z", pose.twist_deg, degrees=True).as_matrix()
             self._frame += 1
-            msg = pose_message(
-                time.time(),
-                self._frame,
-                BASE_ROTATION @ R_tip,
-                BASE_MM + BASE_ROTATION @ pose.tip_mm,
-                BASE_ROTATION,
-                BASE_MM,
-            )
+            if self.tracker_kind == "natnet":
+                msg = self._natnet_frame(R_tip, pose.tip_mm)
+            else:
+                hidden = self.tip_hidden.is_set()
+                msg = pose_message(
+                    time.time(),
+                    self._frame,
+                    None if hidden else BASE_ROTATION @ R_tip,
+                    BASE_MM + BASE_ROTATION @ pose.tip_mm,
+                    BASE_ROTATION,
+                    BASE_MM,
+                )
             try:
                 self._udp.sendto(msg, ("127.0.0.1", self.tracker_port))
             except OSError:
                 pass  # nobody listening yet: a tracker streams regardless
+
+    def _natnet_frame(self, R_tip: np.ndarray, tip_mm: np.ndarray) -> bytes:
+        """One NatNet frame of data: the tip's pose (robot's base frame) as Motive sees it."""
+        B, p_base = NATNET_BASE_ROTATION, NATNET_BASE_MM
+        M = BODY_TO_ROBOT["y"]
+        # a body's axes in Motive's frame are the robot-aligned axes rotated back by M
+        poses = {
+            NATNET_BASE_ID: (B @ M.T, p_base),
+            NATNET_TIP_ID: (B @ R_tip @ M.T, p_base + B @ tip_mm),
+        }
+        hidden = self.tip_hidden.is_set()
+        bodies, sets, labeled = [], [], []
+        for bid, (R, p_mm) in poses.items():
+            seen = not (hidden and bid == NATNET_TIP_ID)
+            markers_m = 1e-3 * (p_mm + MARKER_OFFSETS_MM @ R.T)
+            bodies.append(RigidBody(
+                id=bid,
+                position_m=1e-3 * p_mm if seen else np.zeros(3),
+                quaternion_xyzw=Rotation.from_matrix(R).as_quat() if seen
+                else np.array([0.0, 0.0, 0.0, 1.0]),
+                mean_error_m=2e-4 if seen else 0.0,
+                tracking_valid=seen,
+            ))  # fmt: skip
+            if seen:
+                sets.append(MarkerSet("base" if bid == NATNET_BASE_ID else "tip", markers_m))
+                labeled += [
+                    LabeledMarker((bid << 16) | (k + 1), m) for k, m in enumerate(markers_m)
+                ]
+        sets.append(MarkerSet("all", np.vstack([m.positions_m for m in sets])))
+        t = time.monotonic() - self._t0
+        frame = NatNetFrame(
+            self._frame,
+            tuple(bodies),
+            t,
+            tuple(sets),
+            tuple(labeled),
+            stamps=(int(t * 1e7), int(t * 1e7) + 40000, int(t * 1e7) + 60000),
+        )
+        return pack_frame(frame, parse_version(NATNET_VERSION))

@@ -12,7 +12,7 @@ Rules, all on by default (limits from the hardware file's ``[limits]``):
   (:class:`ValidRegion`, the convex hull of the targets it was fitted on) is
   refused, or clamped onto the region's edge, and said;
 - **stale tracker**: a tip pose older than ``max_age_s`` stops motion (the tracker
-  refuses it, :meth:`UdpJsonTracker.latest <continuumlab.hardware.tracker.UdpJsonTracker.latest>`);
+  refuses it, :meth:`UdpTracker.latest <continuumlab.hardware.tracker.UdpTracker.latest>`);
 - **Ctrl-C / SIGTERM**: :func:`signals_interrupt` turns SIGTERM into the same
   KeyboardInterrupt as Ctrl-C, and closing a :class:`~continuumlab.hardware.robot.HardwareRobot`
   holds, returns home and turns the torque off.

@@ -25,7 +25,7 @@ from continuumlab.errors import HardwareError
 from continuumlab.hardware.config import HardwareConfig
 from continuumlab.hardware.dynamixel import DynamixelBus, SensorReading
 from continuumlab.hardware.envelope import RAMP_HZ, SafetyEnvelope
-from continuumlab.hardware.tracker import TrackerSample, UdpJsonTracker
+from continuumlab.hardware.tracker import TrackerSample, UdpTracker, open_tracker
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.interface import Measurement
 
@@ -69,7 +69,7 @@ class HardwareRobot:
                 "servos needs --confirm-hardware (check docs/real-robot.md's wiring list first)"
             )
         self.bus = DynamixelBus(config.bus, config.servos)
-        self.tracker: UdpJsonTracker | None = None
+        self.tracker: UdpTracker | None = None
         self.torque_on = False
         self.last_L = np.zeros(3)
         self.tracker_timeout_s = float(tracker_timeout_s)
@@ -82,7 +82,7 @@ class HardwareRobot:
             self.bus.open()
             self.bus.ping()
             self.bus.setup()
-            self.tracker = UdpJsonTracker(t.host, t.port, t.max_age_s)
+            self.tracker = open_tracker(t)
             self.tracker.wait(self.tracker_timeout_s)
             self.last_L = self.lengths_mm(self.bus.read_sensors())
             self._check_start(self.last_L)

@@ -21,8 +21,10 @@ of the swing (α > 0 toward the base's +x, β > 0 toward −y); the tip position
 R_baseᵀ · (p_tip − p_base).
 
 :class:`UdpJsonTracker` listens on a UDP port in a thread and keeps the latest
-frame with the time it arrived; :meth:`UdpJsonTracker.latest` refuses a frame
-older than ``max_age_s`` (stale data stops motion).
+frame with the time it arrived; :meth:`UdpTracker.latest` refuses a frame
+older than ``max_age_s`` (stale data stops motion). OptiTrack's NatNet stream is
+:class:`~continuumlab.hardware.optitrack.NatNetTracker`, on the same base;
+:func:`open_tracker` opens whichever the hardware file names.
 """
 
 from __future__ import annotations
@@ -39,9 +41,17 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from continuumlab.errors import HardwareError
+from continuumlab.hardware.config import TrackerConfig
 from continuumlab.robot.poses import swing_twist
 
-__all__ = ["TrackerSample", "UdpJsonTracker", "pose_message", "relative_pose"]
+__all__ = [
+    "TrackerSample",
+    "UdpJsonTracker",
+    "UdpTracker",
+    "open_tracker",
+    "pose_message",
+    "relative_pose",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -141,8 +151,10 @@ def parse_message(line: bytes, received_s: float) -> TrackerSample | None:
     return TrackerSample(a, b, tw, p, t, received_s)
 
 
-class UdpJsonTracker:
-    """Receives the UDP JSON-lines stream on ``host:port`` (see the module's docstring).
+class UdpTracker:
+    """A tracker's UDP stream on ``host:port``, received in a thread; the latest tip pose
+    is kept with the time it arrived. Subclasses say how a datagram is read
+    (:meth:`parse`).
 
     Parameters
     ----------
@@ -152,23 +164,42 @@ class UdpJsonTracker:
         A frame older than this is stale: :meth:`latest` refuses it.
     """
 
+    #: How the stream is named in messages.
+    scheme = "udp"
+
     def __init__(self, host: str, port: int, max_age_s: float = 0.2) -> None:
         self.address = (host, port)
         self.max_age_s = float(max_age_s)
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self.sock.bind(self.address)
-        except OSError as exc:
-            self.sock.close()
-            raise HardwareError(
-                f"tracker: cannot listen on {host}:{port} ({exc.strerror or exc})"
-            ) from None
+        self.sock = self._open_socket(host, port)
         self.sock.settimeout(0.05)
         self._latest: TrackerSample | None = None
         self.frames = 0
+        #: Why the last datagram that arrived gave no tip pose (None: it gave one).
+        self.last_miss: str | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._receive, name="tracker", daemon=True)
         self._thread.start()
+
+    def _open_socket(self, host: str, port: int) -> socket.socket:
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sock.bind((host, port))
+        except OSError as exc:
+            sock.close()
+            raise HardwareError(
+                f"tracker: cannot listen on {host}:{port} ({exc.strerror or exc})"
+            ) from None
+        return sock
+
+    @property
+    def url(self) -> str:
+        """The stream, as messages name it."""
+        host, port = self.address
+        return f"{self.scheme}://{host}:{port}"
+
+    def parse(self, datagram: bytes, received_s: float) -> list[TrackerSample]:
+        """The tip poses in one datagram (none when the tip was not seen)."""
+        raise NotImplementedError
 
     def _receive(self) -> None:
         while not self._stop.is_set():
@@ -178,27 +209,25 @@ class UdpJsonTracker:
                 continue
             except OSError:
                 return
-            now = time.monotonic()
-            for line in data.splitlines():
-                sample = parse_message(line, now)
-                if sample is not None:
-                    self._latest = sample
-                    self.frames += 1
+            for sample in self.parse(data, time.monotonic()):
+                self._latest = sample
+                self.frames += 1
 
     def latest(self) -> TrackerSample:
         """The newest frame; HardwareError when there is none younger than ``max_age_s``."""
         sample = self._latest
-        host, port = self.address
+        miss = f" ({self.last_miss})" if self.last_miss else ""
         if sample is None:
             raise HardwareError(
-                f"tracker on {host}:{port}: no tip pose received; is the tracker streaming "
-                "to this port and the tip marker in view?"
+                f"tracker {self.url}: no tip pose received{miss}; is the tracker streaming "
+                "to this address and the tip marker in view?"
             )
         age = time.monotonic() - sample.received_s
         if age > self.max_age_s:
             raise HardwareError(
-                f"tracker on {host}:{port}: the last tip pose is {age:.2f} s old (max_age_s = "
-                f"{self.max_age_s:g}); motion stopped: is the marker hidden or the tracker off?"
+                f"tracker {self.url}: the last tip pose is {age:.2f} s old (max_age_s = "
+                f"{self.max_age_s:g}){miss}; motion stopped: is the marker hidden or the "
+                "tracker off?"
             )
         return sample
 
@@ -217,3 +246,27 @@ class UdpJsonTracker:
         self._stop.set()
         self._thread.join(timeout=2.0)
         self.sock.close()
+
+
+class UdpJsonTracker(UdpTracker):
+    """Receives the UDP JSON-lines stream on ``host:port`` (see the module's docstring)."""
+
+    def parse(self, datagram: bytes, received_s: float) -> list[TrackerSample]:
+        samples = []
+        for line in datagram.splitlines():
+            sample = parse_message(line, received_s)
+            if sample is None:
+                self.last_miss = "the last line had no tip pose"
+            else:
+                self.last_miss = None
+                samples.append(sample)
+        return samples
+
+
+def open_tracker(config: TrackerConfig) -> UdpTracker:
+    """The tracker a hardware file's ``[tracker]`` names, listening."""
+    if config.kind == "natnet":
+        from continuumlab.hardware.optitrack import NatNetTracker
+
+        return NatNetTracker.from_config(config)
+    return UdpJsonTracker(config.host, config.port, config.max_age_s)
