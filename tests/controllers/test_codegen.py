@@ -71,7 +71,7 @@ def _loaded(tf: PolynomialTransferFunction) -> PolynomialTransferFunction:
 
 def _run_c(tmp_path, header: str, targets: np.ndarray, n_out: int) -> tuple[list, list]:
     """Compile ``header`` with a driver; the double and float outputs, as hex floats."""
-    double_fn, float_fn = re.findall(r"static inline void (\w+)\(", header)
+    double_fn, float_fn = re.findall(r"static inline (?:void|int) (\w+)\(", header)
     (tmp_path / "tf.h").write_text(header)
     rows = ",\n".join(f"{{{float(a).hex()}, {float(b).hex()}}}" for a, b in targets)
     (tmp_path / "main.c").write_text(

@@ -27,8 +27,10 @@ from __future__ import annotations
 
 import builtins
 import keyword
+import math
 import re
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -37,9 +39,12 @@ from numpy.typing import NDArray
 from continuumlab.controllers.terms import TransferFunctionError
 
 __all__ = [
+    "CLAMPED_REGION",
+    "CLAMPED_STROKE",
     "C_RESERVED",
     "EXPORT_RESERVED",
     "PYTHON_RESERVED",
+    "ExportLimits",
     "Namer",
     "c_header",
     "comment_text",
@@ -90,6 +95,159 @@ class _Function(Protocol):
     degree: int
     exponents: NDArray[np.int64]
     coefficients: NDArray[np.float64]
+
+
+#: The flags an exported function returns: the target was moved onto the valid region,
+#: a length was clipped to the stroke.
+CLAMPED_REGION = 1
+CLAMPED_STROKE = 2
+
+#: Local names of the clamp code (taken after every other identifier of the function).
+CLAMP_LOCALS = ("flags", "region", "ax", "ay", "ex", "ey", "ee", "tol", "inside", "i",
+                "s", "qx", "qy", "d", "best_x", "best_y", "best_d")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ExportLimits:
+    """What an exported controller clamps, as the safety envelope does.
+
+    Parameters
+    ----------
+    region : sequence of (alpha, beta), optional
+        Corners (deg) of the valid region, a convex polygon in counter-clockwise
+        order (the transfer function's ``reachable_hull_deg``). A target outside is
+        moved to the nearest point of the region
+        (:meth:`continuumlab.hardware.envelope.ValidRegion.clamp`'s rule).
+    stroke_mm : float, optional
+        Largest |L| per tendon, mm; a longer command is clipped to it.
+    """
+
+    region: tuple[tuple[float, float], ...] | None = None
+    stroke_mm: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.region is not None:
+            corners = tuple((float(a), float(b)) for a, b in self.region)
+            if len(corners) < 3 or not all(math.isfinite(v) for c in corners for v in c):
+                raise TransferFunctionError(
+                    "a valid region needs at least 3 finite corners (alpha, beta) in deg"
+                )
+            object.__setattr__(self, "region", corners)
+        if self.stroke_mm is not None and not (
+            math.isfinite(self.stroke_mm) and self.stroke_mm > 0
+        ):
+            raise TransferFunctionError(f"stroke_mm must be > 0, got {self.stroke_mm!r}")
+
+    def edges(self) -> list[tuple[float, float, float, float, float, float]]:
+        """Per edge: start (ax, ay), direction (ex, ey), squared length, inside tolerance."""
+        assert self.region is not None
+        v = self.region
+        out = []
+        for i, (ax, ay) in enumerate(v):
+            bx, by = v[(i + 1) % len(v)]
+            ex, ey = bx - ax, by - ay
+            out.append((ax, ay, ex, ey, max(ex * ex + ey * ey, 1e-300),
+                        1e-9 * math.hypot(ex, ey)))  # fmt: skip
+        return out
+
+    def describe(self) -> list[str]:
+        """Comment lines saying what is clamped."""
+        lines = []
+        if self.region is not None:
+            corners = ", ".join(f"({a:.6g}, {b:.6g})" for a, b in self.region)
+            lines.append(f"Valid region (deg): targets outside the polygon {corners}")
+            lines.append("are moved to its nearest point (flag 1).")
+        if self.stroke_mm is not None:
+            lines.append(f"Stroke: every |L| is clipped to {self.stroke_mm:g} mm (flag 2).")
+        return [comment_text(x) for x in lines]
+
+
+def _check_region_inputs(tf: _Function, limits: ExportLimits) -> None:
+    if limits.region is not None and len(tf.inputs) != 2:
+        raise TransferFunctionError(
+            f"a valid region is a polygon in (alpha, beta); this function has "
+            f"{len(tf.inputs)} inputs ({', '.join(tf.inputs)})"
+        )
+
+
+def _python_region(tf: _Function, names: _Names, limits: ExportLimits) -> list[str]:
+    """Python statements that start the flags and clamp the target onto the region."""
+    _check_region_inputs(tf, limits)
+    n = names.local
+    lines = [f"    {n['flags']} = 0"]
+    if limits.region is None:
+        return lines
+    a, b = names.inputs
+    rows = ", ".join("(" + ", ".join(repr(v) for v in e) + ")" for e in limits.edges())
+    each = f"{n['ax']}, {n['ay']}, {n['ex']}, {n['ey']}, {n['ee']}, {n['tol']}"
+    lines += [
+        f"    {n['region']} = ({rows},)",
+        f"    if any({n['ex']} * ({b} - {n['ay']}) - {n['ey']} * ({a} - {n['ax']}) < -{n['tol']}"
+        f" for {each} in {n['region']}):",
+        f"        {n['best_x']}, {n['best_y']}, {n['best_d']} = {a}, {b}, -1.0",
+        f"        for {each} in {n['region']}:",
+        f"            {n['s']} = (({a} - {n['ax']}) * {n['ex']} + ({b} - {n['ay']}) * {n['ey']})"
+        f" / {n['ee']}",
+        f"            {n['s']} = min(max({n['s']}, 0.0), 1.0)",
+        f"            {n['qx']} = {n['ax']} + {n['s']} * {n['ex']}",
+        f"            {n['qy']} = {n['ay']} + {n['s']} * {n['ey']}",
+        f"            {n['d']} = ({a} - {n['qx']}) ** 2 + ({b} - {n['qy']}) ** 2",
+        f"            if {n['best_d']} < 0.0 or {n['d']} < {n['best_d']}:",
+        f"                {n['best_x']}, {n['best_y']}, {n['best_d']} = "
+        f"{n['qx']}, {n['qy']}, {n['d']}",
+        f"        {a}, {b} = {n['best_x']}, {n['best_y']}",
+        f"        {n['flags']} |= 1",
+    ]
+    return lines
+
+
+def _c_region(
+    names: _Names,
+    fn: str,
+    ctype: str,
+    literal: str,
+    region: tuple[tuple[float, float], ...],
+) -> list[str]:
+    """A C function that moves (alpha, beta) onto the valid region; 1 if it moved them."""
+    n = names.local
+    a, b = names.inputs
+    edges = ExportLimits(region).edges()
+    m = len(edges)
+
+    def table(k: int, name: str) -> str:
+        values = ", ".join(c_number(e[k], literal) for e in edges)
+        return f"    static const {ctype} {n[name]}[{m}] = {{{values}}};"
+
+    zero, one = f"0.0{literal}", f"1.0{literal}"
+    i = n["i"]
+    return [
+        f"static inline int {fn}({ctype} *{a}, {ctype} *{b})",
+        "{",
+        *(table(k, key) for k, key in enumerate(("ax", "ay", "ex", "ey", "ee", "tol"))),
+        f"    int {i}, {n['inside']} = 1;",
+        f"    {ctype} {n['best_x']} = *{a}, {n['best_y']} = *{b}, {n['best_d']} = -{one};",
+        f"    for ({i} = 0; {i} < {m}; ++{i})",
+        f"        if ({n['ex']}[{i}] * (*{b} - {n['ay']}[{i}]) - {n['ey']}[{i}] * "
+        f"(*{a} - {n['ax']}[{i}]) < -{n['tol']}[{i}]) {n['inside']} = 0;",
+        f"    if ({n['inside']}) return 0;",
+        f"    for ({i} = 0; {i} < {m}; ++{i}) {{",
+        f"        {ctype} {n['s']} = ((*{a} - {n['ax']}[{i}]) * {n['ex']}[{i}] + "
+        f"(*{b} - {n['ay']}[{i}]) * {n['ey']}[{i}]) / {n['ee']}[{i}];",
+        f"        {ctype} {n['qx']}, {n['qy']}, {n['d']};",
+        f"        {n['s']} = {n['s']} < {zero} ? {zero} : ({n['s']} > {one} ? {one} : {n['s']});",
+        f"        {n['qx']} = {n['ax']}[{i}] + {n['s']} * {n['ex']}[{i}];",
+        f"        {n['qy']} = {n['ay']}[{i}] + {n['s']} * {n['ey']}[{i}];",
+        f"        {n['d']} = (*{a} - {n['qx']}) * (*{a} - {n['qx']}) + "
+        f"(*{b} - {n['qy']}) * (*{b} - {n['qy']});",
+        f"        if ({n['best_d']} < {zero} || {n['d']} < {n['best_d']}) {{ {n['best_x']} = "
+        f"{n['qx']}; {n['best_y']} = {n['qy']}; {n['best_d']} = {n['d']}; }}",
+        "    }",
+        f"    *{a} = {n['best_x']};",
+        f"    *{b} = {n['best_y']};",
+        "    return 1;",
+        "}",
+        "",
+    ]
 
 
 def comment_text(text: str) -> str:
@@ -150,6 +308,7 @@ class _Names:
         reserved: frozenset[str],
         function: str,
         companions: Sequence[str] = (),
+        locals_: Sequence[str] = (),
     ) -> None:
         self.namer = Namer(reserved)
         self.function = self.namer.take(function)
@@ -172,6 +331,8 @@ class _Names:
             for k, exps in enumerate(tf.exponents)
             if np.count_nonzero(exps) > 1
         }
+        #: the clamp's locals (region corners, flags, ...), after every other name
+        self.local = {n: self.namer.take(n) for n in locals_}
 
     def renamed(self, tf: _Function, function: str, outputs: bool = True) -> list[str]:
         """``"old -> new"`` for every identifier the code spells differently
@@ -215,17 +376,26 @@ def _function_name(default: str, function_name: str | None) -> str:
     return function_name
 
 
-def python_source(tf: _Function, default_name: str, function_name: str | None = None) -> str:
+def python_source(
+    tf: _Function,
+    default_name: str,
+    function_name: str | None = None,
+    limits: ExportLimits | None = None,
+) -> str:
     """Source of a self-contained Python function (plain floats, no imports).
 
     ``def name(alpha, beta): ... return (L1, L2, L3)``; names that are Python
     keywords or builtins, or collide, are renamed (see the module notes) and the
-    docstring lists them.
+    docstring lists them. With ``limits`` the target is first clamped onto the
+    valid region and every length to the stroke, as the safety envelope does, and
+    the function returns ``((L1, L2, L3), flags)``: flags 0 (nothing clamped),
+    ``CLAMPED_REGION`` (1) and/or ``CLAMPED_STROKE`` (2).
     """
     wanted = _function_name(default_name, function_name)
-    names = _Names(tf, EXPORT_RESERVED, wanted)
+    names = _Names(tf, EXPORT_RESERVED, wanted, locals_=CLAMP_LOCALS if limits else ())
     lines, exprs = _power_lines(tf, names, "py")
-    body = [f"    {line}" for line in lines]
+    body = _python_region(tf, names, limits) if limits else []
+    body += [f"    {line}" for line in lines]
     for out, row in zip(names.outputs, tf.coefficients, strict=True):
         terms = [
             repr(float(c)) if not e else f"{float(c)!r} * {e}"
@@ -241,31 +411,57 @@ def python_source(tf: _Function, default_name: str, function_name: str | None = 
     if renamed:
         doc.append("")
         doc.append("    Renamed identifiers: " + "; ".join(renamed) + ".")
+    result = f"({', '.join(names.outputs)},)"
+    if limits is not None:
+        doc += ["", *(f"    {line}" for line in limits.describe())]
+        flags = names.local["flags"]
+        if limits.stroke_mm is not None:
+            s = repr(float(limits.stroke_mm))
+            for out in names.outputs:
+                body += [
+                    f"    if {out} > {s} or {out} < -{s}:",
+                    f"        {out} = {s} if {out} > 0 else -{s}",
+                    f"        {flags} |= 2",
+                ]
+        result = f"{result}, {flags}"
     return (
         f"def {names.function}({', '.join(names.inputs)}):\n"
         f'    """{doc[0].strip()}'
-        + "".join(f"\n{line}" for line in doc[1:])
+        + "".join(f"\n{line}" if line else "\n" for line in doc[1:])
         + '\n    """\n'
         + "\n".join(body)
-        + f"\n    return ({', '.join(names.outputs)},)\n"
+        + f"\n    return {result}\n"
     )
 
 
-def c_header(tf: _Function, default_name: str, function_name: str | None = None) -> str:
+def c_header(
+    tf: _Function,
+    default_name: str,
+    function_name: str | None = None,
+    limits: ExportLimits | None = None,
+) -> str:
     """A self-contained C header: one ``static inline`` function in double, one in float.
 
-    ``void NAME(double alpha, double beta, double out[3])`` and ``NAME_f`` with
+    ``int NAME(double alpha, double beta, double out[3])`` and ``NAME_f`` with
     floats; no allocation, no library calls, powers by multiplication. Compiles
     with ``gcc -Wall -Wextra -Werror -Wdouble-promotion`` (C99 or later; C++ too).
     Double literals have 17 significant digits (the same double back); the float
     function's literals carry ``f``, so it computes in float throughout.
+
+    The return value is 0, or the flags of what was clamped: with ``limits`` the
+    target is first moved onto the valid region (``NAME_CLAMPED_REGION``, 1) and
+    every length clipped to the stroke (``NAME_CLAMPED_STROKE``, 2), as the
+    safety envelope does; without, it is always 0.
     """
     wanted = _function_name(default_name, function_name)
     # one scope for the whole header: the float function, macros and guard too
-    companions = ("{0}_f", "CONTINUUMLAB_{1}_H", "{1}_N_INPUTS", "{1}_N_OUTPUTS")
-    names = _Names(tf, EXPORT_RESERVED, wanted, companions)
+    companions = ("{0}_f", "CONTINUUMLAB_{1}_H", "{1}_N_INPUTS", "{1}_N_OUTPUTS",
+                  "{0}_region", "{0}_region_f", "{1}_CLAMPED_REGION",
+                  "{1}_CLAMPED_STROKE")  # fmt: skip
+    names = _Names(tf, EXPORT_RESERVED, wanted, companions,
+                   locals_=CLAMP_LOCALS if limits else ())  # fmt: skip
     fname = names.function
-    f_name, guard, n_inputs, n_outputs = names.companions
+    f_name, guard, n_inputs, n_outputs, region_fn, region_f, m_region, m_stroke = names.companions
     n_out = len(tf.outputs)
     outputs = ", ".join(f"out[{k}] {o}" for k, o in enumerate(tf.outputs))
     text = [
@@ -286,13 +482,26 @@ def c_header(tf: _Function, default_name: str, function_name: str | None = None)
         "",
         f"#define {n_inputs} {len(tf.inputs)}",
         f"#define {n_outputs} {n_out}",
+        f"#define {m_region} 1",
+        f"#define {m_stroke} 2",
         "",
     ]
-    for ctype, name, literal in (("double", fname, ""), ("float", f_name, "f")):
+    if limits is not None:
+        text += [f"/* {line} */" for line in limits.describe()] + [""]
+    for ctype, name, literal, region in (("double", fname, "", region_fn),
+                                         ("float", f_name, "f", region_f)):  # fmt: skip
         args = ", ".join(f"{ctype} {n}" for n in names.inputs)
         lines, exprs = _power_lines(tf, names, "c", ctype)
-        text.append(f"static inline void {name}({args}, {ctype} {names.out}[{n_out}])")
+        flags = names.local.get("flags", "")
+        if limits is not None and limits.region is not None:
+            _check_region_inputs(tf, limits)
+            text += _c_region(names, region, ctype, literal, limits.region)
+        text.append(f"static inline int {name}({args}, {ctype} {names.out}[{n_out}])")
         text.append("{")
+        if limits is not None:
+            pointers = ", ".join(f"&{n}" for n in names.inputs)
+            start = f"{region}({pointers})" if limits.region is not None else "0"
+            text.append(f"    int {flags} = {start};")
         text += [f"    {line}" for line in lines]
         for k, row in enumerate(tf.coefficients):
             terms = [
@@ -300,9 +509,18 @@ def c_header(tf: _Function, default_name: str, function_name: str | None = None)
                 for c, e in zip(row, exprs, strict=True)
             ]
             text.append(f"    {names.out}[{k}] = " + " + ".join(terms or [f"0.0{literal}"]) + ";")
+        if limits is not None and limits.stroke_mm is not None:
+            lim = c_number(limits.stroke_mm, literal)
+            for k in range(n_out):
+                o = f"{names.out}[{k}]"
+                text.append(f"    if ({o} > {lim}) {{ {o} = {lim}; {flags} |= {m_stroke}; }}")
+                text.append(
+                    f"    else if ({o} < -{lim}) {{ {o} = -{lim}; {flags} |= {m_stroke}; }}"
+                )
         powers = names.max_power
         unused = [n for j, n in enumerate(names.inputs) if powers is None or not powers[j]]
         text += [f"    (void){n};" for n in unused]
+        text.append(f"    return {flags or '0'};")
         text.append("}")
         text.append("")
     text.append(f"#endif /* {guard} */")

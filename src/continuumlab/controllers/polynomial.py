@@ -429,24 +429,32 @@ class PolynomialTransferFunction:
         ident = re.sub(r"[^A-Za-z0-9_]", "_", self.name).strip("_") or "transfer_function"
         return ident if not ident[0].isdigit() else f"tf_{ident}"
 
-    def to_python(self, function_name: str | None = None) -> str:
+    def to_python(
+        self, function_name: str | None = None, limits: codegen.ExportLimits | None = None
+    ) -> str:
         """Source of a self-contained Python function (plain floats, no imports).
 
         ``def name(alpha, beta): ... return (L1, L2, L3)``; ``exec`` it or paste it.
         Keywords, builtins and colliding names are renamed, the docstring lists them
-        (see :mod:`continuumlab.controllers.codegen`).
+        (see :mod:`continuumlab.controllers.codegen`). With ``limits`` (the valid
+        region, the stroke) it clamps as the safety envelope does and returns
+        ``((L1, L2, L3), flags)``.
         """
-        return codegen.python_source(self, self.identifier(), function_name)
+        return codegen.python_source(self, self.identifier(), function_name, limits)
 
-    def to_c(self, function_name: str | None = None) -> str:
+    def to_c(
+        self, function_name: str | None = None, limits: codegen.ExportLimits | None = None
+    ) -> str:
         """A self-contained C header: one ``static inline`` function in double, one in float.
 
-        ``void NAME(double alpha, double beta, double out[3])`` and ``NAME_f`` with
+        ``int NAME(double alpha, double beta, double out[3])`` and ``NAME_f`` with
         floats; no allocation, no library calls, powers by multiplication. Compiles
-        with ``gcc -Wall -Werror`` (C99 or later); see
+        with ``gcc -Wall -Werror`` (C99 or later). With ``limits`` it clamps the
+        target onto the valid region and the lengths to the stroke and returns
+        the flags of what it clamped (0: nothing); see
         :func:`continuumlab.controllers.codegen.c_header`.
         """
-        return codegen.c_header(self, self.identifier(), function_name)
+        return codegen.c_header(self, self.identifier(), function_name, limits)
 
 
 def parse_json(text: Any, where: str) -> Any:

@@ -21,7 +21,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from continuumlab.controllers.codegen import unique_stems
+from continuumlab.controllers.codegen import ExportLimits, unique_stems
 from continuumlab.controllers.polynomial import (
     PolynomialTransferFunction,
     TransferFunctionError,
@@ -201,9 +201,15 @@ def equations_latex(functions: Mapping[str, PolynomialTransferFunction]) -> str:
 
 
 def write_c_headers(
-    functions: Mapping[str, PolynomialTransferFunction], folder: str | os.PathLike[str]
+    functions: Mapping[str, PolynomialTransferFunction],
+    folder: str | os.PathLike[str],
+    limits: ExportLimits | None = None,
 ) -> list[Path]:
     """One self-contained C header per function, ``folder/<identifier>.h``; atomic writes.
+
+    With ``limits`` (the valid region stored with the functions, a stroke) every
+    function clamps as the safety envelope does and returns the flags of what it
+    clamped (see :func:`continuumlab.controllers.codegen.c_header`).
 
     Two functions whose names give the same identifier (``poly2:GPR`` and
     ``poly2_GPR``, or ``GPR`` and ``gpr`` on a case-insensitive disk) get distinct
@@ -214,6 +220,6 @@ def write_c_headers(
     for tf, stem in zip(functions.values(), stems, strict=True):
         path = Path(folder) / f"{stem}.h"
         with atomic_path(path) as tmp:
-            tmp.write_text(tf.to_c(stem), encoding="utf-8")
+            tmp.write_text(tf.to_c(stem, limits), encoding="utf-8")
         written.append(path)
     return written

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from continuumlab.controllers.codegen import ExportLimits
 from continuumlab.controllers.model import ModelController
 from continuumlab.controllers.polynomial import PolynomialTransferFunction, TransferFunctionError
 from continuumlab.errors import DatasetError
@@ -190,7 +191,10 @@ class Identification:
             with atomic_path(out / name) as tmp:
                 tmp.write_text(text, encoding="utf-8")
             written.append(out / name)
-        written += write_c_headers(self.functions, out / "c")
+        hull = self.info.get("reachable_hull_deg")
+        # the headers clamp onto the valid region, as the safety envelope does
+        limits = ExportLimits(region=tuple(map(tuple, hull))) if hull else None
+        written += write_c_headers(self.functions, out / "c", limits)
         return written
 
     @classmethod
