@@ -1,5 +1,6 @@
-"""collect -> benchmark on the emulated robot (the SDK over the pty, the UDP tracker),
-compared with the pure-simulation path on the same design."""
+"""collect -> benchmark -> identify -> validate on the emulated robot (the SDK over the
+pty, OptiTrack's NatNet frames from Motive's y-up frame), compared with the
+pure-simulation path on the same design: the commands a lab runs on hardware."""
 
 from __future__ import annotations
 
@@ -13,19 +14,20 @@ from continuumlab.collection.designs import GridDesign
 from continuumlab.collection.noise import Noise
 from continuumlab.robot.simulator import Simulator
 
-TOL_DEG = 0.3
+TOL_DEG = 0.3  # collect --hardware's tolerance (its default)
 NOISE_DEG = 0.1  # the emulator's tracker noise (its default)
 
 
 @pytest.mark.slow
 def test_collect_then_benchmark_on_the_emulator_matches_simulation(
-    emulator, design, tmp_path, capsys
+    natnet_emulator, design, tmp_path, capsys
 ):
-    hw = emulator.config(tmp_path / "hw.toml")
+    hw = natnet_emulator.config(tmp_path / "hw.toml")
+    assert hw.tracker.kind == "natnet"
     out = tmp_path / "hw.parquet"
     code = run_cli(
-        ["hardware", "collect", "--hardware", str(hw.path), "--step", "15", "--limit", "15",
-         "--repeats", "2", "--tol", str(TOL_DEG), "--no-progress", "--out", str(out)]
+        ["collect", "--hardware", str(hw.path), "--step", "15", "--limit", "15",
+         "--repeats", "2", "--no-progress", "--out", str(out)]
     )  # fmt: skip
     assert code == 0, capsys.readouterr().err
     measured = pd.read_parquet(out)
@@ -60,13 +62,19 @@ def test_collect_then_benchmark_on_the_emulator_matches_simulation(
                     "--out", str(ident), "--grid-step", "5", "--no-figures"])  # fmt: skip
     assert code == 0, capsys.readouterr().err
     capsys.readouterr()
+    # the exported C headers carry the same valid region
+    headers = list((ident / "c").glob("*.h"))
+    assert headers and all("_CLAMPED_REGION" in h.read_text() and "_region(" in h.read_text()
+                           for h in headers)  # fmt: skip
     # ... and the identified function goes back onto the robot, through its valid region
-    rows_csv = tmp_path / "validate.csv"
-    code = run_cli(["hardware", "validate", "--hardware", str(hw.path), "--tf", str(ident),
-                    "--targets", "6", "--clamp", "--refine", "1",
-                    "--out", str(rows_csv)])  # fmt: skip
+    code = run_cli(["validate", "--hardware", str(hw.path), "--tf", str(ident),
+                    "--random", "6", "--refine", "1", "--out", str(tmp_path / "val")])  # fmt: skip
+    rows_csv = tmp_path / "val" / "per_target.csv"
     captured = capsys.readouterr()
     assert code == 0, captured.err
+    assert f"measured on the robot of {hw.path}: servos on /dev/pts/" in captured.out
+    assert "tracker natnet at 127.0.0.1" in captured.out
+    assert (tmp_path / "val" / "refinement.csv").is_file()
     rounds = [ln for ln in captured.out.splitlines() if "refined on the robot" in ln]
     assert len(rounds) == 1 and rounds[0].split(": ")[-1].count(",") == 1  # rounds 0 and 1
     rows = pd.read_csv(rows_csv, keep_default_na=False, na_values=["nan"])

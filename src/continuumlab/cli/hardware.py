@@ -263,7 +263,35 @@ def validate_command(
     force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
 ) -> None:
     """Closed loop on the robot: the baseline and the chosen transfer functions, sent to
-    unseen targets through the valid region stored with the functions and the envelope."""
+    unseen targets through the valid region stored with the functions and the envelope.
+    The same as ``validate --hardware``."""
+    if out:
+        refuse_existing(Path(out), force, "--out")
+    validate_on_hardware(hardware, tf, functions=functions, targets=targets, seed=seed,
+                         clamp=clamp, refine=refine, rows_csv=Path(out) if out else None,
+                         confirm_hardware=confirm_hardware)  # fmt: skip
+
+
+def validate_on_hardware(
+    hardware: str,
+    tf: Path,
+    *,
+    functions: str = "best",
+    targets: int = 8,
+    seed: int = 1,
+    clamp: bool = False,
+    refine: int = 0,
+    rows_csv: Path | None = None,
+    refined_csv: Path | None = None,
+    confirm_hardware: bool = False,
+) -> None:
+    """``hardware validate`` and ``validate --hardware``: the closed loop on the robot.
+
+    Prints the summary per controller (and the refinement's RMS by round); writes
+    every row to ``rows_csv`` and the refinement's rows to ``refined_csv`` when given.
+    """
+    import pandas as pd
+
     from continuumlab.controllers.decoupled import DecoupledTransferFunction
     from continuumlab.errors import ContinuumLabError
     from continuumlab.experiments.on_robot import (
@@ -277,10 +305,10 @@ def validate_command(
     from continuumlab.identify.identification import Identification
     from continuumlab.io import atomic_path
 
-    if out:
-        refuse_existing(Path(out), force, "--out")
     if not 0 <= refine <= 20:
         raise fail(f"--refine must be a number of rounds in 0..20, got {refine}")
+    if not 1 <= targets <= 10_000:
+        raise fail(f"the number of targets must be in 1..10000, got {targets}")
     ident = Identification.load(tf)
     hull = ident.info.get("reachable_hull_deg")
     if hull is None:
@@ -313,15 +341,26 @@ def validate_command(
         }
     for note in rows.loc[rows["note"] != "", "note"].unique()[:5]:
         typer.echo(f"note: {note}", err=True)
+    typer.echo(
+        f"measured on the robot of {cfg.path}: servos on {cfg.bus.port}, tracker "
+        f"{cfg.tracker.kind} at {cfg.tracker.host}:{cfg.tracker.port}"
+    )
     typer.echo(summarise(rows).to_string(float_format=lambda v: f"{v:.3f}"))
     for name, table in refined.items():
         rms = table.groupby("round")["error_deg"].apply(lambda e: float((e**2).mean() ** 0.5))
         typer.echo(f"{name} refined on the robot, RMS error by round [deg]: "
                    + ", ".join(f"{v:.3f}" for v in rms))  # fmt: skip
-    if out:
-        with atomic_path(out) as tmp:
-            rows.to_csv(tmp, index=False)
-        typer.echo(f"wrote {out}")
+    tables = [(rows_csv, rows)]
+    if refined:
+        tables.append(
+            (refined_csv, pd.concat([t.assign(controller=n) for n, t in refined.items()]))
+        )
+    for path, table in tables:
+        if path is None:
+            continue
+        with atomic_path(path) as tmp:
+            table.to_csv(tmp, index=False)
+        typer.echo(f"wrote {path}")
 
 
 def region_inside(region: Any, targets: Any) -> Any:

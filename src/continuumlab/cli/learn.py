@@ -321,6 +321,15 @@ def validate_command(
         "variant's robot, with TF/<slug>/ and MODELS/<slug>/ where they exist.",
     ),
     figures: bool = typer.Option(True, help="Write the figures into OUT/figures."),
+    hardware: str = typer.Option(
+        "",
+        "--hardware",
+        help="Close the loop on the robot of this hardware file instead "
+        "(docs/real-robot.md): the baseline and --tf's best, on --random unseen targets.",
+    ),
+    confirm_hardware: bool = typer.Option(
+        False, "--confirm-hardware", help="Allow motion on a real serial port (--hardware)."
+    ),
 ) -> None:
     """Close the loop: drive the robot with every controller and measure the tip.
 
@@ -341,6 +350,12 @@ def validate_command(
         check_option("closed_loop", "draws", draws, "--draws")
     if not 1 <= threads <= 256:
         raise fail(f"--threads must be from 1 to 256; got {threads}")
+    if hardware:
+        _validate_on_hardware(hardware, tf, out, models=models, variants=variants,
+                              targets_file=targets_file, scheduler=scheduler,
+                              random_targets=random_targets, seed=seed, refine=refine,
+                              confirm_hardware=confirm_hardware)  # fmt: skip
+        return
     if variants is None and not Path(tf).exists():
         raise fail(f"--tf {tf}: no such file or folder (identify's transfer_functions.json)")
     if variants is None and models is not None:
@@ -449,6 +464,25 @@ def _validation_targets(doc, how):
     values = np.unique(values, axis=0)
     mine = ClosedLoopTargets(values, np.array(["your targets"] * len(values)))
     return paper_targets() + mine
+
+
+def _validate_on_hardware(hardware, tf, out, *, models, variants, targets_file, scheduler,
+                          random_targets, seed, refine, confirm_hardware):  # fmt: skip
+    """``validate --hardware``: the closed loop on the robot, rows into OUT/."""
+    from continuumlab.cli.hardware import validate_on_hardware
+
+    for flag, value in (("--models", models), ("--variants", variants),
+                        ("--data", targets_file), ("--scheduler", scheduler)):  # fmt: skip
+        if value:
+            raise fail(f"{flag}: not with --hardware (one physical robot, its own targets)")
+    if not Path(tf).exists():
+        raise fail(f"--tf {tf}: no such file or folder (identify's transfer_functions.json)")
+    folder = check_output_folder(out, create=True)
+    # targets outside the valid region are clamped onto its edge, and said
+    validate_on_hardware(hardware, tf, targets=max(1, random_targets), seed=seed, clamp=True,
+                         refine=refine, rows_csv=folder / "per_target.csv",
+                         refined_csv=folder / "refinement.csv",
+                         confirm_hardware=confirm_hardware)  # fmt: skip
 
 
 def _validate_one(tf, models, out, design, threads, refine, how, figures, workers):
