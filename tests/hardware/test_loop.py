@@ -72,8 +72,8 @@ def test_collect_then_benchmark_on_the_emulator_matches_simulation(
     rows_csv = tmp_path / "val" / "per_target.csv"
     captured = capsys.readouterr()
     assert code == 0, captured.err
-    assert f"measured on the robot of {hw.path}: servos on /dev/pts/" in captured.out
-    assert "tracker natnet at 127.0.0.1" in captured.out
+    assert "measured on the robot: 3 Dynamixel servos (ids 1, 2, 3) on /dev/pts/" in captured.out
+    assert f"tracker natnet://127.0.0.1:{natnet_emulator.tracker_port} (natnet)" in captured.out
     assert (tmp_path / "val" / "refinement.csv").is_file()
     rounds = [ln for ln in captured.out.splitlines() if "refined on the robot" in ln]
     assert len(rounds) == 1 and rounds[0].split(": ")[-1].count(",") == 1  # rounds 0 and 1

@@ -235,6 +235,7 @@ def collect_on_hardware(
             raise HardwareError(f"{exc} (rows measured so far are kept in {checkpoint}; "
                                 "rerun the same command to continue)") from None  # fmt: skip
     ds.meta["hardware_file"] = str(cfg.path)
+    ds.meta["hardware"] = cfg.describe()
     ds.save(out_path)
     remove_checkpoint(checkpoint)
     print_dataset_summary(f"Collected {out} on the robot", ds.summary(), ds)
@@ -341,10 +342,7 @@ def validate_on_hardware(
         }
     for note in rows.loc[rows["note"] != "", "note"].unique()[:5]:
         typer.echo(f"note: {note}", err=True)
-    typer.echo(
-        f"measured on the robot of {cfg.path}: servos on {cfg.bus.port}, tracker "
-        f"{cfg.tracker.kind} at {cfg.tracker.host}:{cfg.tracker.port}"
-    )
+    typer.echo(f"measured on the robot: {cfg.describe()}")
     typer.echo(summarise(rows).to_string(float_format=lambda v: f"{v:.3f}"))
     for name, table in refined.items():
         rms = table.groupby("round")["error_deg"].apply(lambda e: float((e**2).mean() ** 0.5))

@@ -78,6 +78,15 @@ def run_command(
     ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress."),
     max_rows: int | None = typer.Option(None, "--max-rows", help=MAX_ROWS_HELP),
+    hardware: Path | None = typer.Option(
+        None,
+        "--hardware",
+        help="Collect on the robot of this hardware file (docs/real-robot.md)"
+        " into OUT/hardware/, learn from its data, then close the loop on the robot.",
+    ),
+    confirm_hardware: bool = typer.Option(
+        False, "--confirm-hardware", help="Allow motion on a real serial port (--hardware)."
+    ),
 ) -> None:
     """The whole workflow, in the paper's order, into one folder with a report.
 
@@ -129,6 +138,10 @@ def run_command(
     }
     check_output_folder(out, create=False)
     cfg = resolve(quick=quick, file=config, overrides=overrides)
+    if hardware is not None:
+        overrides = _collect_on_hardware(hardware, cfg, out, overrides, confirm_hardware,
+                                         progress)  # fmt: skip
+        cfg = resolve(quick=quick, file=config, overrides=overrides)
     preflight(cfg, scheduler=scheduler, max_rows=max_rows)
     console = Console()
     from continuumlab.cli.robot import warnings_as_lines
@@ -143,6 +156,57 @@ def run_command(
     ):
         summary = run_pipeline(cfg, out, force=force, console=console, show_progress=progress)
     print_summary(summary, console)
+    if hardware is not None:
+        from continuumlab.cli.hardware import validate_on_hardware
+
+        loop = cfg["closed_loop"]
+        typer.echo("closed loop on the robot (the baseline and identify's best):")
+        validate_on_hardware(str(hardware), out / "identify",
+                             targets=max(1, loop["random_targets"]),
+                             seed=cfg.get("run", "seed"), clamp=True, refine=loop["refine"],
+                             rows_csv=out / "hardware" / "closed_loop.csv",
+                             refined_csv=out / "hardware" / "refinement.csv",
+                             confirm_hardware=confirm_hardware)  # fmt: skip
+
+
+def _collect_on_hardware(hardware, cfg, out, overrides, confirm_hardware, progress):
+    """``run --hardware``: the dataset measured on the robot (``OUT/hardware/data.parquet``,
+    resumed from its checkpoint, reused when complete); the overrides that make the run
+    learn from it, with the hardware file's design as the run's robot."""
+    from continuumlab.cli.hardware import _load, collect_on_hardware
+    from continuumlab.pipeline.stage import target_design
+
+    for flag, given in (("--data", overrides["data"]["path"]),
+                        ("--vary", overrides["variants"]["vary"])):  # fmt: skip
+        if given:
+            raise fail(f"{flag}: not with --hardware (the robot's own data is collected)")
+    hw = _load(str(hardware))
+    folder = out / "hardware"
+    data = folder / "data.parquet"
+    if data.is_file():
+        typer.echo(f"reusing {data} (measured on the robot; delete it to measure again)")
+    else:
+        folder.mkdir(parents=True, exist_ok=True)
+        collect_on_hardware(str(hardware), target_design(cfg), data,
+                            repeats=cfg["collect"]["repeats"], seed=cfg.get("run", "seed"),
+                            confirm_hardware=confirm_hardware, progress=progress,
+                            force=False)  # fmt: skip
+    design = hw.design.save(folder / "design.json")
+    return {
+        **overrides,
+        "data": {
+            **overrides["data"],
+            "path": str(data),
+            "inputs": ["alpha", "beta"],
+            "outputs": [f"L{k + 1}" for k in range(len(hw.servos))],
+        },
+        "robot": {
+            **overrides["robot"],
+            "design_file": str(design),
+            "preset": None,
+            "segments": None,
+        },
+    }
 
 
 def preflight(cfg, *, scheduler: str | None = None, max_rows: int | None = None) -> None:

@@ -150,6 +150,16 @@ class HardwareConfig:
             raise HardwareError(f"{p}: not valid TOML ({exc})") from None
         return _parse(p, raw)
 
+    def describe(self) -> str:
+        """Which robot this is, in one line: servos, port, tracker, the file."""
+        ids = ", ".join(str(s.id) for s in self.servos)
+        t = self.tracker
+        scheme = "natnet" if t.kind == "natnet" else "udp"
+        return (
+            f"{len(self.servos)} Dynamixel servos (ids {ids}) on {self.bus.port}, tracker "
+            f"{scheme}://{t.host}:{t.port} ({t.kind}); hardware file {self.path}"
+        )
+
     def to_toml(self) -> str:
         """The file's text (what :meth:`load` reads back)."""
         d = self.design

@@ -28,6 +28,7 @@ from continuumlab.report.sections import (
     equations_section,
     leaderboard_section,
     load_leaderboard,
+    measured_on,
     models_section,
     provenance,
     recommendation,
@@ -123,6 +124,7 @@ def write_report(
     ctx: dict[str, Any] = {"generated": time.strftime("%Y-%m-%d %H:%M")}
     ctx["run"] = run_record(root)
     ctx["measured"] = ctx["run"].get("mode") == "measured"
+    ctx["hardware"] = measured_on(root)
     ctx["robot"] = robot_section(root, files)
     step(1, steps, "validation")
     ctx["validation"] = validation_section(root, files)

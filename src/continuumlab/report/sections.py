@@ -133,6 +133,25 @@ def validation_section(root: Path, files: list[Path]) -> dict[str, Any]:
     }
 
 
+def measured_on(root: Path) -> str:
+    """The robot ``DIR/data.parquet`` was measured on (its ``hardware`` line), or ""."""
+    import json
+
+    import pyarrow.parquet as pq
+
+    from continuumlab.data.integrity import PARQUET_KEY
+
+    path = root / "data.parquet"
+    if not path.is_file():
+        return ""
+    try:
+        info = json.loads((pq.read_schema(path).metadata or {}).get(PARQUET_KEY, b"{}"))
+        line = info.get("meta", {}).get("hardware", "")
+    except (OSError, ValueError, AttributeError):
+        return ""  # the data stage's own checks say what is wrong with the file
+    return line if isinstance(line, str) else ""
+
+
 def data_section(root: Path, files: list[Path]) -> dict[str, Any]:
     from continuumlab.data.summary import DatasetSummary
 
@@ -140,7 +159,9 @@ def data_section(root: Path, files: list[Path]) -> dict[str, Any]:
     if not path.is_file():
         return {"present": False}
     summary = DatasetSummary.load(path)
+    hardware = measured_on(root)
     rows = [
+        *([["measured on hardware", hardware]] if hardware else []),
         ["rows", str(summary.rows)],
         ["targets", str(summary.targets)],
         ["reachable targets", f"{summary.reachable_targets} ({summary.reachable_share:.1%})"],
