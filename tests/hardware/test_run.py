@@ -29,6 +29,7 @@ draws = 1
 refine = 0
 [report]
 animation = false
+surface_points = 5
 """
 
 
@@ -51,3 +52,5 @@ def test_run_on_the_emulated_robot_says_it_was_measured(natnet_emulator, tmp_pat
     rows = pd.read_csv(out / "hardware" / "closed_loop.csv", keep_default_na=False)
     assert len(rows) == 8 and "baseline" in set(rows["controller"])
     assert "closed loop on the robot" in captured.out
+    # measured data: the run's simulator stages are skipped, not run on a stand-in
+    assert not (out / "closed_loop").exists()
