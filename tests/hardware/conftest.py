@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 
 from continuumlab.hardware.config import HardwareConfig, Limits
-from continuumlab.hardware.emulator import SERVOS, Emulator, emulated_tracker
+from continuumlab.hardware.emulator import Emulator, emulated_tracker
 from continuumlab.robot.design import RobotDesign
 
 #: Fast limits for tests: the ramps and waits of a default file would take minutes.
@@ -25,7 +25,7 @@ FAST = Limits(stroke_mm=30.0, speed_mm_per_s=200.0, current_limit_mA=3000.0, sti
 
 def _serve(design: RobotDesign, log_path: str, kw: dict[str, Any], conn: Any) -> None:
     with open(log_path, "w") as log, Emulator(design, log=log, **kw) as em:
-        conn.send((em.port_name, em.tracker_port))
+        conn.send((em.port_name, em.tracker_port, em.servo_configs))
         while True:
             op, arg = conn.recv()
             if op == "stop":
@@ -63,8 +63,7 @@ class EmulatorProcess:
         if not self.conn.poll(60):
             self.proc.kill()
             raise RuntimeError("the emulator did not start")
-        self.port_name, self.tracker_port = self.conn.recv()
-        self._servos = SERVOS
+        self.port_name, self.tracker_port, self._servos = self.conn.recv()
         self.tracker_kind = kw.get("tracker_kind", "udp-json")
 
     def config(self, path: Path, **limits: Any) -> HardwareConfig:

@@ -131,7 +131,7 @@ def test_valid_region_refuses_or_clamps_and_says_so():
 
 
 def test_ramp_is_exact():
-    env = SafetyEnvelope(type("L", (), {"speed_mm_per_s": 10.0, "stroke_mm": 30.0})())
+    env = SafetyEnvelope(type("L", (), {"speed_mm_per_s": 10.0, "stroke_mm": 30.0})(), 3)
     ramp = env.ramp([0.0, 0.0, 0.0], [-1.0, 0.5, 0.5])
     assert len(ramp) == 5 and np.allclose(ramp[-1], [-1.0, 0.5, 0.5])
     assert np.abs(np.diff(np.vstack([[0, 0, 0], ramp]), axis=0)).max() <= 10.0 / RAMP_HZ + 1e-12

@@ -236,3 +236,32 @@ def test_a_natnet_stream_that_drops_out_mid_collection_keeps_the_rows(
              "--limit", "15", "--repeats", "1", "--no-progress", "--out", str(out)]  # fmt: skip
     assert run_cli(again) == 0, capsys.readouterr().err
     assert sorted(pd.read_parquet(out)["target_id"]) == list(range(9))
+
+
+def test_the_hardware_file_says_how_many_tendons(tmp_path):
+    from continuumlab.hardware.envelope import SafetyEnvelope
+
+    path = tmp_path / "four.toml"
+    servos = "".join(f"[[servo]]\nid = {k}\nspool_radius_mm = 10.0\n" for k in (1, 2, 3, 4))
+    path.write_text('[robot]\npreset = "ideal"\n[bus]\nport = "/dev/pts/9"\n' + servos
+                    + '[tracker]\nlisten = "127.0.0.1:5005"\n')  # fmt: skip
+    cfg = HardwareConfig.load(path)
+    assert len(cfg.servos) == 4 and "4 Dynamixel servos (ids 1, 2, 3, 4)" in cfg.describe()
+    envelope = SafetyEnvelope(cfg.limits, len(cfg.servos))
+    assert envelope.check_command([-4.0, 1.0, 2.0, 1.0]).shape == (4,)
+    with pytest.raises(HardwareError, match=r"a command is 4 lengths L1..L4 in mm"):
+        envelope.check_command([-4.0, 2.0, 2.0])
+    with pytest.raises(HardwareError, match="L4 = 40 mm is beyond the stroke limit"):
+        envelope.check_command([0.0, 0.0, 0.0, 40.0])
+    path.write_text(path.read_text().replace("id = 4\n", "id = 3\n"))
+    with pytest.raises(HardwareError, match=r"ids must differ, got \[1, 2, 3, 3\]"):
+        HardwareConfig.load(path)
+    two = (
+        '[robot]\npreset = "ideal"\n[bus]\nport = "/dev/pts/9"\n'
+        + servos.split("[[servo]]\nid = 3")[0]
+    )
+    path.write_text(two + '[tracker]\nlisten = "127.0.0.1:5005"\n')
+    with pytest.raises(
+        HardwareError, match=r"one \[\[servo\]\] table per tendon .* at least 3, got 2"
+    ):
+        HardwareConfig.load(path)

@@ -106,7 +106,7 @@ def check_command(
     try:
         models = bus.ping()
         reading = bus.read_sensors()
-        mode = [bus.read(k, "operating_mode") for k in range(3)]
+        mode = [bus.read(k, "operating_mode") for k in range(len(cfg.servos))]
     finally:
         bus.close()
     for k, s in enumerate(cfg.servos):
@@ -133,13 +133,16 @@ def check_command(
     )
 
 
-def _lengths(text: str) -> list[float]:
+def _lengths(text: str, tendons: int) -> list[float]:
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         values = []
-    if len(values) != 3:
-        raise fail(f"--lengths takes three numbers L1,L2,L3 in mm, e.g. -5,2.5,2.5; got {text!r}")
+    if len(values) != tendons:
+        raise fail(
+            f"--lengths takes {tendons} numbers L1..L{tendons} in mm (one per [[servo]] of the "
+            f"hardware file), e.g. {','.join(['-5'] + ['2.5'] * (tendons - 1))}; got {text!r}"
+        )
     return values
 
 
@@ -155,7 +158,8 @@ def move_command(
     from continuumlab.hardware.robot import HardwareRobot
 
     cfg = _load(hardware)
-    L = SafetyEnvelope(cfg.limits).check_command(_lengths(lengths))  # before anything is sent
+    n = len(cfg.servos)
+    L = SafetyEnvelope(cfg.limits, n).check_command(_lengths(lengths, n))  # before any byte
     with signals_interrupt(), HardwareRobot(cfg, confirm_hardware=confirm_hardware) as robot:
         robot.command(L)
         still = robot.wait_still()

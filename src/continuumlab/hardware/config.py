@@ -13,7 +13,7 @@ A TOML file with the units in the key names (see ``docs/real-robot.md``)::
     current_unit_mA = 2.69                  # mA per count of address 126
     latency_timer_ms = 16                   # the USB adapter's latency timer
 
-    [[servo]]                               # one per tendon, L1 then L2 then L3
+    [[servo]]                               # one per tendon, L1 then L2 then ...
     id = 1
     spool_radius_mm = 10.0
     sign = 1                                # +1: increasing ticks let the tendon out
@@ -53,6 +53,8 @@ __all__ = ["BusConfig", "HardwareConfig", "Limits", "ServoConfig", "TrackerConfi
 #: Baud rates the SDK's port handler accepts.
 BAUD_RATES = (9600, 57600, 115200, 1000000, 2000000, 3000000, 4000000)
 TRACKER_KINDS = ("udp-json", "natnet")
+#: Fewest tendons that bend a backbone in both directions.
+MIN_TENDONS = 3
 #: Keys of [tracker] that only OptiTrack NatNet has.
 NATNET_KEYS = ("version", "tip_id", "base_id", "up_axis", "interface")
 
@@ -302,9 +304,13 @@ def _parse(path: Path, raw: dict[str, Any]) -> HardwareConfig:
         latency_timer_ms=bus_t.number("latency_timer_ms", 16.0, 1.0, 1000.0),
     )
     servos_raw = raw["servo"]
-    if not isinstance(servos_raw, list) or len(servos_raw) != 3:
+    # one servo per tendon, in the order L1, L2, ...: the file says how many tendons
+    if not isinstance(servos_raw, list) or len(servos_raw) < MIN_TENDONS:
         n = len(servos_raw) if isinstance(servos_raw, list) else "no list of"
-        raise HardwareError(f"{path}: needs exactly 3 [[servo]] tables (L1, L2, L3), got {n}")
+        raise HardwareError(
+            f"{path}: needs one [[servo]] table per tendon (L1, L2, ...), at least "
+            f"{MIN_TENDONS}, got {n}"
+        )
     servos = []
     for k, s in enumerate(servos_raw):
         t = _Table(
@@ -322,7 +328,7 @@ def _parse(path: Path, raw: dict[str, Any]) -> HardwareConfig:
             )
         )
     ids = [s.id for s in servos]
-    if len(set(ids)) != 3:
+    if len(set(ids)) != len(ids):
         raise HardwareError(f"{path}: [[servo]] ids must differ, got {ids}")
     tracker = _tracker(
         _Table(path, "tracker", raw["tracker"], ("kind", "listen", "max_age_s", *NATNET_KEYS))

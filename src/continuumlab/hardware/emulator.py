@@ -56,16 +56,26 @@ from continuumlab.hardware.tracker import pose_message
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.interface import SimulatedRobot
 
-__all__ = ["SERVOS", "Emulator", "emulated_tracker", "free_udp_port"]
+__all__ = ["SERVOS", "Emulator", "emulated_servos", "emulated_tracker", "free_udp_port"]
 
-#: The emulated servos: ids 1-3, spools of 10 mm, and signs and zero offsets that are not
-#: trivial, so that a driver must apply them.
-SERVOS = tuple(
-    ServoConfig(
-        id=k + 1, spool_radius_mm=10.0, sign=(1, -1, 1)[k], zero_offset_ticks=2048 + 1000 * k
+
+def emulated_servos(tendons: int) -> tuple[ServoConfig, ...]:
+    """The emulated servos, one per tendon: ids 1..n, spools of 10 mm, and signs and
+    zero offsets that are not trivial (alternating, 1000 ticks apart), so that a
+    driver must apply them."""
+    return tuple(
+        ServoConfig(
+            id=k + 1,
+            spool_radius_mm=10.0,
+            sign=1 if k % 2 == 0 else -1,
+            zero_offset_ticks=2048 + 1000 * k,
+        )
+        for k in range(tendons)
     )
-    for k in range(3)
-)
+
+
+#: The emulated servos of a three-tendon robot.
+SERVOS = emulated_servos(3)
 
 #: Longest simulated time stepped at once, s (the physics catches up in pieces, so the
 #: bus thread always gets its turn).
@@ -147,7 +157,8 @@ class Emulator:
         self.tracker_kind = tracker_kind
         self.robot = SimulatedRobot(design)
         self.design = self.robot.design
-        self.servo_configs = SERVOS
+        # one servo per tendon of the simulated robot
+        self.servo_configs = emulated_servos(len(self.robot.L_mm))
         self.servos = [EmulatedServo(s.id, s.zero_offset_ticks) for s in self.servo_configs]
         self.bus = EmulatedBus(self.servos, log)
         self.position = np.array([float(s.zero_offset_ticks) for s in self.servo_configs])
@@ -253,7 +264,7 @@ class Emulator:
 
     def _move_servos(self, dt: float) -> None:
         with self.bus.lock:
-            L = np.empty(3)
+            L = np.empty(len(self.servos))
             for k, (servo, cfg) in enumerate(zip(self.servos, self.servo_configs, strict=True)):
                 vmax = self.max_ticks_per_s
                 profile = servo.get("profile_velocity")

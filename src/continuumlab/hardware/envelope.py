@@ -48,16 +48,22 @@ class SafetyEnvelope:
     Parameters
     ----------
     limits : Limits
+    tendons : int
+        Number of tendons (the hardware file's [[servo]] tables).
     """
 
-    def __init__(self, limits: Limits) -> None:
+    def __init__(self, limits: Limits, tendons: int) -> None:
         self.limits = limits
+        self.tendons = int(tendons)
 
     def check_command(self, L_mm: ArrayLike) -> FloatArray:
-        """The command as an array (3,), or HardwareError naming the tendon and the limit."""
-        L = as_numbers(L_mm, "L", "(L1, L2, L3 in mm)")
-        if L.shape != (3,):
-            raise HardwareError(f"a command is three lengths L1, L2, L3 in mm, got shape {L.shape}")
+        """The command as an array (tendons,), or HardwareError naming the tendon and limit."""
+        n = self.tendons
+        L = as_numbers(L_mm, "L", f"(L1..L{n} in mm)")
+        if L.shape != (n,):
+            raise HardwareError(
+                f"a command is {n} lengths L1..L{n} in mm (one per [[servo]]), got shape {L.shape}"
+            )
         stroke = self.limits.stroke_mm
         for k, v in enumerate(L):
             if not math.isfinite(v) or abs(v) > stroke:

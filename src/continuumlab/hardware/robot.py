@@ -62,7 +62,8 @@ class HardwareRobot:
         tracker_timeout_s: float = 2.0,
     ) -> None:
         self.config = config
-        self.envelope = SafetyEnvelope(config.limits)
+        self.tendons = len(config.servos)
+        self.envelope = SafetyEnvelope(config.limits, self.tendons)
         if not is_emulated_port(config.bus.port) and not confirm_hardware:
             raise HardwareError(
                 f"{config.path}: {config.bus.port} is a real serial port; motion on real "
@@ -71,7 +72,7 @@ class HardwareRobot:
         self.bus = DynamixelBus(config.bus, config.servos)
         self.tracker: UdpTracker | None = None
         self.torque_on = False
-        self.last_L = np.zeros(3)
+        self.last_L = np.zeros(self.tendons)
         self.tracker_timeout_s = float(tracker_timeout_s)
 
     # ------------------------------------------------------------------ life
@@ -123,7 +124,7 @@ class HardwareRobot:
         try:
             if self.torque_on:
                 self.stop()
-                self._move(np.zeros(3), watch_tracker=False)
+                self._move(np.zeros(self.tendons), watch_tracker=False)
                 self._wait_spools(self.config.limits.settle_timeout_s)
         except HardwareError:
             pass  # homing failed (a servo gone): still turn every torque off we can
@@ -255,7 +256,7 @@ class HardwareRobot:
 
     def home(self) -> None:
         """Back to L = 0 along a ramp, then wait until still."""
-        self.command(np.zeros(3))
+        self.command(np.zeros(self.tendons))
         self.wait_still()
 
     def stop(self) -> None:
