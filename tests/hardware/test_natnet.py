@@ -265,3 +265,23 @@ def test_the_hardware_file_says_how_many_tendons(tmp_path):
         HardwareError, match=r"one \[\[servo\]\] table per tendon .* at least 3, got 2"
     ):
         HardwareConfig.load(path)
+
+
+def test_motives_multicast_group_is_joined():
+    port = free_udp_port()
+    try:
+        tracker = NatNetTracker("239.255.42.99", port, 1.0, tip_id=2, interface="127.0.0.1")
+    except HardwareError as exc:
+        pytest.skip(f"no multicast on this machine's loopback: {exc}")
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, socket.inet_aton("127.0.0.1"))
+            s.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+            frame = _frame(Rotation.from_euler("x", 10, degrees=True), t=3.0)
+            for _ in range(5):
+                s.sendto(pack_frame(frame), ("239.255.42.99", port))
+        sample = tracker.wait(1.0)
+        assert sample.t == 3.0 and sample.beta == pytest.approx(10.0, abs=1e-5)
+        assert tracker.url == f"natnet://239.255.42.99:{port}"
+    finally:
+        tracker.close()

@@ -1,5 +1,5 @@
 """An emulated robot that speaks the real bytes: a Dynamixel bus on a pseudo-terminal
-and a UDP tracker, both backed by the simulator with real dynamics.
+and a UDP tracker (NatNet or JSON lines), both backed by the simulator with real dynamics.
 
 :class:`Emulator` opens a pseudo-terminal (``os.openpty``); its slave side is the
 "serial port" the driver opens with ROBOTIS' ``dynamixel-sdk``, unchanged. Behind
@@ -10,9 +10,12 @@ into tendon lengths with the hardware file's radius, sign and zero offset, and
 steps :class:`~continuumlab.robot.interface.SimulatedRobot` (real dynamics,
 friction) in step with the wall clock; it writes back present position, velocity
 and current (the tendon tension through a torque constant). A tracker thread
-sends the tip pose ``tracker_hz`` times a second as the UDP JSON-lines stream of
-:mod:`.tracker`, with Gaussian noise on the swing angles and the base registered
-at a fixed, non-trivial pose in the tracker's frame (so the client must undo it).
+sends the tip pose ``tracker_hz`` times a second, with Gaussian noise on the swing
+angles and the base registered at a fixed, non-trivial pose in the tracker's
+frame (so the client must undo it): as OptiTrack Motive's NatNet frames of data
+(``tracker_kind="natnet"``: :mod:`.natnet`'s bytes, Motive's y-up frame, base and
+tip rigid bodies with their markers) or as the UDP JSON-lines stream of
+:mod:`.tracker`.
 
 :meth:`Emulator.config` is the hardware file that points at it. Everything the bus
 receives is logged as JSON lines (:mod:`.emulated_bus`); ``tracker_paused`` and the
