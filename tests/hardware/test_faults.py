@@ -118,3 +118,17 @@ def test_a_wrong_zero_offset_is_caught_before_the_torque_is_on(emulator, tmp_pat
     assert "tendon 1 reads L = -62.8 mm at start" in err and "zero_offset_ticks and sign" in err
     writes = [e for e in emulator.events() if e["instruction"] in ("write", "sync_write")]
     assert not [e for e in writes if e["address"] in (64, 116) and e["value"] != 0]
+
+
+def test_run_and_validate_on_hardware_refuse_what_has_no_meaning_there(tmp_path, capsys):
+    hw = tmp_path / "hw.toml"
+    (tmp_path / "my.csv").write_text("alpha,beta,L1,L2,L3\n")
+    argv = ["run", "--hardware", str(hw), "--data", str(tmp_path / "my.csv"), "--out",
+            str(tmp_path / "r")]  # fmt: skip
+    assert run_cli(argv) == 2
+    assert "--data: not with --hardware" in _one_line(capsys)
+    argv = ["validate", "--hardware", str(hw), "--tf", str(tmp_path), "--models",
+            str(tmp_path), "--out", str(tmp_path / "v")]  # fmt: skip
+    assert run_cli(argv) == 2
+    assert "--models: not with --hardware" in _one_line(capsys)
+    assert not (tmp_path / "r").exists() and not (tmp_path / "v").exists()
