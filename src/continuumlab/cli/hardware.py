@@ -47,11 +47,15 @@ def emulate_command(
     log: str = typer.Option(
         "", "--log", help="JSON-lines log of every instruction the emulated bus receives."
     ),
+    tracker: str = typer.Option(
+        "natnet", "--tracker", help="Tracker protocol: natnet (OptiTrack Motive) or udp-json."
+    ),
     angle_noise: float = typer.Option(0.1, help="Tracker noise on yaw and pitch, std [deg]."),
     seed: int = typer.Option(0, help="Seed of the tracker noise."),
     force: bool = typer.Option(False, "--force", help="Overwrite --hardware-out if it exists."),
 ) -> None:
-    """Emulate the robot: a Dynamixel bus on a pseudo-terminal and a UDP tracker, backed by
+    """Emulate the robot: a Dynamixel bus on a pseudo-terminal and a tracker (OptiTrack NatNet
+    frames, or the UDP JSON-lines stream) on 127.0.0.1, backed by
     the simulator with real dynamics. Runs until Ctrl-C (or SIGTERM)."""
     import contextlib
 
@@ -65,16 +69,19 @@ def emulate_command(
         raise fail(
             f"--angle-noise must be a standard deviation in [0, 10] deg, got {angle_noise:g}"
         )
+    if tracker not in ("natnet", "udp-json"):
+        raise fail(f"--tracker must be natnet or udp-json, got {tracker!r}")
     design = robot_design(preset, robot, segments)
     with contextlib.ExitStack() as stack:
         log_file = stack.enter_context(open(log, "w", encoding="utf-8")) if log else None
         em = stack.enter_context(Emulator(design, log=log_file, angle_noise_deg=angle_noise,
-                                          seed=seed))  # fmt: skip
+                                          seed=seed, tracker_kind=tracker))  # fmt: skip
         with atomic_path(out) as tmp:
             tmp.write_text(em.config(out).to_toml(), encoding="utf-8")
         typer.echo(
             f"emulating {design.segments}-segment robot: servo bus {em.port_name}, tracker "
-            f"udp://127.0.0.1:{em.tracker_port}; wrote {out}; Ctrl-C to stop"
+            f"{'natnet' if tracker == 'natnet' else 'udp'}://127.0.0.1:{em.tracker_port}; "
+            f"wrote {out}; Ctrl-C to stop"
         )
         try:
             with signals_interrupt():
@@ -91,7 +98,7 @@ def check_command(
 ) -> None:
     """Ping every servo, read every sensor, print the limits. Moves nothing."""
     from continuumlab.hardware.dynamixel import DynamixelBus
-    from continuumlab.hardware.tracker import UdpJsonTracker
+    from continuumlab.hardware.tracker import open_tracker
 
     cfg = _load(hardware)
     bus = DynamixelBus(cfg.bus, cfg.servos)
@@ -110,13 +117,13 @@ def check_command(
             f"{reading.current_mA[k]:.0f} mA"
         )
     t = cfg.tracker
-    tracker = UdpJsonTracker(t.host, t.port, t.max_age_s)
+    tracker = open_tracker(t)
     try:
         sample = tracker.wait(2.0)
     finally:
         tracker.close()
     typer.echo(
-        f"tracker udp://{t.host}:{t.port}: alpha {sample.alpha:+.2f} deg, beta "
+        f"tracker {tracker.url}: alpha {sample.alpha:+.2f} deg, beta "
         f"{sample.beta:+.2f} deg, tip ({', '.join(f'{v:.1f}' for v in sample.tip_mm)}) mm"
     )
     lim = cfg.limits
@@ -126,19 +133,15 @@ def check_command(
     )
 
 
-def _lengths(text: str, n_tendons: int = 3) -> list[float]:
+def _lengths(text: str, tendons: int) -> list[float]:
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         values = []
-    if len(values) != n_tendons:
-        if n_tendons == 3:
-            raise fail(
-                f"--lengths takes three numbers L1,L2,L3 in mm, e.g. -5,2.5,2.5; got {text!r}"
-            )
+    if len(values) != tendons:
         raise fail(
-            f"--lengths takes {n_tendons} numbers L1..L{n_tendons} in mm (one per [[servo]]), "
-            f"got {text!r}"
+            f"--lengths takes {tendons} numbers L1..L{tendons} in mm (one per [[servo]] of the "
+            f"hardware file), e.g. {','.join(['-5'] + ['2.5'] * (tendons - 1))}; got {text!r}"
         )
     return values
 
@@ -155,9 +158,8 @@ def move_command(
     from continuumlab.hardware.robot import HardwareRobot
 
     cfg = _load(hardware)
-    n_t = len(cfg.servos)
-    # before anything is sent
-    L = SafetyEnvelope(cfg.limits, n_t).check_command(_lengths(lengths, n_t))
+    n = len(cfg.servos)
+    L = SafetyEnvelope(cfg.limits, n).check_command(_lengths(lengths, n))  # before any byte
     with signals_interrupt(), HardwareRobot(cfg, confirm_hardware=confirm_hardware) as robot:
         robot.command(L)
         still = robot.wait_still()
@@ -237,6 +239,7 @@ def collect_on_hardware(
             raise HardwareError(f"{exc} (rows measured so far are kept in {checkpoint}; "
                                 "rerun the same command to continue)") from None  # fmt: skip
     ds.meta["hardware_file"] = str(cfg.path)
+    ds.meta["hardware"] = cfg.describe()
     ds.save(out_path)
     remove_checkpoint(checkpoint)
     print_dataset_summary(f"Collected {out} on the robot", ds.summary(), ds)
@@ -265,7 +268,35 @@ def validate_command(
     force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
 ) -> None:
     """Closed loop on the robot: the baseline and the chosen transfer functions, sent to
-    unseen targets through the valid region stored with the functions and the envelope."""
+    unseen targets through the valid region stored with the functions and the envelope.
+    The same as ``validate --hardware``."""
+    if out:
+        refuse_existing(Path(out), force, "--out")
+    validate_on_hardware(hardware, tf, functions=functions, targets=targets, seed=seed,
+                         clamp=clamp, refine=refine, rows_csv=Path(out) if out else None,
+                         confirm_hardware=confirm_hardware)  # fmt: skip
+
+
+def validate_on_hardware(
+    hardware: str,
+    tf: Path,
+    *,
+    functions: str = "best",
+    targets: int = 8,
+    seed: int = 1,
+    clamp: bool = False,
+    refine: int = 0,
+    rows_csv: Path | None = None,
+    refined_csv: Path | None = None,
+    confirm_hardware: bool = False,
+) -> None:
+    """``hardware validate`` and ``validate --hardware``: the closed loop on the robot.
+
+    Prints the summary per controller (and the refinement's RMS by round); writes
+    every row to ``rows_csv`` and the refinement's rows to ``refined_csv`` when given.
+    """
+    import pandas as pd
+
     from continuumlab.controllers.decoupled import baseline_controller
     from continuumlab.errors import ContinuumLabError
     from continuumlab.experiments.on_robot import (
@@ -279,10 +310,10 @@ def validate_command(
     from continuumlab.identify.identification import Identification
     from continuumlab.io import atomic_path
 
-    if out:
-        refuse_existing(Path(out), force, "--out")
     if not 0 <= refine <= 20:
         raise fail(f"--refine must be a number of rounds in 0..20, got {refine}")
+    if not 1 <= targets <= 10_000:
+        raise fail(f"the number of targets must be in 1..10000, got {targets}")
     ident = Identification.load(tf)
     hull = ident.info.get("reachable_hull_deg")
     if hull is None:
@@ -315,15 +346,23 @@ def validate_command(
         }
     for note in rows.loc[rows["note"] != "", "note"].unique()[:5]:
         typer.echo(f"note: {note}", err=True)
+    typer.echo(f"measured on the robot: {cfg.describe()}")
     typer.echo(summarise(rows).to_string(float_format=lambda v: f"{v:.3f}"))
     for name, table in refined.items():
         rms = table.groupby("round")["error_deg"].apply(lambda e: float((e**2).mean() ** 0.5))
         typer.echo(f"{name} refined on the robot, RMS error by round [deg]: "
                    + ", ".join(f"{v:.3f}" for v in rms))  # fmt: skip
-    if out:
-        with atomic_path(out) as tmp:
-            rows.to_csv(tmp, index=False)
-        typer.echo(f"wrote {out}")
+    tables = [(rows_csv, rows)]
+    if refined:
+        tables.append(
+            (refined_csv, pd.concat([t.assign(controller=n) for n, t in refined.items()]))
+        )
+    for path, table in tables:
+        if path is None:
+            continue
+        with atomic_path(path) as tmp:
+            table.to_csv(tmp, index=False)
+        typer.echo(f"wrote {path}")
 
 
 def region_inside(region: Any, targets: Any) -> Any:

@@ -12,7 +12,7 @@ Rules, all on by default (limits from the hardware file's ``[limits]``):
   (:class:`ValidRegion`, the convex hull of the targets it was fitted on) is
   refused, or clamped onto the region's edge, and said;
 - **stale tracker**: a tip pose older than ``max_age_s`` stops motion (the tracker
-  refuses it, :meth:`UdpJsonTracker.latest <continuumlab.hardware.tracker.UdpJsonTracker.latest>`);
+  refuses it, :meth:`UdpTracker.latest <continuumlab.hardware.tracker.UdpTracker.latest>`);
 - **Ctrl-C / SIGTERM**: :func:`signals_interrupt` turns SIGTERM into the same
   KeyboardInterrupt as Ctrl-C, and closing a :class:`~continuumlab.hardware.robot.HardwareRobot`
   holds, returns home and turns the torque off.
@@ -48,22 +48,22 @@ class SafetyEnvelope:
     Parameters
     ----------
     limits : Limits
-    n_tendons : int
-        Tendons (servos) of the robot: the length of every command.
+    tendons : int
+        Number of tendons (the hardware file's [[servo]] tables).
     """
 
-    def __init__(self, limits: Limits, n_tendons: int = 3) -> None:
+    def __init__(self, limits: Limits, tendons: int) -> None:
         self.limits = limits
-        self.n_tendons = n_tendons
+        self.tendons = int(tendons)
 
     def check_command(self, L_mm: ArrayLike) -> FloatArray:
-        """The command as an array (n_tendons,), or HardwareError naming tendon and limit."""
-        n_t = self.n_tendons
-        names = ", ".join(f"L{j + 1}" for j in range(n_t))
-        L = as_numbers(L_mm, "L", f"({names} in mm)")
-        if L.shape != (n_t,):
-            words = "three" if n_t == 3 else str(n_t)
-            raise HardwareError(f"a command is {words} lengths {names} in mm, got shape {L.shape}")
+        """The command as an array (tendons,), or HardwareError naming the tendon and limit."""
+        n = self.tendons
+        L = as_numbers(L_mm, "L", f"(L1..L{n} in mm)")
+        if L.shape != (n,):
+            raise HardwareError(
+                f"a command is {n} lengths L1..L{n} in mm (one per [[servo]]), got shape {L.shape}"
+            )
         stroke = self.limits.stroke_mm
         for k, v in enumerate(L):
             if not math.isfinite(v) or abs(v) > stroke:

@@ -25,7 +25,7 @@ from continuumlab.errors import HardwareError
 from continuumlab.hardware.config import HardwareConfig
 from continuumlab.hardware.dynamixel import DynamixelBus, SensorReading
 from continuumlab.hardware.envelope import RAMP_HZ, SafetyEnvelope
-from continuumlab.hardware.tracker import TrackerSample, UdpJsonTracker
+from continuumlab.hardware.tracker import TrackerSample, UdpTracker, open_tracker
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.interface import Measurement
 
@@ -62,16 +62,17 @@ class HardwareRobot:
         tracker_timeout_s: float = 2.0,
     ) -> None:
         self.config = config
-        self.envelope = SafetyEnvelope(config.limits, len(config.servos))
+        self.tendons = len(config.servos)
+        self.envelope = SafetyEnvelope(config.limits, self.tendons)
         if not is_emulated_port(config.bus.port) and not confirm_hardware:
             raise HardwareError(
                 f"{config.path}: {config.bus.port} is a real serial port; motion on real "
                 "servos needs --confirm-hardware (check docs/real-robot.md's wiring list first)"
             )
         self.bus = DynamixelBus(config.bus, config.servos)
-        self.tracker: UdpJsonTracker | None = None
+        self.tracker: UdpTracker | None = None
         self.torque_on = False
-        self.last_L = np.zeros(len(self.config.servos))
+        self.last_L = np.zeros(self.tendons)
         self.tracker_timeout_s = float(tracker_timeout_s)
 
     # ------------------------------------------------------------------ life
@@ -82,7 +83,7 @@ class HardwareRobot:
             self.bus.open()
             self.bus.ping()
             self.bus.setup()
-            self.tracker = UdpJsonTracker(t.host, t.port, t.max_age_s)
+            self.tracker = open_tracker(t)
             self.tracker.wait(self.tracker_timeout_s)
             self.last_L = self.lengths_mm(self.bus.read_sensors())
             self._check_start(self.last_L)
@@ -123,7 +124,7 @@ class HardwareRobot:
         try:
             if self.torque_on:
                 self.stop()
-                self._move(np.zeros(len(self.config.servos)), watch_tracker=False)
+                self._move(np.zeros(self.tendons), watch_tracker=False)
                 self._wait_spools(self.config.limits.settle_timeout_s)
         except HardwareError:
             pass  # homing failed (a servo gone): still turn every torque off we can
@@ -255,7 +256,7 @@ class HardwareRobot:
 
     def home(self) -> None:
         """Back to L = 0 along a ramp, then wait until still."""
-        self.command(np.zeros(len(self.config.servos)))
+        self.command(np.zeros(self.tendons))
         self.wait_still()
 
     def stop(self) -> None:
