@@ -240,11 +240,26 @@ def test_a_natnet_stream_that_drops_out_mid_collection_keeps_the_rows(
 
 def test_the_hardware_file_says_how_many_tendons(tmp_path):
     from continuumlab.hardware.envelope import SafetyEnvelope
+    from continuumlab.robot.design import RobotDesign
 
+    # a one-segment four-cable robot (0/90/180/270°): one servo per tendon of its design
+    four = RobotDesign.from_dict(
+        {
+            "tendons": [
+                {"angle_deg": a, "radius_mm": 38.2, "end_segment": 1} for a in (0, 90, 180, 270)
+            ]
+        }
+        | {
+            k: v
+            for k, v in RobotDesign.preset("ideal", segments=1).to_dict().items()
+            if k != "tendons"
+        }
+    )
+    four.save(tmp_path / "design.json")
+    robot = '[robot]\ndesign = "design.json"\n[bus]\nport = "/dev/pts/9"\n'
     path = tmp_path / "four.toml"
     servos = "".join(f"[[servo]]\nid = {k}\nspool_radius_mm = 10.0\n" for k in (1, 2, 3, 4))
-    path.write_text('[robot]\npreset = "ideal"\n[bus]\nport = "/dev/pts/9"\n' + servos
-                    + '[tracker]\nlisten = "127.0.0.1:5005"\n')  # fmt: skip
+    path.write_text(robot + servos + '[tracker]\nlisten = "127.0.0.1:5005"\n')
     cfg = HardwareConfig.load(path)
     assert len(cfg.servos) == 4 and "4 Dynamixel servos (ids 1, 2, 3, 4)" in cfg.describe()
     envelope = SafetyEnvelope(cfg.limits, len(cfg.servos))
@@ -256,14 +271,9 @@ def test_the_hardware_file_says_how_many_tendons(tmp_path):
     path.write_text(path.read_text().replace("id = 4\n", "id = 3\n"))
     with pytest.raises(HardwareError, match=r"ids must differ, got \[1, 2, 3, 3\]"):
         HardwareConfig.load(path)
-    two = (
-        '[robot]\npreset = "ideal"\n[bus]\nport = "/dev/pts/9"\n'
-        + servos.split("[[servo]]\nid = 3")[0]
-    )
+    two = robot + servos.split("[[servo]]\nid = 3")[0]
     path.write_text(two + '[tracker]\nlisten = "127.0.0.1:5005"\n')
-    with pytest.raises(
-        HardwareError, match=r"one \[\[servo\]\] table per tendon .* at least 3, got 2"
-    ):
+    with pytest.raises(HardwareError, match=r"needs exactly 4 \[\[servo\]\] tables .* got 2"):
         HardwareConfig.load(path)
 
 
