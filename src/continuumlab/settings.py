@@ -315,6 +315,35 @@ class VariantsSection(SettingsSection):
     )
 
 
+class CalibrateSection(SettingsSection):
+    """Fitting the robot's design to the measurements (``calibrate``, ``run --calibrate``)."""
+
+    enabled: bool = Field(
+        False,
+        description="with [data] path: calibrate the design to the data first and run the "
+        "simulated stages on the calibrated robot",
+    )
+    params: NameList | None = Field(
+        None,
+        description="design parameters to fit, as paths into the design (bending_stiffness_Nm2, "
+        "tendons.2.slack_mm, tracker_rotation_deg.1); empty: stiffness, pretension, tendon "
+        "radius, friction with ordered data, per-tendon offsets and the tracker rotation where "
+        "the design has them",
+        json_schema_extra={"example": ["bending_stiffness_Nm2", "pretension_N"]},
+    )
+    holdout_fraction: Annotated[Float, Field(ge=0, le=0.9)] = Field(
+        0.2,
+        description="share of the targets held out to test the calibrated design (split by "
+        "target as the benchmark splits; 0: none)",
+    )
+    starts: Annotated[Int, Field(ge=0, le=64)] = Field(
+        4, description="Latin-hypercube start points scored besides the start design"
+    )
+    refine: Annotated[Int, Field(ge=1, le=16)] = Field(
+        2, description="best start points refined by least squares"
+    )
+
+
 class ReportSection(SettingsSection):
     """The animation and report.html."""
 
@@ -340,6 +369,7 @@ class RunSettings(BaseModel):
     identify: IdentifySection = Field(default_factory=lambda: IdentifySection())
     closed_loop: ClosedLoopSection = Field(default_factory=lambda: ClosedLoopSection())
     variants: VariantsSection = Field(default_factory=lambda: VariantsSection())
+    calibrate: CalibrateSection = Field(default_factory=lambda: CalibrateSection())
     report: ReportSection = Field(default_factory=lambda: ReportSection())
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 # Importing the command modules registers their commands on the app; --help lists them
 # in that order, which is the pipeline's: the robot, data, learning, the whole job.
 # isort: off
-from continuumlab.cli import robot, data, learn, run, hardware  # noqa: F401
+from continuumlab.cli import robot, data, learn, calibrate, run, hardware  # noqa: F401
 
 # isort: on
 from continuumlab.cli.app import app, fail, main
