@@ -24,10 +24,13 @@ Held-out targets are split off first, by target exactly as the benchmark splits
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 from scipy.stats import qmc
@@ -40,6 +43,7 @@ from continuumlab.calibration.simulate import PoseSimulator
 from continuumlab.data.dataset import Dataset
 from continuumlab.errors import CommandError, SimulationError
 from continuumlab.evaluate.splits import split_by_target
+from continuumlab.io import atomic_path
 from continuumlab.robot.design import RobotDesign
 from continuumlab.stats import noise_floor
 
@@ -50,6 +54,8 @@ FD_STEP = 1e-3
 MAX_ITERATIONS = 30
 #: Smallest share of the fitted rows that must settle on the calibrated design.
 MIN_CONVERGED = 0.5
+#: Files of a calibration folder (besides the figures).
+DESIGN_FILE, PREDICTIONS_FILE = "design.json", "predictions.csv"
 
 
 @dataclass(frozen=True)
@@ -77,6 +83,28 @@ class Calibration:
     heldout_rows: NDArray[np.intp]
     before: NDArray[np.float64]
     after: NDArray[np.float64]
+
+    def predictions(self) -> pd.DataFrame:
+        """One row per data row: ``row``, ``part`` (fitted / held out), ``target`` and, per
+        pose column, the ``measured_``, ``start_`` and ``calibrated_`` values (data's units)."""
+        m = self.measurements
+        part = np.full(len(m), "fitted", dtype=object)
+        part[self.heldout_rows] = "held out"
+        table: dict[str, object] = {"row": np.arange(len(m)), "part": part, "target": m.groups}
+        for j, c in enumerate(m.columns):
+            table[f"measured_{c}"] = m.poses[:, j]
+            table[f"start_{c}"] = self.before[:, j]
+            table[f"calibrated_{c}"] = self.after[:, j]
+        return pd.DataFrame(table)
+
+    def save(self, folder: str | os.PathLike[str]) -> list[Path]:
+        """``design.json``, ``calibration.json`` and ``predictions.csv`` into ``folder``."""
+        root = Path(folder)
+        root.mkdir(parents=True, exist_ok=True)
+        written = [self.design.save(root / DESIGN_FILE), self.result.save(root)]
+        with atomic_path(root / PREDICTIONS_FILE) as tmp:
+            self.predictions().to_csv(tmp, index=False, float_format="%.10g")
+        return [*written, root / PREDICTIONS_FILE]
 
 
 class _Objective:
@@ -314,4 +342,4 @@ def calibrate(
     return Calibration(start, design, result, m, fit_rows, held_rows, before, after)
 
 
-__all__ = ["Calibration", "calibrate"]
+__all__ = ["DESIGN_FILE", "PREDICTIONS_FILE", "Calibration", "calibrate"]

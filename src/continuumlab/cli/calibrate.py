@@ -24,36 +24,6 @@ from continuumlab.cli.options import option
 from continuumlab.errors import ContinuumLabError
 from continuumlab.result_folder import check_result_folder, staged_folder
 
-#: Files of a calibration folder besides the figures.
-DESIGN_FILE, PREDICTIONS_FILE = "design.json", "predictions.csv"
-
-
-def write_calibration(cal, folder: Path, *, figures: bool = True) -> list[Path]:
-    """design.json, calibration.json, predictions.csv and the figures of ``cal`` into ``folder``.
-
-    ``predictions.csv`` has one row per data row: its part (fitted or held out),
-    target, and per pose column the measured, start-design and calibrated values.
-    """
-    import pandas as pd
-
-    m = cal.measurements
-    written = [cal.design.save(folder / DESIGN_FILE), cal.result.save(folder)]
-    part = pd.Series("fitted", index=range(len(m)))
-    part.iloc[cal.heldout_rows] = "held out"
-    table = {"row": range(len(m)), "part": part, "target": m.groups}
-    for j, c in enumerate(m.columns):
-        table[f"measured_{c}"] = m.poses[:, j]
-        table[f"start_{c}"] = cal.before[:, j]
-        table[f"calibrated_{c}"] = cal.after[:, j]
-    path = folder / PREDICTIONS_FILE
-    pd.DataFrame(table).to_csv(path, index=False, float_format="%.10g")
-    written.append(path)
-    if figures:
-        from continuumlab.report.figures.calibration import write_calibration_figures
-
-        written += write_calibration_figures(cal, folder / "figures")
-    return written
-
 
 @app.command("calibrate")
 def calibrate_command(
@@ -119,6 +89,7 @@ def calibrate_command(
     from continuumlab.calibration import calibrate
     from continuumlab.parallel import backend
     from continuumlab.pipeline.config import check_option
+    from continuumlab.report.figures.calibration import write_calibration
     from continuumlab.robot.design import RobotDesign
 
     with user_errors():

@@ -76,6 +76,9 @@ def run_command(
         help="Also sweep robot designs: NAME=V1,V2,... (repeatable, as for 'collect --vary'); "
         "every combination is collected and benchmarked into OUT/variants/.",
     ),
+    calibrate: bool | None = option(
+        "calibrate", "enabled", "--calibrate", default=None, extra="Set with --data."
+    ),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress."),
     max_rows: int | None = typer.Option(None, "--max-rows", help=MAX_ROWS_HELP),
 ) -> None:
@@ -89,6 +92,8 @@ def run_command(
     5. OUT/closed_loop/: every controller on the robot, before and after.
     6. OUT/animation/: the sweep under the baseline and the best controller (GIF).
     7. OUT/report.html: everything on one self-contained page.
+    With --data and --calibrate (or [calibrate] enabled): OUT/calibrate/, the design fitted
+    to your data first; the sweep and the closed loop then run on that calibrated robot.
     With --vary (or [variants] vary): OUT/variants/, a dataset and a benchmark per
     robot variant and their summary.
 
@@ -126,6 +131,7 @@ def run_command(
             "trials": trials,
         },
         "variants": {"vary": vary or None},
+        "calibrate": {"enabled": calibrate},
     }
     check_output_folder(out, create=False)
     cfg = resolve(quick=quick, file=config, overrides=overrides)

@@ -31,6 +31,7 @@ from typing import Any
 from continuumlab.io import atomic_path, check_output_folder, file_kind, jsonable
 from continuumlab.pipeline.config import RunConfig
 from continuumlab.pipeline.environment import write_environment
+from continuumlab.pipeline.stage import calibrated
 from continuumlab.pipeline.stages import Stage, StageContext, StageOutput, default_stages
 
 #: Folder of the stage manifests inside DIR.
@@ -271,7 +272,7 @@ def print_summary(summary: RunSummary, console: Any = None) -> None:
 
 
 def _why_skipped(stage: Stage, config: RunConfig) -> str:
-    if stage.simulated and config.measured:
+    if stage.simulated and config.measured and not (stage.on_calibrated and calibrated(config)):
         return "measured data ([data] path): no simulator"
     return stage.enabled(config)
 

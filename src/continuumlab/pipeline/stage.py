@@ -53,15 +53,31 @@ class StageContext:
     progress: Callable[[float, float, str], None] = lambda done, total, text: None
 
     def design(self, *, collected: bool = True) -> Any:
-        """The robot of the run; with ``collected`` its N replaced by ``[robot] segments``."""
+        """The robot of the run; with ``collected`` its N replaced by ``[robot] segments``.
+
+        A calibrated run (:func:`calibrated`) simulates the design the calibrate
+        stage fitted to the measurements (``DIR/calibrate/design.json``), as it is.
+        """
         from continuumlab.robot.design import RobotDesign
 
+        if calibrated(self.config):
+            return RobotDesign.load(self.out / CALIBRATED_DESIGN)
         robot = self.config["robot"]
         path = robot["design_file"]
         design = RobotDesign.load(path) if path else RobotDesign.preset(robot["preset"])
         if collected and robot["segments"] is not None:
             design = design.replace(segments=robot["segments"])
         return design
+
+
+#: The calibrate stage's design, relative to DIR.
+CALIBRATED_DESIGN = "calibrate/design.json"
+
+
+def calibrated(config: RunConfig) -> bool:
+    """Whether the run calibrates the design to its measurements first ([data] path and
+    [calibrate] enabled): its simulated stages that can (``Stage.on_calibrated``) then run."""
+    return bool(config.measured and config.get("calibrate", "enabled"))
 
 
 @dataclass(frozen=True)
@@ -92,6 +108,9 @@ class Stage:
     input_files : callable
         ``input_files(config) -> list of Path``: files outside DIR whose bytes
         key the stage (a user's CSV, a design file).
+    on_calibrated : bool
+        A ``simulated`` stage that runs with measured data too when the run is
+        calibrated (:func:`calibrated`), on the calibrated design.
     check : callable
         ``check(config)``: raise the project's error for settings that the
         schema cannot judge alone (e.g. design parameters to vary); called for
@@ -109,6 +128,7 @@ class Stage:
     estimate_s: Callable[[RunConfig], float] = lambda config: 5.0
     input_files: Callable[[RunConfig], list[Path]] = lambda config: []
     check: Callable[[RunConfig], None] = lambda config: None
+    on_calibrated: bool = False
 
 
 def write_csv(frame: Any, path: Path) -> Path:

@@ -37,6 +37,7 @@ from continuumlab.pipeline.stage import (
     Stage,
     StageContext,
     StageOutput,
+    calibrated,
     collection_noise,
     target_design,
     write_csv,
@@ -44,6 +45,52 @@ from continuumlab.pipeline.stage import (
 from continuumlab.pipeline.variants import check_variants, run_variants, vary_enabled
 
 __all__ = ["Stage", "StageContext", "StageOutput", "default_stages"]
+
+
+# ---------------------------------------------------------------------------
+# 0. calibration of the design to the measurements (--data with --calibrate)
+# ---------------------------------------------------------------------------
+
+
+def run_calibrate(ctx: StageContext) -> StageOutput:
+    """The design fitted to the measured data: ``DIR/calibrate/`` (as ``continuumlab
+    calibrate --out``), read by the simulated stages through ``ctx.design()``."""
+    from continuumlab.calibration import calibrate
+    from continuumlab.report.figures.calibration import write_calibration
+    from continuumlab.robot.design import RobotDesign
+
+    cfg = ctx.config["calibrate"]
+    robot = ctx.config["robot"]
+    start = (
+        RobotDesign.load(robot["design_file"])
+        if robot["design_file"]
+        else RobotDesign.preset(robot["preset"])
+    )
+    ctx.progress(0, 1, "fitting")
+    cal = calibrate(
+        _measured_data(ctx.config),
+        start,
+        cfg.get("params"),
+        holdout_fraction=cfg["holdout_fraction"],
+        seed=ctx.config.get("run", "seed"),
+        starts=cfg["starts"],
+        refine=cfg["refine"],
+        workers=ctx.config.get("run", "workers"),
+    )
+    files = write_calibration(cal, ctx.out / "calibrate")
+    return StageOutput(files, {"calibration": cal.result.summary_line()})
+
+
+def _calibrate_enabled(config: RunConfig) -> str:
+    if not config.measured:
+        return "no measured data ([data] path) to calibrate to"
+    return "" if config.get("calibrate", "enabled") else "[calibrate] enabled = false"
+
+
+def _calibrate_files(config: RunConfig) -> list[Path]:
+    files = _data_files(config)
+    design_file = config["robot"]["design_file"]
+    return files + ([Path(design_file)] if design_file and config.measured else [])
 
 
 # ---------------------------------------------------------------------------
@@ -59,7 +106,8 @@ def run_sweep(ctx: StageContext) -> StageOutput:
     cfg = ctx.config["sweep"]
     folder = ctx.out / "sweep"
     design = ctx.design(collected=False)
-    counts = list(cfg["segments"])
+    # a calibrated robot is swept as it is built, not at other numbers of segments
+    counts = [design.segments] if calibrated(ctx.config) else list(cfg["segments"])
     ctx.progress(0, len(counts), "N = " + ", ".join(map(str, counts)))
     # the N's step at once, one thread each up to the run's workers (same bytes)
     result = sweep_robot(
@@ -374,13 +422,26 @@ def default_stages() -> list[Stage]:
 
     return [
         Stage(
+            "calibrate",
+            "Calibration of the design to the data",
+            sections=("run", "robot", "data", "calibrate"),
+            needs=(),
+            outputs=("calibrate",),
+            run=run_calibrate,
+            enabled=_calibrate_enabled,
+            # measured: ~2 ms per settle, 1 + p evaluations per iteration, ~30 iterations
+            estimate_s=lambda config: 60.0,
+            input_files=_calibrate_files,
+        ),
+        Stage(
             "sweep",
             "Validation sweep of the baseline",
             sections=("robot", "sweep"),
-            needs=(),
+            needs=("calibrate",),
             outputs=("sweep",),
             run=run_sweep,
             simulated=True,
+            on_calibrated=True,
             enabled=sweep_enabled,
             estimate_s=_sweep_estimate,
             input_files=_data_files,
@@ -417,10 +478,11 @@ def default_stages() -> list[Stage]:
             "closed_loop",
             "Closed loop",
             sections=("run", "robot", "closed_loop"),
-            needs=("data", "benchmark", "identify"),
+            needs=("data", "benchmark", "identify", "calibrate"),
             outputs=("closed_loop",),
             run=run_closed_loop,
             simulated=True,
+            on_calibrated=True,
             estimate_s=lambda config: (
                 5.0 + 0.1 * config["closed_loop"]["random_targets"] * config["closed_loop"]["draws"]
             ),
@@ -457,7 +519,15 @@ def default_stages() -> list[Stage]:
             "report",
             "Report",
             sections=("report",),
-            needs=("sweep", "data", "benchmark", "identify", "closed_loop", "animation"),
+            needs=(
+                "calibrate",
+                "sweep",
+                "data",
+                "benchmark",
+                "identify",
+                "closed_loop",
+                "animation",
+            ),
             outputs=("report", "report.html", "tables"),
             run=run_report,
             estimate_s=lambda config: 5.0,

@@ -5,7 +5,8 @@ report DIR`` rebuilds the page from saved results), and everything is embedded:
 images as data URIs, the plotly.js bundle and the plot data inline. The page
 opens from disk with no network.
 
-Sections, in the paper's order: the robot, the baseline's validation, the
+Sections, in the paper's order: the robot (and its calibration to measured data), the
+baseline's validation, the
 collected data, the leaderboard, every model's predictions and training curves,
 the identified transfer functions, the 3D surfaces, the closed loop, the
 robot variants of a design sweep, the recommendation, and how the run was made.
@@ -22,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from continuumlab.io import atomic_path
+from continuumlab.report.calibration_section import calibration_section
 from continuumlab.report.sections import (
     closed_loop_section,
     data_section,
@@ -43,6 +45,7 @@ from continuumlab.report.sections import (
 SECTIONS = (
     "summary",
     "robot",
+    "calibration",
     "validation",
     "data",
     "leaderboard",
@@ -124,6 +127,7 @@ def write_report(
     ctx["run"] = run_record(root)
     ctx["measured"] = ctx["run"].get("mode") == "measured"
     ctx["robot"] = robot_section(root, files)
+    ctx["calibration"] = calibration_section(root, files)
     step(1, steps, "validation")
     ctx["validation"] = validation_section(root, files)
     ctx["data"] = data_section(root, files)

@@ -112,3 +112,12 @@ def write_calibration_figures(cal: Calibration, folder: Path) -> list[Path]:
         fit_figure(cal, folder / "calibration_fit.png"),
         residual_figure(cal, folder / "calibration_residuals.png"),
     ]
+
+
+def write_calibration(cal: Calibration, folder: Path, *, figures: bool = True) -> list[Path]:
+    """A calibration folder: :meth:`Calibration.save`'s files and, with ``figures``, the
+    figures in ``folder/figures`` (``calibrate --out`` and the run's calibrate stage)."""
+    written = cal.save(folder)
+    if figures:
+        written += write_calibration_figures(cal, folder / "figures")
+    return written
