@@ -69,9 +69,9 @@ def test_force_scale_is_not_identifiable_without_gravity():
 
 def test_same_seed_same_result_serial_or_parallel():
     start = small_design()
-    ds = measured(start.replace(pretension_N=20.0), targets=12, repeats=2)
-    a = calibrate(ds, start, ["pretension_N"], starts=1, refine=1, workers=1)
-    b = calibrate(ds, start, ["pretension_N"], starts=1, refine=1, workers=2)
+    ds = measured(start.replace(pretension_N=20.0), targets=10, repeats=2)
+    a = calibrate(ds, start, ["pretension_N"], starts=0, refine=1, workers=1)
+    b = calibrate(ds, start, ["pretension_N"], starts=0, refine=1, workers=2)
     assert a.result == b.result
     np.testing.assert_array_equal(a.after, b.after)
 

@@ -98,7 +98,6 @@ RULES: dict[str, Rule] = {
 #: right), the friction when the data say in which order they were recorded, and,
 #: on designs that have them, each tendon's length offset and the tracker's rotation.
 DEFAULT_SCALARS = ("bending_stiffness_Nm2", "pretension_N", "tendon_radius_mm")
-DEFAULT_PER_TENDON = ("length_offset_mm",)
 
 
 @dataclass(frozen=True)
@@ -173,6 +172,9 @@ def fittable_names(design: RobotDesign) -> list[str]:
                 names.append(".".join(path))
 
     walk(design.to_dict(), [])
+    if not getattr(design, "default_routing", True):
+        # a listed layout gives every tendon its own radius: the shared one moves nothing
+        names = [n for n in names if n != "tendon_radius_mm"]
     return names
 
 
@@ -203,14 +205,20 @@ def parameter(design: RobotDesign, name: str) -> Parameter:
     start = value_of(design, name)
     leaf = str(next(p for p in reversed(_split(name)) if isinstance(p, str)))
     rule = RULES[leaf]
-    if rule.scale == "log":
-        if start <= 0:
+    scale: Scale = rule.scale
+    if rule.scale == "log" and start < 0:
+        # a negative spool scale (the motor's positive direction pulls in): the same
+        # factor either way, on a linear scale (a log needs one sign)
+        lo, hi, scale = start * rule.factor, start / rule.factor, "linear"
+    elif rule.scale == "log":
+        if start == 0:
             raise DesignError(f"parameter {name!r} is fitted on a log scale; its start must be > 0")
         lo, hi = start / rule.factor, start * rule.factor
     else:
         span = rule.span * abs(start) if rule.relative else rule.span
         lo, hi = start - span, start + span
-    lo, hi = max(lo, rule.lower), min(hi, rule.upper)
+    if scale == rule.scale:
+        lo, hi = max(lo, rule.lower), min(hi, rule.upper)
     if name == "tendon_radius_mm" or leaf == "radius_mm":
         # the routing holes must stay inside the disk (the design's own rule)
         hi = min(hi, float(design.disk_radius_mm))
@@ -218,17 +226,28 @@ def parameter(design: RobotDesign, name: str) -> Parameter:
         hi = min(hi, 0.9 * float(design.max_tension_N))
     if not lo < hi:
         raise DesignError(f"parameter {name!r}: no room to fit around its start {start:g}")
-    return Parameter(name, start, lo, hi, rule.scale, rule.unit)
+    return Parameter(name, start, lo, hi, scale, rule.unit)
 
 
 def default_names(design: RobotDesign, *, ordered: bool) -> list[str]:
-    """The parameters fitted when none are named (:data:`DEFAULT_SCALARS` and the rest)."""
+    """The parameters fitted when none are named, those of them the design has, in order:
+
+    :data:`DEFAULT_SCALARS` (the shared radius only with the default layout); the
+    friction when the data have a recorded order (else it is not seen); the
+    tracker's three angles; each tendon's spool scale when the design says its
+    commands are motor units (a scale other than 1 mm per unit); each tendon's
+    length offset. Of effects the data cannot tell apart, the first named is kept
+    (:mod:`~continuumlab.calibration.identifiability`).
+    """
     known = fittable_names(design)
     names = [n for n in DEFAULT_SCALARS if n in known]
     if ordered and "tendon_friction_coefficient" in known:
         names.append("tendon_friction_coefficient")
-    names += [n for n in known if n.split(".")[-1] in DEFAULT_PER_TENDON]
     names += [n for n in known if n.startswith("tracker_rotation_deg.")]
+    scales = [n for n in known if n.endswith(".spool_scale_mm_per_unit")]
+    if any(value_of(design, n) != 1.0 for n in scales):
+        names += scales
+    names += [n for n in known if n.endswith(".length_offset_mm")]
     return names
 
 
@@ -254,6 +273,10 @@ def with_values(design: RobotDesign, values: Mapping[str, float]) -> RobotDesign
         A path that is not there, or a value the design refuses.
     """
     data = copy.deepcopy(design.to_dict())
+    if "tendon_radius_mm" in values and getattr(design, "default_routing", False):
+        # the default layout follows the shared radius: its spelt-out tendons with it
+        for tendon in data.get("tendons") or []:
+            tendon["radius_mm"] = float(values["tendon_radius_mm"])
     for name, value in values.items():
         value_of(design, name)  # the path exists and is fittable
         parts = _split(name)
