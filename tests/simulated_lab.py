@@ -14,8 +14,8 @@ ANGLE_NOISE_DEG = 0.02
 
 
 def small_design(preset: str = "tensegrity-spine", **changes) -> RobotDesign:
-    """One segment of four vertebrae: a few ms per pose."""
-    return RobotDesign.preset(preset, segments=1, vertebrae_per_segment=4, **changes)
+    """One segment of four vertebrae (unless ``changes`` say otherwise): a few ms per pose."""
+    return RobotDesign.preset(preset, **{"segments": 1, "vertebrae_per_segment": 4, **changes})
 
 
 def measured(

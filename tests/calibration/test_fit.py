@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from continuumlab.calibration import calibrate
+from continuumlab.data.dataset import Dataset
 from continuumlab.errors import DesignError, SimulationError
+from continuumlab.robot.simulator import Simulator
 from simulated_lab import ANGLE_NOISE_DEG, measured, small_design
 
 
@@ -90,3 +92,27 @@ def test_commands_beyond_the_design_are_one_error():
     ds = measured(small_design(), targets=12, repeats=2, stroke_mm=6.0)
     with pytest.raises(SimulationError, match="do not fit the design"):
         calibrate(ds, start, ["pretension_N"], starts=0)
+
+
+@pytest.mark.slow
+def test_recovers_friction_replaying_the_recorded_path():
+    # friction makes the pose depend on the path: an out-and-back sweep recorded in order
+    # (each pose settled from the one before it, as the robot moved) shows the band
+    start = small_design(vertebrae_per_segment=3, tendon_friction_coefficient=0.05)
+    true = start.replace(tendon_friction_coefficient=0.2)
+    sim = Simulator(true)
+    s = np.linspace(0.0, 1.0, 9)
+    out = np.column_stack([-8.0 * s, 4.0 * s, 4.0 * s])
+    path = np.vstack([out, out[::-1], -out, -out[::-1]])
+    pose, X = None, []
+    for L in path:
+        pose = sim.settle(L, start=pose)
+        X.append([pose.alpha, pose.beta])
+    rng = np.random.default_rng(0)
+    X = np.asarray(X) + rng.normal(0.0, 0.01, (len(X), 2))
+    ds = Dataset.from_arrays(X, path, trajectory=np.zeros(len(X), int), step=np.arange(len(X)))
+    cal = calibrate(ds, start, ["tendon_friction_coefficient"], starts=0, holdout_fraction=0)
+    (p,) = cal.result.parameters
+    assert cal.result.replayed_in_order
+    assert p.identifiable and abs(p.estimate - 0.2) < 3 * p.standard_error, p
+    assert p.standard_error < 0.05  # the band tells friction apart from none
