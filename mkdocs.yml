@@ -22,6 +22,7 @@ nav:
   - Getting started: getting-started.md
   - Concepts: concepts.md
   - Your own robot's data: own-data.md
+  - Calibrating the simulator: calibration.md
   - Real robot: real-robot.md
   - Guides:
       - The command line: cli.md
@@ -42,6 +43,7 @@ nav:
       - continuumlab.models: api/models.md
       - continuumlab.evaluate: api/evaluate.md
       - continuumlab.identify: api/identify.md
+      - continuumlab.calibration: api/calibration.md
       - continuumlab.experiments: api/experiments.md
       - continuumlab.controllers: api/controllers.md
       - continuumlab.report: api/report.md

@@ -29,6 +29,7 @@ API_PAGES = {
             "models",
             "evaluate",
             "identify",
+            "calibration",
             "experiments",
             "controllers",
             "report",
