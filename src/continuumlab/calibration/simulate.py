@@ -85,7 +85,8 @@ class PoseSimulator:
     Attributes
     ----------
     calls : int
-        Simulator settles so far (one per row per design).
+        Simulator settles so far (one per row per design; a recording is replayed
+        whole, its rows not requested included).
     """
 
     data: Measurements
@@ -99,9 +100,10 @@ class PoseSimulator:
         if self.data.paths is not None:
             keep = set(rows.tolist())
             for path in self.data.paths:
-                part = np.asarray([r for r in path if r in keep], dtype=np.intp)
-                if len(part):
-                    self._batches.append((part, True))
+                # the whole recording, held-out rows too: each pose depends on every move
+                # before it; only the requested rows are compared
+                if keep.intersection(path.tolist()):
+                    self._batches.append((np.asarray(path, dtype=np.intp), True))
         else:
             n = max(1, int(np.ceil(len(rows) / BATCH_ROWS)))
             n = max(n, min(self.workers, len(rows)))
