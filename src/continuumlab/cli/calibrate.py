@@ -8,9 +8,7 @@ import typer
 
 from continuumlab.cli.app import (
     GROUPS_HELP,
-    INPUTS_HELP,
     ORDER_HELP,
-    OUTPUTS_HELP,
     SCHEDULER_HELP,
     UNITS_HELP,
     app,
@@ -46,10 +44,14 @@ def calibrate_command(
         help="Output folder: design.json, calibration.json, predictions.csv, figures/.",
     ),
     inputs: str | None = typer.Option(
-        None, help=INPUTS_HELP + " The measured pose: alpha/yaw, beta/pitch, tip_x.. columns."
+        None,
+        help="The measured pose columns, comma-separated (default alpha,beta): alpha/yaw, "
+        "beta/pitch, twist, tip_x, tip_y, tip_z, by name; angles in deg or rad, positions in mm.",
     ),
     outputs: str | None = typer.Option(
-        None, help=OUTPUTS_HELP + " The measured commands, one per tendon."
+        None,
+        help="The measured command columns, one per tendon of the design, comma-separated "
+        "(default L1,L2,L3), in the units the design's drive takes.",
     ),
     params: list[str] | None = option(
         "calibrate",
@@ -63,7 +65,7 @@ def calibrate_command(
     seed: int = option("run", "seed"),
     groups: str = typer.Option("", "--groups", help=GROUPS_HELP),
     order: str = typer.Option(
-        "", "--order", help=ORDER_HELP + " Calibration replays the rows along it (friction)."
+        "", "--order", help=ORDER_HELP + " Calibration replays each recording along it (friction)."
     ),
     input_units: str = typer.Option("", "--input-units", help="Units of the inputs: " + UNITS_HELP),
     output_units: str = typer.Option(
