@@ -12,6 +12,8 @@ The workflow is one namespace, in its order (``import continuumlab as cl``):
 - the data: :func:`collect` on a design (:class:`GridDesign`, :class:`SobolDesign`,
   :class:`LatinHypercubeDesign`, :class:`TrajectoryDesign`; :class:`Noise`), or
   :class:`Dataset` for your own measurements;
+- calibration: :func:`calibrate` a design to your measurements (a :class:`Calibration`:
+  the fitted design, standard errors, what the data cannot identify);
 - learning: :func:`benchmark` of :func:`default_zoo`'s models (a
   :class:`Leaderboard`), :func:`identify` transfer functions (an
   :class:`Identification`);
@@ -34,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 from continuumlab.errors import ContinuumLabError
 
 if TYPE_CHECKING:
+    from continuumlab.calibration.fit import Calibration, calibrate
     from continuumlab.collection.collect import collect, collect_forward
     from continuumlab.collection.designs import (
         ForwardDesign,
@@ -83,6 +86,8 @@ _WHERE = {
     "collect": "collection.collect",
     "collect_forward": "collection.collect",
     "Dataset": "data.dataset",
+    "calibrate": "calibration.fit",
+    "Calibration": "calibration.fit",
     "default_zoo": "models.zoo",
     "benchmark": "evaluate.benchmark",
     "Leaderboard": "evaluate.leaderboard",
@@ -102,6 +107,7 @@ _WHERE = {
 
 __all__ = [
     "DEFAULTS",
+    "Calibration",
     "ClosedLoopResult",
     "ContinuumLabError",
     "Dataset",
@@ -119,6 +125,7 @@ __all__ = [
     "TrajectoryDesign",
     "__version__",
     "benchmark",
+    "calibrate",
     "closed_loop",
     "collect",
     "collect_forward",
