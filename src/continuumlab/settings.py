@@ -327,8 +327,8 @@ class CalibrateSection(SettingsSection):
         None,
         description="design parameters to fit, as paths into the design (bending_stiffness_Nm2, "
         "tendons.2.slack_mm, tracker_rotation_deg.1); empty: bending stiffness, pretension, "
-        "tendon radius, friction with ordered data, the tracker's rotation, spool scales of a "
-        "drive in motor units and each tendon's length offset",
+        "tendon radius, friction with ordered data, the tracker's rotation and the spool scales "
+        "of a drive in motor units",
         json_schema_extra={"example": ["bending_stiffness_Nm2", "pretension_N"]},
     )
     holdout_fraction: Annotated[Float, Field(ge=0, le=0.9)] = Field(

@@ -93,10 +93,8 @@ RULES: dict[str, Rule] = {
     "tracker_rotation_deg": Rule("linear", "deg", span=20.0, lower=-180.0, upper=180.0),
 }
 
-#: Fitted when ``params`` is not given, those of them the design has: the backbone's
-#: stiffness, the pretension and the routing radius (the three a drawing gets least
-#: right), the friction when the data say in which order they were recorded, and,
-#: on designs that have them, each tendon's length offset and the tracker's rotation.
+#: Fitted first when ``params`` is not given (see :func:`default_names`): the backbone's
+#: stiffness, the pretension and the routing radius, the three a drawing gets least right.
 DEFAULT_SCALARS = ("bending_stiffness_Nm2", "pretension_N", "tendon_radius_mm")
 
 
@@ -235,8 +233,10 @@ def default_names(design: RobotDesign, *, ordered: bool) -> list[str]:
     :data:`DEFAULT_SCALARS` (the shared radius only with the default layout); the
     friction when the data have a recorded order (else it is not seen); the
     tracker's three angles; each tendon's spool scale when the design says its
-    commands are motor units (a scale other than 1 mm per unit); each tendon's
-    length offset. Of effects the data cannot tell apart, the first named is kept
+    commands are motor units (a scale other than 1 mm per unit). Length offsets and
+    slack are fitted when named: from angles alone an offset's effect at small
+    commands is mostly a tilt of the tracker's frame, which the default already
+    fits. Of effects the data cannot tell apart, the first named is kept
     (:mod:`~continuumlab.calibration.identifiability`).
     """
     known = fittable_names(design)
@@ -247,7 +247,6 @@ def default_names(design: RobotDesign, *, ordered: bool) -> list[str]:
     scales = [n for n in known if n.endswith(".spool_scale_mm_per_unit")]
     if any(value_of(design, n) != 1.0 for n in scales):
         names += scales
-    names += [n for n in known if n.endswith(".length_offset_mm")]
     return names
 
 
