@@ -108,6 +108,47 @@ CASES: list[tuple[str, list[str], str]] = [
     ("inspect", ["good.csv", "--figures", "notes.txt"], "notes.txt"),
     ("inspect", ["good.csv", "--figures", "/proc/F"], "/proc"),
     # benchmark
+    (
+        "calibrate",
+        [
+            "--data",
+            "good.csv",
+            "--robot",
+            "existing.json",
+            "--out",
+            "C",
+            "--holdout-fraction",
+            "1.5",
+        ],
+        "--holdout-fraction",
+    ),
+    (
+        "calibrate",
+        ["--data", "good.csv", "--robot", "existing.json", "--out", "C", "--starts", "-1"],
+        "--starts",
+    ),
+    (
+        "calibrate",
+        ["--data", "good.csv", "--robot", "existing.json", "--out", "C", "--refine", "0"],
+        "--refine",
+    ),
+    (
+        "calibrate",
+        ["--data", "good.csv", "--robot", "existing.json", "--out", "C", "--seed", "-1"],
+        "--seed",
+    ),
+    (
+        "calibrate",
+        ["--data", "good.csv", "--robot", "existing.json", "--out", "C", "--inputs", "alpha,roll"],
+        "roll",
+    ),
+    (
+        "calibrate",
+        ["--data", "good.csv", "--robot", "existing.json", "--out", "C", "--params", "stiffness"],
+        "bending_stiffness_Nm2",
+    ),
+    ("calibrate", ["--data", "good.csv", "--robot", "bad.json", "--out", "C"], "bad.json"),
+    ("calibrate", ["--data", "good.csv", "--robot", "nope.json", "--out", "C"], "nope.json"),
     ("benchmark", ["--data", "good.csv", "--out", "B", "--folds", "1"], "--folds"),
     ("benchmark", ["--data", "good.csv", "--out", "B", "--folds", "0"], "--folds"),
     ("benchmark", ["--data", "good.csv", "--out", "B", "--folds", "1000"], "--folds"),
