@@ -221,6 +221,7 @@ def test_rerun_reuses_every_stage(quick_run, tmp_path):
     assert "reused" in result.output
     status = {s.name: s.status for s in RunRecord.load(out).stages}
     assert status.pop("variants") == "skipped"  # no [variants] vary in --quick
+    assert status.pop("calibrate") == "skipped"  # no measured data to calibrate to
     assert set(status.values()) == {"reused"}
 
 
@@ -253,7 +254,7 @@ def test_interrupted_run_resumes_to_the_same_results(quick_run, tmp_path):
     assert not (out / ".stages" / "benchmark.json").exists()
     summary = run_pipeline(cfg, out, show_progress=False)
     assert [r.status for r in summary.records] == [
-        "reused", "reused", "ran", "ran", "ran", "skipped", "skipped", "ran"
+        "skipped", "reused", "reused", "ran", "ran", "ran", "skipped", "skipped", "ran"
     ]  # fmt: skip
     a = pd.read_csv(out / "benchmark" / "leaderboard.csv", index_col=0)
     b = pd.read_csv(quick_run / "benchmark" / "leaderboard.csv", index_col=0)
@@ -287,6 +288,7 @@ def test_own_data_skips_the_simulator_and_says_so(quick_run, tmp_path):
     assert result.exit_code == 0, result.output
     status = {s.name: s.status for s in RunRecord.load(out).stages}
     assert status == {
+        "calibrate": "skipped",  # not asked for (--calibrate)
         "sweep": "skipped",
         "data": "ran",
         "benchmark": "ran",
