@@ -116,10 +116,14 @@ def grid_targets(step_deg: float, limit_deg: float) -> int:
     return n * n
 
 
-def design_targets(design: str, *, step_deg: float, limit_deg: float, samples: int) -> int:
-    """Targets of a design of experiment: a grid (``grid``, ``trajectory``) or ``samples``."""
+def design_targets(
+    design: str, *, step_deg: float, limit_deg: float, samples: int, budget: int = 0
+) -> int:
+    """Targets of a design: a grid (``grid``, ``trajectory``), ``samples`` or ``budget``."""
     if design in ("sobol", "lhs"):
         return max(int(samples), 0)
+    if design == "adaptive":
+        return max(int(budget), 0)
     return grid_targets(step_deg, limit_deg)
 
 
@@ -255,6 +259,7 @@ def check_run(
         step_deg=collect["step_deg"],
         limit_deg=collect["limit_deg"],
         samples=collect["samples"],
+        budget=collect.get("budget", 0),
     )
     fix = "a coarser [collect] step_deg, fewer samples, repeats or [variants] values"
     job = None

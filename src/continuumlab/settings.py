@@ -47,7 +47,7 @@ LeakAction = Literal["group", "refuse", "warn"]
 #: What a model learns: commands from poses (the controller) or poses from commands.
 Direction = Literal["inverse", "forward"]
 #: Designs of experiment of :mod:`continuumlab.collection.designs`.
-DesignName = Literal["grid", "sobol", "lhs", "trajectory"]
+DesignName = Literal["grid", "sobol", "lhs", "trajectory", "adaptive"]
 #: Paths through a trajectory design's targets.
 PathOrder = Literal["serpentine", "random"]
 #: The eight built-in learning models (:mod:`continuumlab.models.zoo` registers them
@@ -202,6 +202,18 @@ class CollectSection(SettingsSection):
     )
     samples: Annotated[Int, Field(ge=4, le=100000)] = Field(
         256, description="number of targets (sobol, lhs)"
+    )
+    budget: Annotated[Int, Field(ge=2, le=100000)] = Field(
+        100, description="targets measured in all (adaptive)"
+    )
+    batch: Annotated[Int, Field(ge=1, le=10000)] = Field(
+        8, description="targets chosen per round after the first (adaptive)"
+    )
+    initial: Annotated[Int, Field(ge=2, le=100000)] = Field(
+        16, description="space-filling Sobol targets of round 0 (adaptive)"
+    )
+    candidates: Annotated[Int, Field(ge=2, le=1000000)] = Field(
+        2048, description="Sobol points of the box the adaptive sampler chooses among"
     )
     order: OrderChoice = Field("serpentine", description="path through the targets (trajectory)")
     repeats: Annotated[Int, Field(ge=1, le=100)] = Field(

@@ -56,6 +56,9 @@ def collect_command(
     step: float = option("collect", "step_deg", "--step-deg", "--step"),
     limit: float = option("collect", "limit_deg", "--limit-deg", "--limit"),
     samples: int = option("collect", "samples"),
+    budget: int = option("collect", "budget"),
+    batch: int = option("collect", "batch"),
+    initial: int = option("collect", "initial"),
     order: PathOrder = option("collect", "order"),
     repeats: int = option("collect", "repeats"),
     angle_noise: float = option("collect", "angle_noise_deg", "--angle-noise-deg", "--angle-noise"),
@@ -101,15 +104,19 @@ def collect_command(
     check_shared_options(seed=seed, workers=workers, scheduler=scheduler)
     given = {"step_deg": (step, "--step"), "limit_deg": (limit, "--limit"),
              "samples": (samples, "--samples"), "repeats": (repeats, "--repeats"),
+             "budget": (budget, "--budget"), "batch": (batch, "--batch"),
+             "initial": (initial, "--initial"),
              "angle_noise_deg": (angle_noise, "--angle-noise"),
              "length_noise_mm": (length_noise, "--length-noise")}  # fmt: skip
     with user_errors():  # the same rules as run --config's [collect] section
         for key, (value, flag) in given.items():
             check_option("collect", key, value, flag)
-    doe = target_design(
-        design, step_deg=step, limit_deg=limit, samples=samples, order=order, seed=seed
-    )
-    targets = design_targets(design, step_deg=step, limit_deg=limit, samples=samples)
+    with user_errors():
+        doe = target_design(
+            design, step_deg=step, limit_deg=limit, samples=samples, order=order, seed=seed,
+            budget=budget, batch=batch, initial=initial,
+        )  # fmt: skip
+    targets = design_targets(design, step_deg=step, limit_deg=limit, samples=samples, budget=budget)
     check_job(JobSize(targets, repeats, vary_count(vary)), "collect", max_rows=max_rows, fix=FIX)
     out_path = Path(out)
     if hardware:  # the robot's sensors bring their own noise; one robot, no workers

@@ -205,7 +205,9 @@ def collect_on_hardware(
     tol_deg: float = 0.3,
 ) -> None:
     """``hardware collect`` and ``collect --hardware``: the dataset measured on the robot."""
+    from continuumlab.collection.adaptive import collect_adaptive
     from continuumlab.collection.collect import remove_checkpoint
+    from continuumlab.collection.designs import AdaptiveDesign
     from continuumlab.collection.on_robot import collect_on_robot
     from continuumlab.errors import HardwareError
     from continuumlab.hardware.envelope import signals_interrupt
@@ -220,10 +222,16 @@ def collect_on_hardware(
     checkpoint = out_path.with_name(out_path.name + ".partial")
     with signals_interrupt(), HardwareRobot(cfg, confirm_hardware=confirm_hardware) as robot:
         try:
-            ds = collect_on_robot(
-                robot, doe, repeats=repeats, seed=seed, checkpoint=checkpoint,
-                progress=progress, tol_deg=tol_deg,
-            )  # fmt: skip
+            if isinstance(doe, AdaptiveDesign):  # each round chosen from the rows before it
+                ds = collect_adaptive(
+                    robot, doe, repeats=repeats, seed=seed, checkpoint=checkpoint,
+                    progress=progress, tol_deg=tol_deg, max_iter=6,
+                )  # fmt: skip
+            else:
+                ds = collect_on_robot(
+                    robot, doe, repeats=repeats, seed=seed, checkpoint=checkpoint,
+                    progress=progress, tol_deg=tol_deg,
+                )  # fmt: skip
         except HardwareError as exc:
             raise HardwareError(f"{exc} (rows measured so far are kept in {checkpoint}; "
                                 "rerun the same command to continue)") from None  # fmt: skip

@@ -25,6 +25,7 @@ from continuumlab.cli.app import (
 )
 from continuumlab.cli.data import columns_for, load_dataset
 from continuumlab.cli.options import option
+from continuumlab.cli.prior import PRIOR_HELP, prior_zoo, residual_models, with_recorded_prior
 from continuumlab.errors import ContinuumLabError
 from continuumlab.io import check_output_folder
 from continuumlab.jobsize import DEFAULT_MAX_ROWS, MAX_ROWS_VAR
@@ -79,6 +80,7 @@ def benchmark_command(
         help="Refuse a data file of more rows than this, before reading it "
         f"(default {DEFAULT_MAX_ROWS:,}, or ${MAX_ROWS_VAR}).",
     ),
+    prior: str = typer.Option("", "--prior", help=PRIOR_HELP),
 ) -> None:
     """Compare the learning models on held-out targets, against the noise floor.
 
@@ -138,6 +140,10 @@ def benchmark_command(
                     max_rows=max_rows,
                 )
                 zoo = default_zoo(seed=seed, names=names)
+                if prior:  # every model learns the residual from the prior's inverse
+                    if tune:
+                        raise fail("--prior: not with --tune (the search spaces are the models')")
+                    zoo, the_prior = prior_zoo(zoo, prior, where.workers)
                 board = run_benchmark(
                     ds,
                     zoo,
@@ -152,7 +158,11 @@ def benchmark_command(
                 )
                 # Nothing is written before the whole benchmark has run, every file atomically.
                 staged = stage / folder.relative_to(out)
+                if prior:
+                    residual_models(board, the_prior)
                 written = save_leaderboard(board, staged)
+                if prior:
+                    written.append(the_prior.record().save(staged))
                 if figures:
                     from continuumlab.report.figures.models import write_benchmark_figures
 
@@ -177,13 +187,17 @@ def _model_files(folder: Path) -> dict[str, Path]:
     return stems
 
 
-def _load_models(folder: Path, order: list[str]) -> dict:
-    """Fitted models by leaderboard name, in the leaderboard's order where known."""
+def _load_models(folder: Path, order: list[str], prior: str = "") -> dict:
+    """Fitted models by leaderboard name, in the leaderboard's order where known.
+
+    Residual models (the benchmark's ``--prior``, recorded in prior.json) come with
+    their prior added back; ``prior`` names one for models that have none recorded.
+    """
     from continuumlab.models.zoo import load_model
 
     files = _model_files(folder)
     names = [n for n in order if n in files] + sorted(n for n in files if n not in order)
-    return {name: load_model(files[name]) for name in names}
+    return with_recorded_prior(folder, {name: load_model(files[name]) for name in names}, prior)
 
 
 def _leaderboard_beside(models: Path):
@@ -210,6 +224,7 @@ def identify_command(
     grid_step: float = option("identify", "grid_step_deg", "--grid-step"),
     seed: int = typer.Option(0, help="Seed of the term selection and the degree search."),
     figures: bool = typer.Option(True, help="Write the figures into OUT/figures."),
+    prior: str = typer.Option("", "--prior", help=PRIOR_HELP),
 ) -> None:
     """Identify polynomial transfer functions: direct, one per model, and a compact one of each.
 
@@ -248,7 +263,7 @@ def identify_command(
                 f"--models {models}: no leaderboard.json with its split.csv beside this folder; "
                 "identify needs the benchmark's split (run 'continuumlab benchmark' again)"
             )
-        fitted = _load_models(models, board.models)
+        fitted = _load_models(models, board.models, prior)
         ident = identify(
             ds,
             fitted,
@@ -321,6 +336,7 @@ def validate_command(
         "variant's robot, with TF/<slug>/ and MODELS/<slug>/ where they exist.",
     ),
     figures: bool = typer.Option(True, help="Write the figures into OUT/figures."),
+    prior: str = typer.Option("", "--prior", help=PRIOR_HELP),
 ) -> None:
     """Close the loop: drive the robot with every controller and measure the tip.
 
@@ -367,7 +383,7 @@ def validate_command(
                     typer.echo(f"variant {name}:")
                 result = _validate_one(
                     tf_v, models_v, folder, design, threads, refine,
-                    (random_targets, draws, seed, targets_file), figures, where.workers,
+                    (random_targets, draws, seed, targets_file), figures, where.workers, prior,
                 )  # fmt: skip
                 rows.append({"variant": name, **_closed_loop_row(result)})
     except ContinuumLabError as exc:
@@ -451,7 +467,7 @@ def _validation_targets(doc, how):
     return paper_targets() + mine
 
 
-def _validate_one(tf, models, out, design, threads, refine, how, figures, workers):
+def _validate_one(tf, models, out, design, threads, refine, how, figures, workers, prior=""):
     """The closed loop of one robot: run, save, print its table; the result."""
     from continuumlab.experiments.closed_loop import closed_loop, standard_controllers
     from continuumlab.identify.export import load_transfer_functions
@@ -461,7 +477,7 @@ def _validate_one(tf, models, out, design, threads, refine, how, figures, worker
     fitted = {}
     if models is not None:
         board = _leaderboard_beside(models)
-        fitted = _load_models(models, board.models if board else [])
+        fitted = _load_models(models, board.models if board else [], prior)
     controllers = standard_controllers(functions, fitted)
     sim = Simulator(design, threads=threads)
     targets = _validation_targets(doc, how)

@@ -18,6 +18,7 @@ import types
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from continuumlab.collection.adaptive import collect_adaptive
     from continuumlab.collection.collect import (
         InverseSolution,
         collect,
@@ -25,6 +26,7 @@ if TYPE_CHECKING:
         solve_targets,
     )
     from continuumlab.collection.designs import (
+        AdaptiveDesign,
         ForwardDesign,
         GridDesign,
         LatinHypercubeDesign,
@@ -33,30 +35,37 @@ if TYPE_CHECKING:
         design_from_dict,
     )
     from continuumlab.collection.noise import Noise
+    from continuumlab.collection.prior import PriorInverse
 
 _WHERE = {
+    "AdaptiveDesign": "designs",
     "ForwardDesign": "designs",
     "GridDesign": "designs",
     "InverseSolution": "collect",
     "LatinHypercubeDesign": "designs",
     "Noise": "noise",
+    "PriorInverse": "prior",
     "SobolDesign": "designs",
     "TrajectoryDesign": "designs",
     "collect": "collect",
+    "collect_adaptive": "adaptive",
     "collect_forward": "collect",
     "design_from_dict": "designs",
     "solve_targets": "collect",
 }
 
 __all__ = [
+    "AdaptiveDesign",
     "ForwardDesign",
     "GridDesign",
     "InverseSolution",
     "LatinHypercubeDesign",
     "Noise",
+    "PriorInverse",
     "SobolDesign",
     "TrajectoryDesign",
     "collect",
+    "collect_adaptive",
     "collect_forward",
     "design_from_dict",
     "solve_targets",

@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 
 from continuumlab import __version__
 from continuumlab.collection.checkpoint import Checkpoint, remove_checkpoint
-from continuumlab.collection.designs import ForwardDesign, GridDesign, TargetDesign
+from continuumlab.collection.designs import AdaptiveDesign, ForwardDesign, GridDesign, TargetDesign
 from continuumlab.collection.inverse import BASELINE, InverseSolution, check_solver, solve_targets
 from continuumlab.collection.noise import Noise
 from continuumlab.collection.on_robot import collect_on_robot
@@ -111,7 +111,7 @@ def path_dependent(sim: object) -> bool:
 
 def collect(
     sim: SettlesMany | Robot,
-    design: TargetDesign = DEFAULT_GRID,
+    design: TargetDesign | AdaptiveDesign = DEFAULT_GRID,
     *,
     repeats: int = 5,
     noise: Noise = DEFAULT_NOISE,
@@ -134,8 +134,10 @@ def collect(
         collected by :func:`~continuumlab.collection.on_robot.collect_on_robot`: the same
         design, repeats and checkpoint; ``noise``, ``workers`` and ``approach`` do not
         apply (its sensors bring their own noise; it is one robot, moving along paths).
-    design : GridDesign, SobolDesign, LatinHypercubeDesign or TrajectoryDesign
-        The targets (deg) and the path of each repeat through them.
+    design : GridDesign, SobolDesign, LatinHypercubeDesign, TrajectoryDesign or AdaptiveDesign
+        The targets (deg) and the path of each repeat through them. An
+        :class:`~continuumlab.collection.designs.AdaptiveDesign` is measured round by
+        round by :func:`~continuumlab.collection.adaptive.collect_adaptive`.
     repeats : int
         Measurements per target (>= 1). Two or more give the noise floor.
     noise : Noise
@@ -198,6 +200,14 @@ def collect(
     >>> len(ds), ds.summary()["reachable_share"] < 1.0   # the corners are out of reach
     (98, True)
     """
+    if isinstance(design, AdaptiveDesign):  # chosen round by round from what was measured
+        from continuumlab.collection.adaptive import collect_adaptive
+
+        return collect_adaptive(
+            sim, design, repeats=repeats, noise=noise, seed=seed, checkpoint=checkpoint,
+            progress=progress, workers=workers, tol_deg=tol_deg, max_iter=max_iter,
+            approach=approach, client=client,
+        )  # fmt: skip
     if isinstance(sim, Robot):
         # a robot driven one pose at a time (hardware): its own collector
         return collect_on_robot(

@@ -1,10 +1,14 @@
 """Designs of experiment: which targets to visit, and in which order.
 
 Target designs (:class:`GridDesign`, :class:`SobolDesign`,
-:class:`LatinHypercubeDesign`, :class:`TrajectoryDesign`) give target tip
+:class:`LatinHypercubeDesign`, :class:`TrajectoryDesign`, :class:`TargetList`) give target tip
 angles (yaw α, pitch β in degrees) for :func:`~continuumlab.collection.collect.collect`;
 :class:`ForwardDesign` gives tendon commands (mm) for
 :func:`~continuumlab.collection.collect.collect_forward`.
+
+:class:`AdaptiveDesign` is not fixed in advance: it states the budget and the
+batches, and :mod:`~continuumlab.collection.adaptive` chooses each batch from
+what the robot measured before it.
 
 Every design is a frozen dataclass with a ``seed`` and a ``to_dict()`` for the
 dataset's metadata. A target design's :meth:`paths` says in which order each
@@ -262,6 +266,121 @@ class TrajectoryDesign:
 
 
 @dataclass(frozen=True)
+class TargetList:
+    """Targets given one by one (deg), visited in the order given by every repeat.
+
+    What an adaptive collection measures in each round: the batch it chose.
+
+    Examples
+    --------
+    >>> TargetList(((0.0, 1.0), (2.0, 3.0))).targets().tolist()
+    [[0.0, 1.0], [2.0, 3.0]]
+    """
+
+    points: tuple[tuple[float, float], ...]
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.points, dtype=float)
+        if a.ndim != 2 or a.shape[1] != 2 or len(a) == 0 or not np.isfinite(a).all():
+            raise ContinuumLabError(f"points must be (yaw, pitch) pairs in degrees, got {a.shape}")
+
+    @classmethod
+    def of(cls, targets: NDArray[np.float64], seed: int = 0) -> TargetList:
+        """The list of the rows of ``targets`` (n, 2), deg."""
+        return cls(tuple((float(a), float(b)) for a, b in np.asarray(targets, float)), seed)
+
+    def targets(self) -> NDArray[np.float64]:
+        return np.asarray(self.points, dtype=np.float64).reshape(-1, 2)
+
+    def paths(self, repeats: int) -> list[NDArray[np.int64]]:
+        return _same_order(len(self.points), repeats)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "points", "points": [list(p) for p in self.points], "seed": self.seed}
+
+
+@dataclass(frozen=True)
+class AdaptiveDesign:
+    """A budget of targets chosen in batches where the robot is least known.
+
+    :func:`~continuumlab.collection.adaptive.collect_adaptive` measures
+    ``initial`` scrambled Sobol' targets, then fits a Gaussian process to the
+    tendon lengths measured so far and picks each batch of ``batch`` targets,
+    among ``candidates`` Sobol' points of the box, where its predictive
+    variance is largest (updated after every pick, so a batch spreads out),
+    until ``budget`` targets are measured.
+
+    Parameters
+    ----------
+    budget : int
+        Targets measured in all (the initial ones included), >= 2.
+    batch : int
+        Targets chosen per round after the first, >= 1.
+    initial : int
+        Space-filling targets of round 0, 2 to ``budget``.
+    alpha_range_deg, beta_range_deg : (float, float)
+        The box the targets are drawn from (deg).
+    candidates : int
+        Points of the box the sampler chooses among (a scrambled Sobol' set), >= budget.
+    seed : int
+        Seed of the initial targets and the candidates.
+
+    Examples
+    --------
+    >>> d = AdaptiveDesign(budget=40, batch=8, initial=16)
+    >>> d.rounds()
+    [16, 8, 8, 8]
+    >>> d.initial_targets().shape
+    (16, 2)
+    """
+
+    budget: int = 100
+    batch: int = 8
+    initial: int = 16
+    alpha_range_deg: Range = (-90.0, 90.0)
+    beta_range_deg: Range = (-90.0, 90.0)
+    candidates: int = 2048
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check_range("alpha_range_deg", self.alpha_range_deg)
+        _check_range("beta_range_deg", self.beta_range_deg)
+        _check_count("budget", self.budget, 2)
+        _check_count("batch", self.batch, 1)
+        _check_count("initial", self.initial, 2)
+        if self.initial > self.budget:
+            raise ContinuumLabError(
+                f"initial ({self.initial}) must not exceed the budget ({self.budget})"
+            )
+        _check_count("candidates", self.candidates, self.budget)
+
+    def rounds(self) -> list[int]:
+        """Targets measured in each round: ``initial``, then ``batch`` until the budget."""
+        left = self.budget - self.initial
+        return [self.initial] + [min(self.batch, left - k) for k in range(0, left, self.batch)]
+
+    def initial_targets(self) -> NDArray[np.float64]:
+        """Round 0: the first ``initial`` points of a scrambled Sobol' sequence (n, 2), deg."""
+        return self._sobol(self.initial, stream=0)
+
+    def candidate_targets(self) -> NDArray[np.float64]:
+        """The points later rounds choose among (candidates, 2), deg; none is an initial one."""
+        return self._sobol(self.candidates, stream=1)
+
+    def _sobol(self, n: int, stream: int) -> NDArray[np.float64]:
+        seq = np.random.SeedSequence(self.seed, spawn_key=(stream,))
+        s = qmc.Sobol(d=2, scramble=True, seed=np.random.default_rng(seq))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # balance: a power of two is optional
+            u = s.random(n)
+        return _scale(u, self.alpha_range_deg, self.beta_range_deg)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "adaptive", **asdict(self)}
+
+
+@dataclass(frozen=True)
 class ForwardDesign:
     """Random tendon commands, for users who sweep actuators rather than targets.
 
@@ -317,7 +436,15 @@ def _scale(u: NDArray[np.float64], ar: Range, br: Range) -> NDArray[np.float64]:
 #: Names of the parameters before they carried their unit (datasets saved then).
 _OLD_NAMES = {"step": "step_deg", "alpha_range": "alpha_range_deg", "beta_range": "beta_range_deg"}
 
-AnyDesign = GridDesign | SobolDesign | LatinHypercubeDesign | TrajectoryDesign | ForwardDesign
+AnyDesign = (
+    GridDesign
+    | SobolDesign
+    | LatinHypercubeDesign
+    | TrajectoryDesign
+    | TargetList
+    | AdaptiveDesign
+    | ForwardDesign
+)
 
 
 _KINDS: dict[str, type[AnyDesign]] = {
@@ -325,18 +452,29 @@ _KINDS: dict[str, type[AnyDesign]] = {
     "sobol": SobolDesign,
     "lhs": LatinHypercubeDesign,
     "trajectory": TrajectoryDesign,
+    "points": TargetList,
+    "adaptive": AdaptiveDesign,
     "forward": ForwardDesign,
 }
 
 
 def target_design(
-    name: str, *, step_deg: float, limit_deg: float, samples: int, order: PathOrder, seed: int
-) -> TargetDesign:
+    name: str,
+    *,
+    step_deg: float,
+    limit_deg: float,
+    samples: int,
+    order: PathOrder,
+    seed: int,
+    budget: int = DEFAULTS.collect.budget,
+    batch: int = DEFAULTS.collect.batch,
+    initial: int = DEFAULTS.collect.initial,
+) -> TargetDesign | AdaptiveDesign:
     """The target design the ``collect`` options (or the ``[collect]`` section) name.
 
     Parameters
     ----------
-    name : {"grid", "sobol", "lhs", "trajectory"}
+    name : {"grid", "sobol", "lhs", "trajectory", "adaptive"}
         The design.
     step_deg : float
         Grid step (grid, trajectory), deg.
@@ -348,6 +486,8 @@ def target_design(
         Path through the targets (trajectory).
     seed : int
         Seed of the design.
+    budget, batch, initial : int
+        Targets in all, per round, and in round 0 (adaptive).
 
     Examples
     --------
@@ -356,11 +496,14 @@ def target_design(
     (25, 2)
     """
     box = (-limit_deg, limit_deg)
-    makers: dict[str, Callable[[], TargetDesign]] = {
+    makers: dict[str, Callable[[], TargetDesign | AdaptiveDesign]] = {
         "grid": lambda: GridDesign(step_deg, box, box, seed),
         "sobol": lambda: SobolDesign(samples, box, box, seed),
         "lhs": lambda: LatinHypercubeDesign(samples, box, box, seed),
         "trajectory": lambda: TrajectoryDesign(step_deg, box, box, order, seed),
+        "adaptive": lambda: AdaptiveDesign(
+            budget, batch, initial, box, box, max(DEFAULTS.collect.candidates, budget), seed
+        ),
     }
     if name not in makers:
         raise ContinuumLabError(f"design must be one of {', '.join(makers)}, got {name!r}")
@@ -382,4 +525,6 @@ def design_from_dict(d: dict[str, Any]) -> AnyDesign:
     for k in ("alpha_range_deg", "beta_range_deg"):
         if k in d:
             d[k] = tuple(d[k])
+    if "points" in d:
+        d["points"] = tuple(tuple(p) for p in d["points"])
     return _KINDS[kind](**d)

@@ -7,6 +7,7 @@
 
 from continuumlab.models.bnn import BayesianNNRegressor
 from continuumlab.models.gpr import IndependentGPRegressor
+from continuumlab.models.residual import PriorResidual
 from continuumlab.models.rnn import RNNRegressor, lagged_targets
 from continuumlab.models.zoo import (
     MODEL_NAMES,
@@ -23,6 +24,7 @@ __all__ = [
     "MODEL_NAMES",
     "BayesianNNRegressor",
     "IndependentGPRegressor",
+    "PriorResidual",
     "RNNRegressor",
     "available_models",
     "default_zoo",

@@ -148,6 +148,9 @@ def target_design(config: RunConfig) -> Any:
         samples=cfg["samples"],
         order=cfg["order"],
         seed=config.get("run", "seed"),
+        budget=cfg["budget"],
+        batch=cfg["batch"],
+        initial=cfg["initial"],
     )
 
 
