@@ -33,6 +33,7 @@ nav:
       - What it shows: results.md
       - The simulated robot: simulated-robot.md
       - Benchmarks: benchmarks.md
+      - "Fewer measurements: learning curves": sample-efficiency.md
   - API reference:
       - api/index.md
       - continuumlab: api/continuumlab.md

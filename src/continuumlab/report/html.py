@@ -51,6 +51,7 @@ SECTIONS = (
     "surfaces",
     "closed-loop",
     "variants",
+    "learning-curves",
     "recommendation",
     "provenance",
 )
@@ -137,6 +138,9 @@ def write_report(
     ctx["equations"] = equations_section(root, files)
     ctx["closed_loop"] = closed_loop_section(root, files)
     ctx["variants"] = variants_section(root, files)
+    from continuumlab.report.learning_section import learning_curves_section
+
+    ctx["learning_curves"] = learning_curves_section(root, files)
     ctx["recommendation"] = recommendation(board, ctx, files, root)
     ctx["provenance"] = provenance(root, ctx["run"], files)
     ctx["summary"] = summary_lines(ctx)
