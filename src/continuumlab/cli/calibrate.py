@@ -43,14 +43,18 @@ def calibrate_command(
         "-o",
         help="Output folder: design.json, calibration.json, predictions.csv, figures/.",
     ),
-    inputs: str | None = typer.Option(
+    inputs: list[str] | None = typer.Option(
         None,
-        help="The measured pose columns, comma-separated (default alpha,beta): alpha/yaw, "
+        metavar="NAME[,NAME...]",
+        help="The measured pose columns, repeated or comma-separated (default alpha,beta): "
+        "alpha/yaw, "
         "beta/pitch, twist, tip_x, tip_y, tip_z, by name; angles in deg or rad, positions in mm.",
     ),
-    outputs: str | None = typer.Option(
+    outputs: list[str] | None = typer.Option(
         None,
-        help="The measured command columns, one per tendon of the design, comma-separated "
+        metavar="NAME[,NAME...]",
+        help="The measured command columns, one per tendon of the design, repeated or "
+        "comma-separated "
         "(default L1,L2,L3), in the units the design's drive takes.",
     ),
     params: list[str] | None = option(
