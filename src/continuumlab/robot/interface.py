@@ -53,8 +53,8 @@ from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.dynamics import CapstanFriction
 from continuumlab.robot.health import check_health
 from continuumlab.robot.poses import Pose
-from continuumlab.robot.routing import TendonDrive
-from continuumlab.robot.simulator import Simulator, tendon_columns
+from continuumlab.robot.routing import TendonDrive, tendon_columns
+from continuumlab.robot.simulator import Simulator
 from continuumlab.validation import as_numbers
 
 __all__ = ["Measurement", "Robot", "SimulatedRobot", "check_lengths", "check_robot"]

@@ -42,7 +42,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from continuumlab.errors import DesignError
+from continuumlab.errors import CommandError, DesignError
+from continuumlab.validation import as_numbers
 
 FloatArray = NDArray[np.float64]
 
@@ -312,3 +313,52 @@ class TendonDrive:
             return L_mm
         drive = np.where(L_mm < 0.0, L_mm - self.slack, L_mm)
         return (drive - self.offset) / self.scale
+
+
+def tendon_columns(n_tendons: int) -> str:
+    """The command columns in words: ``"L1, L2, L3"``, ``"L1, ..., L9"``."""
+    if n_tendons <= 3:
+        return ", ".join(f"L{i + 1}" for i in range(n_tendons))
+    return f"L1, ..., L{n_tendons}"
+
+
+def check_commands(L: Any, drive: TendonDrive, stroke_mm: float, *, single: bool) -> FloatArray:
+    """Commands (n, n_tendons) in the data's units, or a CommandError naming row and column.
+
+    Parameters
+    ----------
+    L : array_like of shape (n_tendons,) (``single``) or (n, n_tendons)
+    drive : TendonDrive
+        The tendons' command path: the stroke is checked on the drive's pull, mm.
+    stroke_mm : float
+        Largest |pull| accepted, mm (``max_stroke_mm``).
+    single : bool
+        One command (returned as one row) or a batch.
+    """
+    n_t = len(drive.scale)
+    names = tendon_columns(n_t)
+    arr = as_numbers(L, "L", f"({names} in mm)")
+    if single:
+        if arr.shape != (n_t,):
+            raise CommandError(f"L must have shape ({n_t},) ({names} in mm), got {arr.shape}")
+        arr = arr[None, :]
+    elif arr.ndim != 2 or arr.shape[1] != n_t:
+        raise CommandError(f"L must have shape (n, {n_t}) ({names} in mm), got {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise CommandError(f"L row {row}, column L{col + 1} is not a finite number")
+    pull = drive.drive_mm(arr)
+    over = np.abs(pull) > stroke_mm
+    if over.any():
+        row, col = np.argwhere(over)[0]
+        via = (
+            ""
+            if drive.identity
+            else f" (command {arr[row, col]:.6g} × spool scale + length offset)"
+        )
+        raise CommandError(
+            f"L row {row}, column L{col + 1} = {pull[row, col]:.6g} mm{via} is outside the "
+            f"actuator range ±{stroke_mm:g} mm (max_stroke_mm)"
+        )
+    return np.ascontiguousarray(arr)

@@ -90,6 +90,7 @@ from continuumlab.robot.options import (
     check_number,
 )
 from continuumlab.robot.poses import Pose, Poses, Trajectory
+from continuumlab.robot.routing import check_commands
 from continuumlab.robot.statics import StaticSolver
 from continuumlab.validation import as_numbers
 
@@ -217,42 +218,11 @@ class Simulator:
 
     def _check_commands(self, L: ArrayLike, *, single: bool) -> FloatArray:
         """Commands (n, n_tendons) in the data's units, checked; the drive's stroke too."""
-        n_t = self._n_t
-        names = tendon_columns(n_t)
-        arr = as_numbers(L, "L", f"({names} in mm)")
-        if single:
-            if arr.shape != (n_t,):
-                raise CommandError(f"L must have shape ({n_t},) ({names} in mm), got {arr.shape}")
-            arr = arr[None, :]
-        elif arr.ndim != 2 or arr.shape[1] != n_t:
-            raise CommandError(f"L must have shape (n, {n_t}) ({names} in mm), got {arr.shape}")
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            row, col = np.argwhere(bad)[0]
-            raise CommandError(f"L row {row}, column L{col + 1} is not a finite number")
-        stroke = self.design.max_stroke_mm
-        drive = self._drive.drive_mm(arr)
-        over = np.abs(drive) > stroke
-        if over.any():
-            row, col = np.argwhere(over)[0]
-            via = (
-                ""
-                if self._drive.identity
-                else f" (command {arr[row, col]:.6g} × spool scale + length offset)"
-            )
-            raise CommandError(
-                f"L row {row}, column L{col + 1} = {drive[row, col]:.6g} mm{via} is outside the "
-                f"actuator range ±{stroke:g} mm (max_stroke_mm)"
-            )
-        return np.ascontiguousarray(arr)
+        return check_commands(L, self._drive, self.design.max_stroke_mm, single=single)
 
     def cable_lengths_mm(self, commands: ArrayLike) -> FloatArray:
-        """The cables' length changes (mm) that commands in the data's units make.
-
-        The design's drive (spool scale, length offset, slack: see
-        :class:`~continuumlab.robot.routing.TendonDrive`); the identity for commands
-        in mm. Shape (n, n_tendons) or (n_tendons,) as given.
-        """
+        """The cables' length changes (mm, shaped as given) of commands in the data's units:
+        the design's drive (:class:`~continuumlab.robot.routing.TendonDrive`)."""
         arr = np.asarray(commands, dtype=float)
         return np.asarray(self._drive.lengths_mm(arr), dtype=float)
 
@@ -618,13 +588,6 @@ class Simulator:
             end_poses=Poses.stack(end),
             max_cone_penetration_deg=max(0.0, penetration),
         )
-
-
-def tendon_columns(n_tendons: int) -> str:
-    """The command columns in words: ``"L1, L2, L3"``, ``"L1, ..., L9"``."""
-    if n_tendons <= 3:
-        return ", ".join(f"L{i + 1}" for i in range(n_tendons))
-    return f"L1, ..., L{n_tendons}"
 
 
 def _duration(seconds: float) -> str:
