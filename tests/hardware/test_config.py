@@ -88,5 +88,7 @@ def test_missing_file_and_missing_servo(tmp_path):
     two = GOOD.replace("[[servo]]\nid = 3\nspool_radius_mm = 10.0\nzero_offset_ticks = 2048\n", "")
     assert two != GOOD
     path.write_text(two)
-    with pytest.raises(HardwareError, match=r"one \[\[servo\]\] table per tendon .*, got 2"):
+    with pytest.raises(
+        HardwareError, match=r"needs exactly 3 \[\[servo\]\] tables .* one per tendon .*, got 2"
+    ):
         HardwareConfig.load(path)
