@@ -57,12 +57,16 @@ GRID_STEPS = (60.0, 45.0, 30.0, 20.0, 15.0, 10.0)
 TARGET_RATIO, TARGET_CL_DEG, AT = 1.5, 0.15, 100
 
 
-def reality_of(prior: Any) -> Any:
-    """The reality robot: the prior's design changed as :data:`REALITY` says."""
+def reality_of(prior: Any, friction: float | None = None) -> Any:
+    """The reality robot: the prior's design changed as :data:`REALITY` says.
+
+    ``friction`` replaces REALITY's tendon friction coefficient (``--friction``).
+    """
+    mu = REALITY["tendon_friction_coefficient"] if friction is None else friction
     return prior.replace(
         bending_stiffness_Nm2=prior.bending_stiffness_Nm2 * REALITY["bending_stiffness_scale"],
         pretension_N=prior.pretension_N * REALITY["pretension_scale"],
-        tendon_friction_coefficient=REALITY["tendon_friction_coefficient"],
+        tendon_friction_coefficient=mu,
     )
 
 
@@ -120,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--model", default="GPR")
     p.add_argument("--test-targets", type=int, default=100)
     p.add_argument("--loop-targets", type=int, default=60)
+    p.add_argument("--friction", type=float, default=REALITY["tendon_friction_coefficient"],
+                   help="Tendon friction coefficient of the reality robot.")  # fmt: skip
     p.add_argument("--limit", type=float, default=90.0, help="Targets within +-LIMIT deg.")
     p.add_argument("--grid-steps", type=float, nargs="+", default=list(GRID_STEPS))
     p.add_argument("--quick", action="store_true", help="A small smoke run (CI).")
@@ -134,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     load_start = os.getloadavg()
     t_start = time.perf_counter()
     prior_design = RobotDesign.preset("tensegrity-spine", segments=args.segments)
-    real_design = reality_of(prior_design)
+    real_design = reality_of(prior_design, args.friction)
     real = Simulator(real_design)
     noise = Noise()
     prior = PriorInverse(prior_design, name="tensegrity-spine")
@@ -296,7 +302,11 @@ def _document(
         "batch": args.batch,
         "quick": bool(args.quick),
         "noise_floor_mse_mm2": float(np.mean(floors)),
-        "reality": {**REALITY, "design": real_design.to_dict()},
+        "reality": {
+            **REALITY,
+            "tendon_friction_coefficient": args.friction,
+            "design": real_design.to_dict(),
+        },
         "prior": prior.to_dict(),
         "prior_only": {
             "test_mse_ratio": _interval([r for r, _ in prior_only])[0] if prior_only else None,

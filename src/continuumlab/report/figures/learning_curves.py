@@ -66,7 +66,7 @@ def learning_curves_figure(doc: Mapping[str, Any], path: str | os.PathLike[str])
     ax_mse.set_yscale("log")
     ax_mse.set_ylabel("test MSE / noise floor")
     ax_mse.set_title("(a) held-out test error")
-    ax_cl.axhline(0.15, color="black", linestyle=":", linewidth=1, label="0.15° target")
+    target = ax_cl.axhline(0.15, color="black", linestyle=":", linewidth=1, label="0.15° target")
     ax_cl.set_ylabel("closed-loop RMS error on unseen targets [deg]")
     ax_cl.set_title("(b) closed loop")
     for ax in (ax_mse, ax_cl):
@@ -78,6 +78,12 @@ def learning_curves_figure(doc: Mapping[str, Any], path: str | os.PathLike[str])
             axis.set_major_formatter(ScalarFormatter())
             axis.set_minor_formatter(NullFormatter())
     ax_mse.legend(fontsize=8, ncols=2)
+    ax_cl.legend(handles=[target], fontsize=8)
+    sizes = sorted(
+        {r["n_targets"] for a in doc.get("arms", {}).values() for r in a.get("curve", [])}
+    )
+    for ax in (ax_mse, ax_cl):  # the measured sizes themselves on the axis
+        ax.set_xticks(sizes if len(sizes) <= 8 else sizes[:: max(len(sizes) // 8, 1)])
     seeds = doc.get("seeds_done", doc.get("seeds", "?"))
     fig.suptitle(f"{doc.get('model', 'model')} learning curves, mean and 95 % interval over "
                  f"{seeds} seed(s)")  # fmt: skip
