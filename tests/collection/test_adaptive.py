@@ -146,3 +146,22 @@ def test_held_out_targets_are_never_chosen():
     chosen = f.groupby("target_id")[["target_alpha", "target_beta"]].first().to_numpy()
     gap = np.abs(chosen[:, None, :] - test[None, :, :]).max(axis=2)
     assert gap.min() > 1e-6
+
+
+def test_cli_bad_adaptive_options_are_one_line(tmp_path, capsys):
+    from continuumlab.cli.app import run_cli
+
+    out = tmp_path / "d.parquet"
+    args = ["collect", "--design", "adaptive", "--out", str(out), "--no-progress"]
+    assert run_cli([*args, "--budget", "4", "--initial", "16"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["error: initial (16) must not exceed the budget (4)"]
+    assert run_cli([*args, "--batch", "0"]) == 2
+    assert "--batch" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_job_size_of_an_adaptive_design_is_its_budget():
+    from continuumlab.jobsize import design_targets
+
+    assert design_targets("adaptive", step_deg=10, limit_deg=90, samples=256, budget=40) == 40
