@@ -165,3 +165,30 @@ def test_job_size_of_an_adaptive_design_is_its_budget():
     from continuumlab.jobsize import design_targets
 
     assert design_targets("adaptive", step_deg=10, limit_deg=90, samples=256, budget=40) == 40
+
+
+def test_adaptive_collection_on_a_four_tendon_robot(monkeypatch):
+    # the length model learns every tendon of the routing, not three
+    from continuumlab.robot.design import RobotDesign
+
+    widths = []
+    real_fit = adaptive.fit_length_model
+
+    def fit(X, Y, scale):
+        widths.append(np.shape(Y)[1])
+        return real_fit(X, Y, scale)
+
+    monkeypatch.setattr(adaptive, "fit_length_model", fit)
+    from continuumlab.robot.simulator import Simulator
+
+    base = RobotDesign.preset("ideal", segments=1).to_dict()
+    four = [{"angle_deg": a, "end_segment": 1} for a in (0.0, 90.0, 180.0, 270.0)]
+    sim = Simulator(RobotDesign.from_dict(base | {"tendons": four}))
+    span = (-20.0, 20.0)
+    d = AdaptiveDesign(8, 2, 6, span, span, candidates=128, seed=0)
+    f = collect(sim, d, repeats=1, progress=False).frame
+    assert {"L1", "L2", "L3", "L4"} <= set(f.columns)
+    assert f.groupby("round")["target_id"].nunique().tolist() == [6, 2]
+    assert widths == [4]  # one model of the four lengths, before round 1
+    # bending toward 0 deg pulls tendon 1 and lets tendon 3 (opposite) out by as much
+    assert np.corrcoef(f["L1"], -f["L3"])[0, 1] > 0.99

@@ -57,3 +57,21 @@ def test_refinement_on_the_robot_reduces_the_baseline_error():
     assert by_round.iloc[0] > 0.3  # something to refine
     assert by_round.iloc[-1] < 0.1 * by_round.iloc[0]  # each round corrects what it saw
     assert list(table["round"]) == [0, 1, 2, 3] * 2
+
+
+def test_a_four_tendon_robot_is_driven_and_refined_through_every_tendon():
+    from continuumlab.controllers.decoupled import baseline_controller
+
+    base = DESIGN.to_dict()
+    four = [{"angle_deg": a, "end_segment": 1} for a in (0.0, 90.0, 180.0, 270.0)]
+    design = RobotDesign.from_dict(base | {"tendons": four})
+    ctrl = baseline_controller(design)
+    targets = np.array([[8.0, -4.0], [30.0, 0.0]])
+    rows = closed_loop_on_robot(SimulatedRobot(design), {"routing": ctrl}, targets, region=REGION)
+    assert list(rows["refused"]) == [False, True]
+    assert {"L1", "L2", "L3", "L4"} <= set(rows.columns)
+    assert rows[["L1", "L2", "L3", "L4"]].iloc[1].isna().all()  # nothing sent, nothing read
+    # the ideal robot follows the constant-curvature law its baseline is: a small error
+    assert rows["error_deg"].iloc[0] < 0.5
+    table = refine_on_robot(SimulatedRobot(design), ctrl, targets[:1], 1, region=REGION)
+    assert list(table["round"]) == [0, 1]

@@ -70,6 +70,15 @@ def test_report_in_a_real_browser(browser, quick_run, tmp_path):
     )
     assert len(sizes) >= 15
     assert [alt for alt, w in sizes if not w] == []
+    # every figure is embedded once (a duplicate data: URI is megabytes of page for nothing)
+    srcs = page.evaluate("Array.from(document.images).map(i => i.src)")
+    assert len(srcs) == len(set(srcs))
+    # printing opens the static stand-ins of the interactive plots
+    page.evaluate("dispatchEvent(new Event('beforeprint'))")
+    opened = page.evaluate(
+        "Array.from(document.querySelectorAll('details.for-print')).map(d => d.open)"
+    )
+    assert opened and all(opened)
     # every section is there, in the paper's order
     ids = page.evaluate("Array.from(document.querySelectorAll('main > section')).map(s => s.id)")
     assert ids == list(SECTIONS)

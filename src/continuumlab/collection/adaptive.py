@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import warnings
 from typing import Any
 
@@ -180,13 +181,13 @@ def _next_batch(
     """The next ``k`` targets (deg) from the rows measured so far."""
     cand = design.candidate_targets()
     taken = (np.abs(cand[:, None, :] - chosen[None, :, :]).max(axis=2) < 1e-9).any(axis=1)
+    # one mean length per tendon, whatever the routing (L1..Lk)
+    lengths = [c for c in frame.columns if re.fullmatch(r"L\d+", str(c))]
     per_target = frame.groupby("target_id").agg(
         ta=("target_alpha", "first"),
         tb=("target_beta", "first"),
         reached=("reachable", "all"),
-        L1=("L1", "mean"),
-        L2=("L2", "mean"),
-        L3=("L3", "mean"),
+        **{c: (c, "mean") for c in lengths},
     )
     t = per_target[["ta", "tb"]].to_numpy(float)
     reached = per_target["reached"].to_numpy(bool)
@@ -203,7 +204,7 @@ def _next_batch(
     pool = np.flatnonzero(allowed)
     if reached.sum() == 0:
         return cand[pool[:k]]
-    gp = fit_length_model(t[reached], per_target.loc[reached, ["L1", "L2", "L3"]].to_numpy(), scale)
+    gp = fit_length_model(t[reached], per_target.loc[reached, lengths].to_numpy(), scale)
     repeats = max(int(frame.groupby("target_id").size().min()), 1)
     picked = choose_batch(gp, cand[pool] / scale, k, noise_var=_white(gp.kernel_) / repeats)
     return cand[pool[picked]]

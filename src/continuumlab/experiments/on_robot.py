@@ -61,7 +61,7 @@ def closed_loop_on_robot(
     DataFrame
         One row per (controller, target): ``controller``, ``target_alpha``,
         ``target_beta``, ``sent_alpha``, ``sent_beta``, ``clamped``, ``refused``,
-        ``note``, ``alpha``, ``beta``, ``error_deg``, ``L1``..``L3`` (measured, mm),
+        ``note``, ``alpha``, ``beta``, ``error_deg``, ``L1``..``Lk`` (measured, mm; one per tendon),
         ``still``, ``tip_x_mm``..``tip_z_mm``.
     """
     t, _ = check_targets(targets, allow_single=False)
@@ -84,11 +84,11 @@ def closed_loop_on_robot(
                 not refused, refused=refused, note=note,
             )  # fmt: skip
             if refused:
-                rows.append(row | _missing())
+                rows.append(row | _missing(robot.design.n_tendons))
                 continue
             if home_between:
                 robot.home()
-            L = np.asarray(ctrl(np.asarray(sent, dtype=float)[None, :]), dtype=float).reshape(3)
+            L = np.asarray(ctrl(np.asarray(sent, dtype=float)[None, :]), dtype=float).reshape(-1)
             robot.command(L)
             still = robot.wait_still()
             m = robot.measure()
@@ -105,9 +105,11 @@ def closed_loop_on_robot(
     return pd.DataFrame(rows)
 
 
-def _missing() -> dict[str, object]:
+def _missing(n_tendons: int) -> dict[str, object]:
+    """The measured columns of a refused target: nothing was sent, nothing measured."""
     nan = math.nan
-    return {"alpha": nan, "beta": nan, "error_deg": nan, "L1": nan, "L2": nan, "L3": nan,
+    lengths: dict[str, object] = {f"L{j + 1}": nan for j in range(n_tendons)}
+    return {"alpha": nan, "beta": nan, "error_deg": nan, **lengths,
             "still": False, "tip_x_mm": nan, "tip_y_mm": nan, "tip_z_mm": nan}  # fmt: skip
 
 
@@ -158,7 +160,7 @@ def refine_on_robot(
         for k in range(rounds + 1):
             if region is not None:
                 u, _ = region.apply(u, "clamp")
-            L = np.asarray(controller(u[None, :]), dtype=float).reshape(3)
+            L = np.asarray(controller(u[None, :]), dtype=float).reshape(-1)
             robot.command(L)
             robot.wait_still()
             m = robot.measure()
