@@ -41,6 +41,12 @@ def _staging(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir() if ".staging" in p.name)
 
 
+def _chunks(folder: Path) -> list[Path]:
+    """The checkpoint's finished chunks: not the hidden temporary file of one being written
+    (``.inverse-00000.npz.XXXX.npz``, which a SIGTERM rightly removes)."""
+    return [p for p in folder.glob("*.npz") if not p.name.startswith(".")]
+
+
 def _data(path: Path) -> Path:
     rng = np.random.default_rng(0)
     targets = rng.uniform(-60, 60, (60, 2))
@@ -67,10 +73,10 @@ def test_sigterm_during_collect_is_one_line_143_and_a_rerun_resumes(tmp_path):
     args = ["collect", "--segments", "2", "--step", "15", "--repeats", "2", "--workers", "2",
             "--no-progress", "-o", "d.parquet"]  # fmt: skip
     partial = tmp_path / "d.parquet.partial"
-    done = _terminate_when(args, tmp_path, lambda: partial.is_dir() and any(partial.glob("*.npz")))
+    done = _terminate_when(args, tmp_path, lambda: partial.is_dir() and bool(_chunks(partial)))
     assert done.returncode == 143, done.stderr
     assert done.stderr == "terminated; rerun to resume\n"  # no worker's traceback
-    assert any(partial.glob("*.npz")), "the finished chunks are kept for the rerun"
+    assert _chunks(partial), "the finished chunks are kept for the rerun"
     again = subprocess.run([*SCRIPT, *args], cwd=tmp_path, capture_output=True, text=True,
                            timeout=600)  # fmt: skip
     assert again.returncode == 0, again.stderr

@@ -116,6 +116,8 @@ def test_main_turns_a_config_error_into_one_line_and_exit_2(tmp_path):
     import subprocess
     import sys
 
+    from continuumlab.settings import CollectSection
+
     path = tmp_path / "bad.toml"
     path.write_text("[collect]\nrepeat = 3\n")
     done = subprocess.run(
@@ -127,8 +129,8 @@ def test_main_turns_a_config_error_into_one_line_and_exit_2(tmp_path):
     )
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [
-        f"error: {path}: [collect] unknown key 'repeat'; allowed: design, step_deg, limit_deg, "
-        "samples, order, repeats, angle_noise_deg, length_noise_mm"
+        f"error: {path}: [collect] unknown key 'repeat'; allowed: "
+        + ", ".join(CollectSection.model_fields)
     ]
 
 

@@ -54,6 +54,19 @@ def near_default(name: str) -> st.SearchStrategy[object]:
         return st.sampled_from(["upright", "horizontal", "hanging", "sideways"])
     if value is None:
         return st.none()
+    if name == "tracker_rotation_deg":  # three small registration angles
+        return st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3)
+    if name == "tendons":  # a routing: a few tendons at any angle, radius and end segment
+        tendon = st.fixed_dictionaries(
+            {"angle_deg": st.floats(-180.0, 180.0)},
+            optional={
+                "radius_mm": st.floats(5.0, 40.0),
+                "end_segment": st.integers(1, 4),
+                "slack_mm": st.floats(0.0, 2.0),
+                "spool_scale_mm_per_unit": st.floats(0.01, 10.0),
+            },
+        )
+        return st.lists(tendon, min_size=2, max_size=6)
     floats = st.floats(0.2 * value, 5.0 * value)
     return floats | st.none() if name == "bend_limit_deg" else floats
 

@@ -89,7 +89,7 @@ class RoutingBaseline:
     >>> from continuumlab.robot.design import RobotDesign
     >>> four = [{"angle_deg": a} for a in (0, 90, 180, 270)]
     >>> d = RobotDesign.preset("ideal", segments=1, tendons=four, tendon_radius_mm=20.0)
-    >>> RoutingBaseline(d)([[10.0, 0.0]]).round(3)   # tendon 1 (+x) in, tendon 3 out
+    >>> RoutingBaseline(d)([[10.0, 0.0]]).round(3) + 0.0  # tendon 1 (+x) in, tendon 3 out
     array([[-3.491,  0.   ,  3.491,  0.   ]])
     """
 

@@ -7,7 +7,7 @@ import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,7 +19,9 @@ from continuumlab.pipeline.stage import (
     write_csv,
 )
 from continuumlab.report.run_files import AnimationSummary
-from continuumlab.robot.design import RobotDesign
+
+if TYPE_CHECKING:  # the robot package loads MuJoCo: not at import (cli --help stays light)
+    from continuumlab.robot.design import RobotDesign
 
 # ---------------------------------------------------------------------------
 # 4. animation: the sweep under the baseline and under the best model

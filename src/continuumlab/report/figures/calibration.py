@@ -61,7 +61,7 @@ def fit_figure(cal: Calibration, path: Path) -> Path:
         ax.set_title(column)
         if j == 0:
             ax.legend(loc="upper left", fontsize=8)
-    fig.suptitle("Simulator driven by the measured commands against the measured pose")
+    fig.suptitle("Simulated pose (driven by the measured commands) against the measured pose")
     return save(fig, path)
 
 
