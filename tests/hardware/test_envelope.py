@@ -135,3 +135,28 @@ def test_ramp_is_exact():
     ramp = env.ramp([0.0, 0.0, 0.0], [-1.0, 0.5, 0.5])
     assert len(ramp) == 5 and np.allclose(ramp[-1], [-1.0, 0.5, 0.5])
     assert np.abs(np.diff(np.vstack([[0, 0, 0], ramp]), axis=0)).max() <= 10.0 / RAMP_HZ + 1e-12
+
+
+@pytest.mark.parametrize("mode", ["refuse", "clamp"])
+def test_valid_region_on_the_bus(emulator, tmp_path, mode):
+    # the region rule seen from what the servos received: a refused target sends no goal,
+    # a clamped one no goal beyond the region's edge
+    from continuumlab.controllers.decoupled import DecoupledTransferFunction
+    from continuumlab.experiments.on_robot import closed_loop_on_robot
+
+    hw = emulator.config(tmp_path / "hw.toml")
+    region = ValidRegion([[-10, -10], [10, -10], [10, 10], [-10, 10]])
+    baseline = DecoupledTransferFunction()  # L1 = alpha / 1.5: 20 deg would be 13.3 mm
+    with HardwareRobot(hw) as robot:
+        rows = closed_loop_on_robot(
+            robot, {"baseline": baseline}, [[3.0, 0.0], [20.0, 0.0]], region=region,
+            region_mode=mode,
+        )  # fmt: skip
+    assert list(rows["refused"]) == ([False, True] if mode == "refuse" else [False, False])
+    L1 = np.array([x[1] for x in goal_writes(emulator.events(), 1)])
+    edge = float(baseline(np.array([10.0, 0.0]))[0])  # the region's edge: 6.67 mm
+    reach = float(baseline(np.array([3.0, 0.0]))[0])
+    if mode == "refuse":
+        assert np.abs(L1).max() == pytest.approx(abs(reach), abs=0.02)
+    else:
+        assert np.abs(L1).max() == pytest.approx(abs(edge), abs=0.02)
