@@ -34,6 +34,7 @@ import math
 import socket
 import threading
 import time
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,7 +152,7 @@ def parse_message(line: bytes, received_s: float) -> TrackerSample | None:
     return TrackerSample(a, b, tw, p, t, received_s)
 
 
-class UdpTracker:
+class UdpTracker(ABC):
     """A tracker's UDP stream on ``host:port``, received in a thread; the latest tip pose
     is kept with the time it arrived. Subclasses say how a datagram is read
     (:meth:`parse`).
@@ -197,9 +198,9 @@ class UdpTracker:
         host, port = self.address
         return f"{self.scheme}://{host}:{port}"
 
+    @abstractmethod
     def parse(self, datagram: bytes, received_s: float) -> list[TrackerSample]:
-        """The tip poses in one datagram (none when the tip was not seen)."""
-        raise NotImplementedError
+        """The tip poses in one datagram (none when the tip was not seen): each protocol's."""
 
     def _receive(self) -> None:
         while not self._stop.is_set():
