@@ -101,6 +101,9 @@ def test_report_in_a_real_browser(browser, quick_run, tmp_path):
             " return c ? [c.width, c.height] : null; })()"
         )
         assert box is not None and box[0] > 300 and box[1] > 300
+    # drawn by the plotly the page inflated from its packed copy (the only copy it has)
+    assert page.evaluate("document.getElementById('plotly-packed') !== null")
+    assert page.evaluate("typeof Plotly.newPlot") == "function"
     traces = page.evaluate("document.getElementById('plot-surfaces').data.length")
     assert traces == 3 * len(board["models"]) + 3  # a surface per model and tendon, 3 clouds
     # nothing but the page itself (and its data: URIs) is loaded
@@ -109,6 +112,33 @@ def test_report_in_a_real_browser(browser, quick_run, tmp_path):
     shot = tmp_path / "report.png"
     page.screenshot(path=str(shot), full_page=True)
     assert shot.stat().st_size > 100_000
+    page.close()
+
+
+def test_a_browser_without_decompression_streams_keeps_every_static_figure(browser, quick_run):
+    """Firefox < 113, Safari < 16.4: no rotatable plots, a line saying why, the rest whole."""
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    page.set_default_timeout(PAGE_TIMEOUT_MS)
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.add_init_script("delete window.DecompressionStream")
+    page.goto((quick_run / "report.html").resolve().as_uri(), timeout=PAGE_TIMEOUT_MS)
+    page.wait_for_load_state("load", timeout=PAGE_TIMEOUT_MS)
+    page.wait_for_function(
+        "document.getElementById('plot-surfaces').textContent.includes('DecompressionStream')",
+        timeout=PAGE_TIMEOUT_MS,
+    )
+    for plot in ("plot-robot", "plot-surfaces", "plot-shapes"):
+        text = page.locator(f"#{plot}").text_content() or ""
+        assert "cannot unpack the rotatable plot" in text
+    assert page.evaluate("typeof Plotly") == "undefined"
+    opened = page.evaluate(
+        "Array.from(document.querySelectorAll('details.for-print')).map(d => d.open)"
+    )
+    assert opened and all(opened)
+    widths = page.evaluate("Array.from(document.images).map(i => i.complete && i.naturalWidth)")
+    assert len(widths) >= 15 and all(widths)
+    assert errors == []
     page.close()
 
 

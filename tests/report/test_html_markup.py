@@ -155,8 +155,9 @@ def test_hostile_report_in_a_real_browser(hostile_report):
                 ".map(r => r.cells[0].textContent)"
             )
             assert MODEL in [n.strip() for n in names] or MODEL.strip() in names
-            # the page's own scripts only: 4 JSON specs, the print hook, plotly, the plots
-            assert page.evaluate("document.querySelectorAll('script').length") == 7
+            # the page's own scripts only: 4 JSON specs, the print hook, the packed plotly,
+            # the script that inflates it and draws the plots, and plotly as it inflated it
+            assert page.evaluate("document.querySelectorAll('script').length") == 8
             assert dialogs == [] and errors == []
         finally:
             browser.close()

@@ -5,6 +5,14 @@ report DIR`` rebuilds the page from saved results), and everything is embedded:
 images as data URIs, the plotly.js bundle and the plot data inline. The page
 opens from disk with no network.
 
+The bundle is most of the page: it is embedded gzip-compressed and base64-encoded
+(a third of its size), and the page inflates it with the browser's own
+``DecompressionStream`` (Chrome/Edge 80, Firefox 113, Safari 16.4) before it draws
+the plots; a browser without it keeps every static figure and says why the
+rotatable plots are missing. The plots' float arrays are float32. ``compact=False``
+writes the page as before (bundle as text, float64 data): the size benchmark's
+baseline (``benchmarks/report_size.py``).
+
 Sections, in the paper's order: the robot (and its calibration to measured data), the
 baseline's validation, the
 collected data, the leaderboard, every model's predictions and training curves,
@@ -99,6 +107,7 @@ def write_report(
     *,
     surface_points: int = 31,
     progress: Progress | None = None,
+    compact: bool = True,
 ) -> list[Path]:
     """Write ``DIR/report.html`` (and its figures and tables) from the results in ``DIR``.
 
@@ -110,6 +119,9 @@ def write_report(
         Grid points per axis of the 3D surfaces.
     progress : callable, optional
         ``progress(done, total, text)``.
+    compact : bool
+        Embed the plotly bundle compressed and the plot data as float32 (default);
+        False writes the page as it was before (about 2.9 MB more for the bundle).
 
     Returns
     -------
@@ -151,14 +163,7 @@ def write_report(
     ctx["provenance"] = provenance(root, ctx["run"], files)
     ctx["summary"] = summary_lines(ctx)
     step(5, steps, "page")
-    from continuumlab.report.interactive import plotly_js
-
-    needs_js = bool(
-        ctx["surfaces"].get("plot")
-        or ctx["validation"].get("shapes_plot")
-        or ctx["robot"].get("plot")
-    )
-    ctx["plotly_js"] = code_script(plotly_js()) if needs_js else ""
+    embed_plots(ctx, compact=compact)
     html = _template().render(sections=SECTIONS, **ctx)
     page = root / "report.html"
     with atomic_path(page) as tmp:
@@ -166,6 +171,25 @@ def write_report(
     files.append(page)
     step(steps, steps, "done")
     return files
+
+
+#: Where each section keeps its plot's JSON: (section, key).
+PLOTS = (("robot", "plot"), ("validation", "shapes_plot"), ("surfaces", "plot"))
+
+
+def embed_plots(ctx: dict[str, Any], *, compact: bool = True) -> None:
+    """Put the plotly bundle into ``ctx`` (``plotly_js`` as text or ``plotly_packed``)
+    when the page has a plot, and with ``compact`` store the plots' data as float32."""
+    from continuumlab.report.interactive import compact_figure_json, plotly_js, plotly_js_packed
+
+    needs_js = any(ctx[section].get(key) for section, key in PLOTS)
+    ctx["plotly_js"] = code_script(plotly_js()) if needs_js and not compact else ""
+    ctx["plotly_packed"] = plotly_js_packed() if needs_js and compact else ""
+    if not compact:
+        return
+    for section, key in PLOTS:
+        if ctx[section].get(key):
+            ctx[section][key] = json_script(compact_figure_json(ctx[section][key]))
 
 
 # ---------------------------------------------------------------------------

@@ -2,11 +2,18 @@
 
 Each function returns a Plotly figure as JSON (``data`` and ``layout``); the
 page draws it with the plotly.js bundled in the ``plotly`` package, embedded
-inline (:func:`plotly_js`), so the page needs no network.
+inline, so the page needs no network: gzip-compressed and base64-encoded
+(:func:`plotly_js_packed`, a third of the text's size; the page inflates it with
+the browser's own ``DecompressionStream``), or as plain text (:func:`plotly_js`).
+:func:`compact_figure_json` stores a figure's float arrays as float32.
 """
 
 from __future__ import annotations
 
+import base64
+import functools
+import gzip
+import json
 from typing import Any
 
 import numpy as np
@@ -24,6 +31,59 @@ def plotly_js() -> str:
     from plotly.offline import get_plotlyjs
 
     return get_plotlyjs()
+
+
+@functools.lru_cache(maxsize=1)
+def plotly_js_packed() -> str:
+    """The plotly.js bundle gzip-compressed (level 9, no timestamp) and base64-encoded.
+
+    About 1.96 MB of text for the 4.8 MB bundle of plotly 7; the same bytes every
+    call (no time in the gzip header), computed once per process (about a second).
+    Base64 has no ``<``, so the text is safe inside any ``<script>`` element.
+    """
+    packed = gzip.compress(plotly_js().encode("utf-8"), compresslevel=9, mtime=0)
+    return base64.b64encode(packed).decode("ascii")
+
+
+def _float32_arrays(node: Any) -> Any:
+    """``node`` with every plotly typed array of float64 (``{"dtype": "f8", "bdata"}``)
+    stored as float32 instead; everything else as it was."""
+    if isinstance(node, list):
+        return [_float32_arrays(v) for v in node]
+    if not isinstance(node, dict):
+        return node
+    if node.get("dtype") == "f8" and isinstance(node.get("bdata"), str):
+        values = np.frombuffer(base64.b64decode(node["bdata"]), dtype="<f8")
+        packed = {
+            "dtype": "f4",
+            "bdata": base64.b64encode(values.astype("<f4").tobytes()).decode("ascii"),
+        }
+        if "shape" in node:
+            packed["shape"] = node["shape"]
+        return packed
+    return {k: _float32_arrays(v) for k, v in node.items()}
+
+
+def compact_figure_json(text: str) -> str:
+    """A Plotly figure's JSON (as ``fig.to_json()`` writes it) in fewer bytes, same figure.
+
+    Float arrays become float32: 7 significant digits, against the 2 or 3 that the
+    figures' hover labels show (``%{z:.2f}`` mm on lengths under 100 mm) and the
+    sub-pixel steps of a plot 1,000 pixels wide; NaN (the gaps between the robot's
+    disk outlines) stays NaN. Written with no spaces and raw UTF-8 (plotly writes
+    ``/`` as ``\\u002f``, a sixth of a base64 array's characters made six times
+    longer). The text still needs :func:`continuumlab.report.html.json_script`.
+
+    Examples
+    --------
+    >>> import numpy as np, plotly.graph_objects as go
+    >>> fig = go.Figure(go.Scatter(x=np.array([0.1, np.nan]), name="α"))
+    >>> compact = json.loads(compact_figure_json(fig.to_json()))["data"][0]
+    >>> compact["x"]["dtype"], compact["name"]
+    ('f4', 'α')
+    """
+    doc = _float32_arrays(json.loads(text))
+    return json.dumps(doc, ensure_ascii=False, separators=(",", ":"), allow_nan=False)
 
 
 def surfaces_figure(
