@@ -9,7 +9,8 @@ page's own scripts, the rest of the markup) and the total, before / after /
 ratio, and the report stage's seconds (best of the rounds) with the load average
 at the start and the end: the machine is shared, so the ratio is the figure.
 
-Usage: ``python benchmarks/report_size.py --run DIR [--run DIR2] [--rounds 1] [--json PATH]``
+Usage: ``python benchmarks/report_size.py --run DIR [--label NAME] [--run DIR2 --label NAME2]
+[--rounds 1] [--json PATH]`` (a label names its run in the JSON; the folder's name if none).
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def page_parts(html: str) -> dict[str, int]:
     return parts
 
 
-def measure(run: Path, rounds: int) -> dict[str, object]:
+def measure(run: Path, rounds: int, label: str) -> dict[str, object]:
     """Render a copy of ``run`` the old and the new way; sizes by part and seconds."""
     seconds: dict[str, list[float]] = {"before": [], "after": []}
     pages: dict[str, str] = {}
@@ -68,11 +69,11 @@ def measure(run: Path, rounds: int) -> dict[str, object]:
         copy = Path(tmp) / run.name
         shutil.copytree(run, copy)
         for _ in range(rounds):
-            for label, compact in (("before", False), ("after", True)):
+            for way, compact in (("before", False), ("after", True)):
                 t0 = time.perf_counter()
                 write_report(copy, compact=compact)
-                seconds[label].append(time.perf_counter() - t0)
-                pages[label] = (copy / "report.html").read_text(encoding="utf-8")
+                seconds[way].append(time.perf_counter() - t0)
+                pages[way] = (copy / "report.html").read_text(encoding="utf-8")
     before, after = page_parts(pages["before"]), page_parts(pages["after"])
     names = list(dict.fromkeys([*before, *after]))
     names.remove("total")
@@ -87,7 +88,7 @@ def measure(run: Path, rounds: int) -> dict[str, object]:
     ]
     best = {k: min(v) for k, v in seconds.items()}
     return {
-        "run": str(run),
+        "run": label,
         "parts": rows,
         "total_before": before["total"],
         "total_after": after["total"],
@@ -114,14 +115,18 @@ def _table(result: dict[str, object]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", action="append", required=True, help="a run folder (repeatable)")
+    ap.add_argument("--label", action="append", default=[], help="the name of each --run")
     ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--json")
     args = ap.parse_args()
     load_start = os.getloadavg()
     results = []
-    for run in args.run:
-        result = measure(Path(run), args.rounds)
-        print(f"\n{run}\n{_table(result)}")
+    if len(args.label) > len(args.run):
+        ap.error("more --label than --run")
+    labels = [*args.label, *(Path(r).name for r in args.run[len(args.label) :])]
+    for run, label in zip(args.run, labels, strict=True):
+        result = measure(Path(run), args.rounds, label)
+        print(f"\n{label} ({run})\n{_table(result)}")
         results.append(result)
     load_end = os.getloadavg()
     print(f"load {load_start} -> {load_end}")
