@@ -106,7 +106,7 @@ def test_the_report_draws_the_robot_without_the_simulator(robot_run, tmp_path, m
     for pose in RobotPoses.load(robot_run).poses:
         a, b = (round(v, 1) + 0.0 for v in (pose.alpha, pose.beta))
         title = f"{pose.label}: reached α = {a:.1f}°, β = {b:.1f}°"
-        assert json.dumps(title)[1:-1] in page  # as the plot's JSON writes it
+        assert json.dumps(title, ensure_ascii=False)[1:-1] in page  # as the plot JSON writes it
 
 
 def test_the_report_module_never_names_the_simulator():

@@ -118,7 +118,9 @@ def test_every_plot_keeps_its_traces_and_data_to_float32(pages):
         a, b = json.loads(old[name]), json.loads(new[name])
         assert len(b["data"]) == len(a["data"]) > 0
         assert _arrays_equal(a, b, name) >= 3 * len(a["data"])  # x, y and z of every trace
-        assert len(new[name]) < 0.75 * len(old[name])
+        assert len(new[name]) < len(old[name])
+    # float32 halves the arrays, most of the data (the shapes' are mostly labels)
+    assert sum(map(len, new.values())) < 0.7 * sum(map(len, old.values()))
 
 
 def test_compact_figure_json_keeps_nan_shapes_integers_and_names():
