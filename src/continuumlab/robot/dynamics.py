@@ -22,6 +22,10 @@ from the full physics state and warm start of its ``MjData`` and leaves the fina
 state there, so a sequence of calls gives the same bytes as ``mj_step`` did; a
 blow-up (a MuJoCo warning, NaN, or the silent reset that sends the clock back to
 zero) raises :class:`~continuumlab.errors.SimulationError` as ``check_health`` does.
+Given ``settled_rad_per_s`` it rolls a hold out in checks of ``SETTLE_CHECK_S`` and
+says when a whole check passed with every joint slower than that: the robot is at
+rest, and ``Simulator.run`` records the rest of the hold at that state instead of
+stepping it (the tolerance is stated at :data:`SETTLED_RAD_PER_S`).
 """
 
 from __future__ import annotations
@@ -53,6 +57,17 @@ CHECK_EVERY = 5
 #: Most steps rolled out in one call: bounds its state buffer (steps × state size ×
 #: 8 bytes, about 2 MB per 1,000 steps at N = 8).
 ROLLOUT_CHUNK_STEPS = 10_000
+#: A hold of ``Simulator.run`` is at rest once no joint has moved faster than this
+#: over a whole check (``SETTLE_CHECK_S``), rad/s; the rest of the hold is then
+#: recorded at that state, not stepped. The motion left decays with the slowest
+#: mode (about 70 ms at N = 4): under 1e-6 rad per joint, and the tip angles stay
+#: within 1e-4° (the backbone within 0.01 mm) of stepping every hold in full
+#: (tests/robot/test_hold_at_rest.py; 2e-5° and 2.5 µm over the N = 4 sweep).
+#: A vertebra vibrating on its cone never passes the check and is stepped in full.
+SETTLED_RAD_PER_S = 1e-5
+#: Length of one settle check, s: longer than the slow modes' half period, so a
+#: swing through zero speed at a turning point does not pass as rest.
+SETTLE_CHECK_S = 0.05
 #: What a rolled-out state holds: time, joint positions and velocities, actuator states.
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -173,12 +188,39 @@ class HoldRollout:
         The state to step from; every call leaves the final state in it (time,
         positions, velocities and the solver's warm start), exactly as
         ``mujoco.mj_step`` would.
+    settled_rad_per_s : float, optional
+        Joint speed below which a check counts as rest (:meth:`at_rest`); None
+        rolls every hold out in one piece and never calls it rest.
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, settled_rad_per_s: float | None = None
+    ) -> None:
         self.model = model
         self.data = data
         self._state = np.empty(mujoco.mj_stateSize(model, STATE_SPEC))
+        self.settled_rad_per_s = settled_rad_per_s
+        self._check_steps = max(1, round(SETTLE_CHECK_S / model.opt.timestep))
+        self._qvel = slice(1 + model.nq, 1 + model.nq + model.nv)  # in a FULLPHYSICS state
+
+    def chunk_steps(self, remaining: int) -> int:
+        """Steps of the next rollout call when ``remaining`` steps of the hold are left."""
+        if self.settled_rad_per_s is None:
+            return min(ROLLOUT_CHUNK_STEPS, remaining)
+        return min(self._check_steps, remaining)
+
+    def at_rest(self, states: FloatArray) -> bool:
+        """Whether every joint stayed slower than ``settled_rad_per_s`` through ``states``.
+
+        Only a whole check counts: a shorter piece (the end of a hold) is never rest.
+        """
+        if self.settled_rad_per_s is None or len(states) < self._check_steps:
+            return False
+        return bool(np.abs(states[:, self._qvel]).max() < self.settled_rad_per_s)
+
+    def skip(self, nstep: int) -> None:
+        """The robot at rest for ``nstep`` steps: only the clock moves on."""
+        self.data.time += nstep * self.model.opt.timestep
 
     def step(self, nstep: int, index: int, steps_before: int) -> FloatArray:
         """``nstep`` steps under the data's current ``ctrl``.

@@ -15,9 +15,11 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from continuumlab.errors import CommandError, DesignError
 from continuumlab.robot.design import RobotDesign, shown
+from continuumlab.validation import as_numbers
 
 #: Static solve tolerance, rad: far below 1e-15 double precision cannot meet it
 #: (bends of order 0.1 rad); above 1e-3 rad (0.06°) the solve stops visibly short.
@@ -71,3 +73,30 @@ def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
     if isinstance(value, str) and value in choices:
         return value
     raise CommandError(f"{name} must be one of {', '.join(choices)}, got {shown(value)}")
+
+
+def check_holds(hold_s: Any, m_cmd: int) -> NDArray[np.float64]:
+    """Hold times (m_cmd,) of ``Simulator.run``, s: one for all commands or one each."""
+    holds = as_numbers(hold_s, "hold_s", "(s, one or one per command)")
+    if holds.shape not in ((), (m_cmd,)):
+        raise CommandError(
+            f"hold_s must be one time or one per command ({m_cmd}), got shape {holds.shape}"
+        )
+    holds = np.broadcast_to(holds, (m_cmd,)).copy()
+    bad = ~(np.isfinite(holds) & (holds > 0) & (holds <= MAX_HOLD_S))
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise CommandError(
+            f"hold_s must be > 0 and at most {MAX_HOLD_S:g} s for every command; "
+            f"command {k} has {holds[k]:g} s"
+        )
+    return holds
+
+
+def duration_words(seconds: float) -> str:
+    """A wall time in words: ``"40 s"``, ``"12 min"``, ``"3.5 h"``."""
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"

@@ -57,7 +57,7 @@ from continuumlab.errors import CommandError, SimulationError
 from continuumlab.robot.constant_curvature import bend_from_lengths, segment_bends_from_lengths
 from continuumlab.robot.design import RobotDesign
 from continuumlab.robot.dynamics import (
-    ROLLOUT_CHUNK_STEPS,
+    SETTLED_RAD_PER_S,
     CapstanFriction,
     DampedSettler,
     HoldRollout,
@@ -77,7 +77,6 @@ from continuumlab.robot.kinematics import (
 )
 from continuumlab.robot.mjcf import JOINT_ORDERS, build_mjcf
 from continuumlab.robot.options import (
-    MAX_HOLD_S,
     MAX_SAMPLES,
     MAX_STEPS_RANGE,
     THREADS_RANGE,
@@ -87,7 +86,9 @@ from continuumlab.robot.options import (
     check_choice,
     check_count,
     check_design,
+    check_holds,
     check_number,
+    duration_words,
 )
 from continuumlab.robot.poses import Pose, Poses, Trajectory
 from continuumlab.robot.routing import check_commands
@@ -421,26 +422,10 @@ class Simulator:
 
     def estimate_run_s(self, hold_s: float | ArrayLike, n_commands: int = 1) -> float:
         """Expected wall time of :meth:`run` for ``n_commands`` holds of ``hold_s``, s."""
-        holds = self._check_holds(hold_s, check_count("n_commands", n_commands, 1, 10**9))
+        holds = check_holds(hold_s, check_count("n_commands", n_commands, 1, 10**9))
         dt = self.timestep_s
         steps = sum(max(1, round(h / dt)) for h in holds)
         return steps * self.step_cost_s()
-
-    def _check_holds(self, hold_s: float | ArrayLike, m_cmd: int) -> FloatArray:
-        holds = as_numbers(hold_s, "hold_s", "(s, one or one per command)")
-        if holds.shape not in ((), (m_cmd,)):
-            raise CommandError(
-                f"hold_s must be one time or one per command ({m_cmd}), got shape {holds.shape}"
-            )
-        holds = np.broadcast_to(holds, (m_cmd,)).copy()
-        bad = ~(np.isfinite(holds) & (holds > 0) & (holds <= MAX_HOLD_S))
-        if bad.any():
-            k = int(np.argmax(bad))
-            raise CommandError(
-                f"hold_s must be > 0 and at most {MAX_HOLD_S:g} s for every command; "
-                f"command {k} has {holds[k]:g} s"
-            )
-        return holds
 
     def _warn_if_slow(self, n_steps: int, simulated_s: float) -> None:
         """Warn before a run expected to take more than :data:`RUN_WARN_S` of wall time."""
@@ -452,7 +437,7 @@ class Simulator:
             f"Simulator.run: {simulated_s:g} s of motion takes {n_steps:.3g} steps of "
             f"{self.timestep_s:.3g} s (the step resolves the design's fastest mode: cable "
             f"stiffness and joint stiffness against the tip disk's inertia), about "
-            f"{_duration(expected)} at {cost * 1e6:.3g} µs per step; shorten hold_s, or use "
+            f"{duration_words(expected)} at {cost * 1e6:.3g} µs per step; shorten hold_s, or use "
             "settle() for rest poses (the static solve does not depend on the step)",
             RuntimeWarning,
             stacklevel=3,
@@ -465,6 +450,7 @@ class Simulator:
         record_hz: float = 50.0,
         start: Pose | None = None,
         tol_deg_per_s: float = 0.05,
+        settled_rad_per_s: float | None = SETTLED_RAD_PER_S,
     ) -> Trajectory:
         """Real dynamics under a sequence of held commands.
 
@@ -482,6 +468,12 @@ class Simulator:
             Initial shape (at rest).
         tol_deg_per_s : float
             A hold's end pose counts as converged when no joint moves faster than this.
+        settled_rad_per_s : float or None
+            Without friction, a hold whose joints all stayed slower than this (rad/s)
+            through a check of :data:`~.dynamics.SETTLE_CHECK_S` is at rest: the rest
+            of it is recorded at that state, not stepped (tip angles within 1e-4° of
+            stepping in full at the default :data:`~.dynamics.SETTLED_RAD_PER_S`).
+            None steps every hold in full.
 
         Returns
         -------
@@ -494,9 +486,12 @@ class Simulator:
             raise CommandError("commands must hold at least one command (shape (m, 3), m >= 1)")
         m = self.model
         dt = m.opt.timestep
-        holds = self._check_holds(hold_s, m_cmd)
+        holds = check_holds(hold_s, m_cmd)
         record_hz = check_number("record_hz", record_hz, 1e-6, 1.0 / dt)
         tol_deg_per_s = check_number("tol_deg_per_s", tol_deg_per_s, *TOL_DEG_PER_S_RANGE)
+        settled = settled_rad_per_s
+        if settled is not None:
+            settled = check_number("settled_rad_per_s", settled, *TOL_RAD_PER_S_RANGE)
         q_start = None if start is None else self._check_start(start, 1, Pose)[0]
         every = max(1, round(1.0 / (record_hz * dt)))  # steps between samples
         n_steps_total = int(sum(max(1, round(h / dt)) for h in holds))
@@ -515,7 +510,7 @@ class Simulator:
         # without friction the controls are constant over a hold: MuJoCo's C rollout
         # steps it (no Python per step, the GIL released); the capstan law needs
         # Python before every step
-        roller = HoldRollout(m, d) if friction is None and not self._stepped else None
+        roller = HoldRollout(m, d, settled) if friction is None and not self._stepped else None
         scratch = mujoco.MjData(m)  # a rolled-out state is read here
         t_rec: list[float] = []
         idx_rec: list[int] = []
@@ -552,8 +547,12 @@ class Simulator:
             done = 0
             while done < n_steps:
                 if roller is not None:
-                    chunk = min(ROLLOUT_CHUNK_STEPS, n_steps - done)
+                    chunk = roller.chunk_steps(n_steps - done)
                     states = roller.step(chunk, k, step)
+                    if roller.at_rest(states) and done + chunk < n_steps:
+                        # at rest: the rest of the hold is recorded at this state
+                        roller.skip(n_steps - done - chunk)
+                        chunk, states = n_steps - done, states[-1:].repeat(n_steps - done, 0)
                     base = step
                     # the samples inside the chunk: global steps that are multiples of every
                     for i in range(every - base % every - 1, chunk, every):
@@ -588,12 +587,3 @@ class Simulator:
             end_poses=Poses.stack(end),
             max_cone_penetration_deg=max(0.0, penetration),
         )
-
-
-def _duration(seconds: float) -> str:
-    """A wall time in words: ``"40 s"``, ``"12 min"``, ``"3.5 h"``."""
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    if seconds < 7200:
-        return f"{seconds / 60:.0f} min"
-    return f"{seconds / 3600:.1f} h"
