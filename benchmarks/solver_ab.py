@@ -7,8 +7,12 @@ checkout's ``src`` and the ``src`` of ``--against`` (a commit, unpacked with
 ``git archive`` into a temporary folder). It reports the ratio, the largest
 change of any tip angle between the two, and the load average at start and end.
 
-Usage: ``python benchmarks/solver_ab.py [--against b74963b] [--segments 4] [--n 200]``
-(also used by benchmarks/simulator.py).
+``--profile`` adds, for this checkout's solver, what one solve costs: Newton
+iterations, kinematics passes (``mj_kinematics`` + ``mj_tendon``), line-search
+trials, active-set solves and the share of the time in each piece (cProfile).
+
+Usage: ``python benchmarks/solver_ab.py [--against b74963b] [--segments 4] [--n 200]
+[--profile] [--json PATH]`` (also used by benchmarks/simulator.py).
 """
 
 from __future__ import annotations
@@ -109,6 +113,45 @@ def compare(segments: int, n: int, against: str = BASE_COMMIT, rounds: int = 3) 
     }
 
 
+def profile(segments: int, n: int) -> dict:
+    """Calls per solve and time shares of this checkout's static solve (cProfile)."""
+    import cProfile
+    import pstats
+
+    import numpy as np
+
+    from continuumlab.controllers import DecoupledTransferFunction
+    from continuumlab.robot import RobotDesign, Simulator
+
+    L = DecoupledTransferFunction()(np.random.default_rng(0).uniform(-90, 90, (n, 2)))
+    sim = Simulator(RobotDesign.preset(segments=segments), threads=1)
+    sim.settle_many(L[:4])
+    prof = cProfile.Profile()
+    poses = prof.runcall(sim.settle_many, L)
+    stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+    total = sum(v[2] for v in stats.values())
+    calls: dict[str, float] = {}
+    share: dict[str, float] = {}
+    for (file, _, name), (_, ncalls, tottime, _, _) in stats.items():
+        key = name if "continuumlab" not in file else f"{Path(file).stem}.{name}"
+        calls[key] = calls.get(key, 0) + ncalls / n
+        share[key] = share.get(key, 0.0) + tottime / total
+    top = dict(sorted(share.items(), key=lambda kv: -kv[1])[:12])
+    keys = ("statics.forces", "statics._set", "statics.energy", "statics.basis")
+    return {
+        "segments": segments,
+        "n": n,
+        "newton_iterations_per_solve": float(poses.steps.mean()),
+        "calls_per_solve": {k: calls.get(k, 0.0) for k in keys}
+        | {
+            "<built-in method mujoco._functions.mj_tendon>": calls.get(
+                "<built-in method mujoco._functions.mj_tendon>", 0.0
+            )
+        },
+        "time_share": top,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--against", default=BASE_COMMIT)
@@ -116,8 +159,12 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=200)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--json")
+    ap.add_argument("--profile", action="store_true")
     args = ap.parse_args()
     results = [compare(N, args.n, args.against, args.rounds) for N in args.segments]
+    if args.profile:
+        for r in results:
+            r["profile"] = profile(r["segments"], args.n)
     for r in results:
         print(
             f"N = {r['segments']}: {r['solves_per_s']:.0f}/s vs {r['against_solves_per_s']:.0f}/s "

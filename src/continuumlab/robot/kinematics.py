@@ -50,6 +50,7 @@ class JointMap:
         # the same map as one dense (3n, 2n) matrix P: one BLAS product per use instead
         # of n small ones (the static solve maps a 3n × 3n stiffness every iteration)
         self.P = np.kron(np.eye(n), self.w)
+        self._split = 0 if joint_order == "yaw-pitch" else 1  # the bend split in halves
 
     def names(self, j: int) -> tuple[str, str, str]:
         """MuJoCo names of vertebra j's hinges (1-based)."""
@@ -73,8 +74,23 @@ class JointMap:
         return J @ self.P
 
     def matrix(self, K: FloatArray) -> FloatArray:
-        """Stiffness (3n, 3n) in hinge angles -> (2n, 2n) in bends (Pᵀ K P)."""
-        return self.P.T @ K @ self.P
+        """Stiffness (3n, 3n) in hinge angles -> (2n, 2n) in bends (Pᵀ K P).
+
+        Formed by slices, not two dense products with P: each entry of Pᵀ K is one
+        hinge's row or the mean of the split halves' rows, and a product with P rounds
+        exactly so (its weights 1 and ½ are exact, its zeros add nothing), so the
+        bytes are those of ``P.T @ K @ P``, at a fraction of the cost.
+        """
+        n, s = self.n, self._split
+        rows = np.empty((n, 2, 3 * n))
+        Kh = K.reshape(n, 3, 3 * n)
+        rows[:, s] = 0.5 * (Kh[:, 0] + Kh[:, 2])
+        rows[:, 1 - s] = Kh[:, 1]
+        out = np.empty((2 * n, n, 2))
+        Rh = rows.reshape(2 * n, n, 3)
+        out[:, :, s] = 0.5 * (Rh[:, :, 0] + Rh[:, :, 2])
+        out[:, :, 1 - s] = Rh[:, :, 1]
+        return out.reshape(2 * n, 2 * n)
 
 
 # ---------------------------------------------------------------- the bend cone

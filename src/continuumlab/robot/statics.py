@@ -166,7 +166,6 @@ class StaticSolver:
         ends = np.array([(t.end_segment or design.segments) * vps for t in design.tendon_layout])
         passes = np.arange(jmap.n)[None, :] < ends[:, None]
         self.passes: FloatArray | None = None if passes.all() else passes.astype(float)
-        self.diag = np.diag_indices(2 * jmap.n)
         # the design's constants, read once (some are properties computed on each read)
         self.kp = float(design.cable_stiffness_N_per_m)
         self.t0 = float(design.pretension_N)
@@ -207,7 +206,8 @@ class StaticSolver:
         n_t = self.n_t
         stretch = d.ten_length[:n_t] - self.length0 - d.ctrl[:n_t]
         e_slack, e_sat = -t0 / kp, (t_max - t0) / kp
-        taut = np.clip(stretch, e_slack, e_sat) - e_slack
+        # min/max rather than np.clip: the same numbers (NaN too), without clip's overhead
+        taut = np.minimum(np.maximum(stretch, e_slack), e_sat) - e_slack
         e += float(0.5 * kp * taut @ taut + t_max * np.maximum(stretch - e_sat, 0.0).sum())
         return e
 
@@ -256,10 +256,10 @@ class StaticSolver:
         Js = Jr if stiff.all() else Jr[stiff]
         K = (Js.T * self.kp) @ Js
         if self.passes is None:
-            K[self.diag] += self.k_joint - self.geo * tension.sum()
+            K.flat[:: len(K) + 1] += self.k_joint - self.geo * tension.sum()
         else:
             # the chord-shortening term of a joint counts the tendons running through it
-            K[self.diag] += self.k_joint - self.geo * np.repeat(tension @ self.passes, 2)
+            K.flat[:: len(K) + 1] += self.k_joint - self.geo * np.repeat(tension @ self.passes, 2)
         if self.has_gravity:
             K += self.jmap.matrix(self.gravity_stiffness(d))
         return K
