@@ -45,6 +45,35 @@ def _timed(fn):
     return time.perf_counter() - t0, out
 
 
+def _grid1_only(run, settle_rate, sim, json_path, load_start) -> int:  # type: ignore[no-untyped-def]
+    """The 1° grid on 2 local processes, between two timings of plain settles (its cost
+    in settles on one core is the figure a load change moves least)."""
+    from continuumlab.collection.designs import GridDesign
+    from continuumlab.io import atomic_path
+
+    ref_targets = GridDesign(step_deg=10.0).targets()
+    before = settle_rate(sim, ref_targets)
+    t1, ds1 = run(GridDesign(step_deg=1.0), 2)
+    after = settle_rate(sim, ref_targets)
+    results = {
+        "robot": "tensegrity-spine N=4",
+        "grid1_seconds": t1,
+        "grid1_targets": len(ds1) // 5,
+        "grid1_settles_per_target": ds1.meta["solver"]["settles_per_target"],
+        "grid1_target_seconds": GRID1_TARGET_S,
+        "reference_settles_per_s": before,
+        "reference_settles_per_s_after": after,
+        "grid1_cost_in_settles": t1 * (before + after) / 2,
+        "load_start": load_start,
+        "load_end": os.getloadavg()[0],
+    }
+    print(json.dumps(results, indent=2))
+    if json_path:
+        with atomic_path(json_path) as tmp:
+            tmp.write_text(json.dumps(results, indent=2))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     import pandas as pd
     from rich.console import Console
@@ -60,6 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller designs (a smoke run)")
     ap.add_argument("--json", help="write the figures to this JSON file")
+    ap.add_argument(
+        "--grid1-only", action="store_true", help="only the 1° grid and its cost in settles"
+    )
     args = ap.parse_args(argv)
     step = 10.0 if args.quick else 5.0
     fine = 2.5 if args.quick else 1.0
@@ -84,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         return len(targets) / t
 
     load_start = os.getloadavg()[0]
+    if args.grid1_only:
+        return _grid1_only(run, settle_rate, sim, args.json, load_start)
     doe = GridDesign(step_deg=step)
     n_targets = len(doe.targets())
     results: dict = {"robot": "tensegrity-spine N=4", "design": f"grid {step:g} deg x 5 repeats"}

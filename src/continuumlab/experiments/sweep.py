@@ -231,7 +231,9 @@ def sweep(
     limit_deg, step_deg : float
         Targets from ``-limit_deg`` to ``limit_deg`` in steps of ``step_deg``.
     hold_s : float
-        Seconds each command is held; the reached angle is the pose at the end.
+        Seconds each command is held; the reached angle is the pose at the end
+        (a hold at rest before its end is recorded, not stepped, to its end:
+        :meth:`~continuumlab.robot.simulator.Simulator.run`).
     record_hz : float
         Sampling rate of the recorded time history.
     threads : int, optional

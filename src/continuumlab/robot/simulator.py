@@ -22,7 +22,9 @@
     stiff MuJoCo limits and the capstan friction applied every step. Without
     friction each hold is stepped in MuJoCo's C rollout (:class:`.HoldRollout`:
     no Python per step, the GIL released, so robots on several threads share the
-    cores), bit for bit the motion of stepping with ``mj_step``.
+    cores), bit for bit the motion of stepping with ``mj_step``; once a hold is at
+    rest (every joint slower than ``settled_rad_per_s`` through a check) the rest of
+    it is recorded at that state instead of stepped (within 1e-4° of stepping it).
 
 A simulation that blows up (a MuJoCo warning, NaN, or the silent reset MuJoCo does
 after a bad acceleration) raises :class:`SimulationError`; it never returns a
