@@ -90,6 +90,12 @@ def main() -> None:
     a, b = frames["now"], frames["full holds"]
     angles = [c for c in a.columns if c.endswith("_deg") and c != "target_deg"]
     change = float(np.nanmax(np.abs(a[angles].to_numpy() - b[angles].to_numpy())))
+    # holds that come to rest move by what the rest left out; holds vibrating on the
+    # cone (never at rest, converged False) end at another point of the same cycle
+    rest = b["converged"].to_numpy(dtype=bool)
+    by_rest = np.abs(a[angles].to_numpy() - b[angles].to_numpy()).max(axis=1)
+    change_rest = float(np.nanmax(by_rest[rest], initial=0.0))
+    change_vibrating = float(np.nanmax(by_rest[~rest], initial=0.0))
     tip_change = float(np.nanmax(np.abs(a["tip_error_mm"] - b["tip_error_mm"])))
     flags = ["converged", "at_bend_limit"]
     same_flags = bool((a[flags].to_numpy() == b[flags].to_numpy()).all())
@@ -108,6 +114,10 @@ def main() -> None:
         "cpu_ratio_vs_full_holds": cpu["full holds"] / cpu["now"],
         "max_angle_change_deg_vs_full_holds": change,
         "angle_columns_compared": angles,
+        "holds_at_rest": int(rest.sum()),
+        "holds_vibrating": int((~rest).sum()),
+        "max_angle_change_deg_holds_at_rest": change_rest,
+        "max_angle_change_deg_holds_vibrating": change_vibrating,
         "max_tip_error_change_mm_vs_full_holds": tip_change,
         "same_flags_as_full_holds": same_flags,
         "load_start": load_start,

@@ -6,6 +6,13 @@ through a whole check, the rest of the hold is recorded at that state. What it
 leaves out is the decay of the motion left, so the tolerance against stepping every
 hold in full (``settled_rad_per_s=None``) is stated and tested here: 1e-4° in the
 tip angles, 0.01 mm in the backbone and 1e-3 N in the tensions, the same flags.
+
+A hold that never comes to rest (a vertebra pressed onto its bend cone vibrates in a
+limit cycle; flagged ``converged=False``) is stepped in full, but it starts from a
+state that differs by the motion left out before it, and the limit cycle forgets
+where it started: its end sample is another point of the same cycle. There the
+tolerance is the cycle's band (0.43° wide at N = 1): the end pose lies in the band
+that stepping in full sweeps through, and the band is the same.
 """
 
 from __future__ import annotations
@@ -61,3 +68,24 @@ def test_rest_threshold_is_checked():
 def test_default_threshold_is_below_the_converged_speed():
     # rest must be far stricter than the end pose's convergence test (0.05°/s)
     assert SETTLED_RAD_PER_S < np.radians(0.05) / 10
+
+
+def test_a_hold_vibrating_on_the_cone_ends_in_the_same_band():
+    # N = 1: 20° pitch comes to rest; 30° and 40° press the vertebrae onto their cone
+    # and vibrate there (the validation sweep's rows that move)
+    L = DecoupledTransferFunction()([[0.0, 20.0], [0.0, 30.0], [0.0, 40.0]])
+    sim = Simulator(RobotDesign.preset(segments=1))
+    early = sim.run(L, hold_s=1.5, record_hz=500.0)
+    full = sim.run(L, hold_s=1.5, record_hz=500.0, settled_rad_per_s=None)
+    assert early.end_poses.converged[0] and not full.end_poses.converged[1:].any()
+    assert np.array_equal(early.end_poses.converged, full.end_poses.converged)
+    for k in (1, 2):
+
+        def band(traj, k=k):
+            last = (traj.command_index == k) & (traj.t >= traj.t[traj.command_index == k][-1] - 0.5)
+            return traj.beta[last].min(), traj.beta[last].max()
+
+        (lo, hi), (lo_e, hi_e) = band(full), band(early)
+        assert hi - lo > 0.05  # it does vibrate: a band, not a rest pose
+        assert abs(lo_e - lo) <= 0.01 and abs(hi_e - hi) <= 0.01
+        assert lo - 0.01 <= early.end_poses.beta[k] <= hi + 0.01
