@@ -279,6 +279,12 @@ class BenchmarkSection(SettingsSection):
     trials: Annotated[Int, Field(ge=1, le=10000)] = Field(
         20, description="Optuna trials per model when tuning"
     )
+    max_epochs: Annotated[Int, Field(ge=1, le=100000)] | None = Field(
+        None,
+        description="most training epochs of the networks (BNN, RNN; the leaderboard notes "
+        "it); empty: their own defaults",
+        json_schema_extra={"example": 150},
+    )
 
 
 class IdentifySection(SettingsSection):

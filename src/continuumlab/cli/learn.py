@@ -64,7 +64,7 @@ def benchmark_command(
     seed: int = option("run", "seed"),
     tune: bool = option("benchmark", "tune", "--tune"),
     trials: int = option("benchmark", "trials", extra="With --tune."),
-    workers: int = typer.Option(1, help="Processes for the fits (each fit on one thread)."),
+    workers: int = option("run", "workers"),
     scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
     figures: bool = typer.Option(True, help="Write the figures into OUT/figures."),
     drop_invalid: bool = typer.Option(

@@ -16,9 +16,11 @@ Real data (issue 9) need three more things:
   (:func:`continuumlab.stats.noise_floor`, output scatter plus input scatter
   through the local slope), so the optimiser cannot explain the scatter of
   near-identical inputs by a collapsed length scale with no noise. The
-  optimiser restarts from random hyperparameters (``n_restarts_optimizer``),
-  and its convergence warnings are kept in ``convergence_warnings_`` for the
-  leaderboard's notes.
+  optimiser can restart from random hyperparameters (``n_restarts_optimizer``;
+  none by default: with that bound, 2 restarts found the very optimum of the
+  single start on the default data, at 3× the cost, see
+  ``benchmarks/results/benchmark_stage.json``), and its convergence warnings
+  are kept in ``convergence_warnings_`` for the leaderboard's notes.
 * **Size.** Conditioning on n rows costs O(n²) memory and O(n³) time. Up to
   ``max_exact_rows`` rows the posterior is exact; above, it is the sparse
   variational posterior of Titsias (2009, "Variational learning of inducing
@@ -91,8 +93,9 @@ class IndependentGPRegressor(RegressorMixin, BaseEstimator):
     n_hyper_rows : int, default 256
         Rows drawn at random to learn the kernel hyperparameters (all rows if
         fewer). The posterior always conditions on all rows.
-    n_restarts_optimizer : int, default 2
-        Extra optimiser starts from random hyperparameters.
+    n_restarts_optimizer : int, default 0
+        Extra optimiser starts from random hyperparameters (each costs as much
+        as the first; worth it on data whose likelihood has several optima).
     random_state : int or None, default 0
         Seed of the subsample, the optimiser restarts and the inducing inputs.
     max_exact_rows : int, default 3000
@@ -132,7 +135,7 @@ class IndependentGPRegressor(RegressorMixin, BaseEstimator):
         self,
         kernel=None,
         n_hyper_rows: int = 256,
-        n_restarts_optimizer: int = 2,
+        n_restarts_optimizer: int = 0,
         random_state=0,
         max_exact_rows: int = MAX_EXACT_ROWS,
         n_inducing: int = N_INDUCING,

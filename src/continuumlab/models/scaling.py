@@ -157,6 +157,40 @@ def for_size(name: str, model: Any, n_rows: int, seed: int = 0) -> tuple[Any, st
     return large, note
 
 
+def cap_epochs(name: str, model: Any, max_epochs: int) -> tuple[Any, str | None]:
+    """``model`` trained for at most ``max_epochs`` epochs, and a note if that changed it.
+
+    For the networks (a model with ``max_epochs`` and ``patience``, the zoo's BNN
+    and RNN): their learning-rate schedules span ``max_epochs``, so a capped
+    network still warms up and decays, in fewer steps, and its early-stopping
+    patience is at most the cap. A quick look (``run --quick``) sets the cap;
+    with fewer epochs a network is less accurate than its defaults make it, so the
+    note says so in the leaderboard. Other models are returned unchanged.
+
+    Examples
+    --------
+    >>> from continuumlab.models.zoo import make_model
+    >>> capped, note = cap_epochs("BNN", make_model("BNN"), 150)
+    >>> capped.get_params()["max_epochs"], note.split(";")[0]
+    (150, 'BNN: trained for at most 150 epochs (of 600)')
+    >>> cap_epochs("Ridge", make_model("Ridge"), 150)[1] is None
+    True
+    """
+    params = model.get_params() if hasattr(model, "get_params") else {}
+    if "max_epochs" not in params or "patience" not in params:
+        return model, None
+    epochs = int(params["max_epochs"])
+    if epochs <= int(max_epochs):
+        return model, None
+    patience = min(int(params["patience"]), int(max_epochs))
+    note = (
+        f"{name}: trained for at most {max_epochs} epochs (of {epochs}); "
+        f"[benchmark] max_epochs, which a quick look sets: it is less accurate than with its "
+        f"own epochs."
+    )
+    return clone(model).set_params(max_epochs=int(max_epochs), patience=patience), note
+
+
 def memory_bytes(model: Any, n_rows: int, n_features: int, n_outputs: int) -> int:
     """Estimated peak memory (bytes) of fitting ``model`` on ``n_rows`` rows.
 

@@ -178,7 +178,8 @@ QUICK: dict[str, dict[str, Any]] = {
     "sweep": {"segments": [1, 2], "step_deg": 30.0, "hold_s": 0.6},
     # N = 2 reaches about +-48 deg (24 deg bend limit per segment)
     "collect": {"step_deg": 10.0, "limit_deg": 40.0, "repeats": 3},
-    "benchmark": {"folds": 2},
+    # a quick look at the networks: 150 epochs of their 600 / 500 (the leaderboard says so)
+    "benchmark": {"folds": 2, "max_epochs": 150},
     "identify": {"grid_step_deg": 5.0},
     "closed_loop": {"random_targets": 20, "draws": 3, "refine": 0},
     "report": {"surface_points": 21},

@@ -233,15 +233,21 @@ def run_benchmark(ctx: StageContext) -> StageOutput:
     """Every model on held-out targets: ``DIR/benchmark/``."""
     from continuumlab.data.dataset import Dataset
     from continuumlab.evaluate.benchmark import benchmark
+    from continuumlab.models.scaling import cap_epochs
     from continuumlab.models.zoo import default_zoo
     from continuumlab.report.figures.models import write_benchmark_figures
     from continuumlab.report.tables import save_leaderboard
 
     cfg, seed = ctx.config["benchmark"], ctx.config.get("run", "seed")
     ds = Dataset.load(ctx.out / "data.parquet")
+    zoo, notes = default_zoo(seed=seed, names=cfg["models"]), []
+    if cfg.get("max_epochs") is not None:  # the networks' epochs capped (a quick look)
+        for name, model in zoo.items():
+            zoo[name], note = cap_epochs(name, model, int(cfg["max_epochs"]))
+            notes += [note] if note else []
     board = benchmark(
         ds,
-        default_zoo(seed=seed, names=cfg["models"]),
+        zoo,
         folds=cfg["folds"],
         test_size=cfg["test_size"],
         seed=seed,
@@ -251,6 +257,7 @@ def run_benchmark(ctx: StageContext) -> StageOutput:
         workers=ctx.config.get("run", "workers"),
         progress=True,
     )
+    board.notes.extend(notes)
     folder = ctx.out / "benchmark"
     files = save_leaderboard(board, folder)
     ctx.progress(1, 1, "figures")
