@@ -2,12 +2,12 @@
 
 Runs the quick look twice in fresh subprocesses, alternating (``--rounds`` times):
 this checkout's ``src`` and the ``src`` of ``--against`` (unpacked with ``git
-archive``, default the commit before issue 22's changes), each into its own fresh
+archive``, default f8676d5, where this session's work on issue 22 began), each into its own fresh
 folder. Reports the wall and CPU seconds of each (median), the seconds per stage,
 the size of ``report.html``, the ratios, and the load average at start and end:
 the machine is shared, so the ratio is the figure, not the seconds.
 
-Usage: ``python benchmarks/quick_run.py [--against b74963b] [--rounds 1] [--json PATH]``
+Usage: ``python benchmarks/quick_run.py [--against f8676d5] [--rounds 1] [--json PATH]``
 """
 
 from __future__ import annotations
@@ -24,7 +24,10 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from solver_ab import BASE_COMMIT, unpack
+from solver_ab import unpack
+
+#: The commit the quick look is compared with: main when this session's issue-22 work began.
+BASE_COMMIT = "f8676d5"
 
 
 def quick_run(src: Path, out: Path) -> dict:

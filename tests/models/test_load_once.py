@@ -50,3 +50,20 @@ def test_a_missing_or_damaged_file_is_still_an_error(tmp_path):
     path.write_bytes(b"not a zip")
     with pytest.raises(ModelError, match="not a readable"):
         load_model_once(tmp_path / "Ridge")
+
+
+def test_a_model_just_saved_is_given_back_without_reading_until_rewritten(tmp_path):
+    from continuumlab.models.zoo import remember_saved_model
+
+    X, Y = _data(3)
+    model = Ridge().fit(X, Y)
+    save_model(model, tmp_path / "Ridge")
+    remember_saved_model(tmp_path / "Ridge", model)
+    assert load_model_once(tmp_path / "Ridge") is model  # the fitted object, not a reread
+    other = Ridge().fit(X, -Y)
+    path = save_model(other, tmp_path / "Ridge")  # written again, not remembered
+    st = path.stat()
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    reread = load_model_once(tmp_path / "Ridge")
+    assert reread is not model
+    np.testing.assert_allclose(reread.predict(X), other.predict(X))

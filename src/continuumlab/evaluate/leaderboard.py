@@ -337,10 +337,12 @@ class Leaderboard:
         write_text("histories.json", json.dumps(jsonable(self.histories), indent=2) + "\n")
         if models and self.fitted:
             # Imported here: the zoo pulls in torch, which reading a leaderboard never needs.
-            from continuumlab.models.zoo import save_model
+            from continuumlab.models.zoo import remember_saved_model, save_model
 
             for name, model in self.fitted.items():
                 main = Path(save_model(model, out / "models" / name))
+                # the stages after the benchmark in this process need not read it back
+                remember_saved_model(out / "models" / name, model)
                 # Torch models write tensors (.pt) beside their description (.json).
                 written += [main] + [p for p in [main.with_suffix(".pt")] if p.exists()]
         return written

@@ -13,8 +13,7 @@ repeats), angles within +-90 deg, smooth outputs of tens of mm, and the default
 noise (:class:`continuumlab.collection.noise.Noise`: 0.02 mm on each tendon length plus
 0.1 deg on each measured angle, which through the map's slope of about 0.6 mm/deg
 adds up to an effective scatter of about 0.07 mm per length), and a whole benchmark
-(8 models x 6 fits) meant to take under a minute on two cores (timed by
-``benchmarks/models.py``).
+(8 models x 6 fits) timed by ``benchmarks/benchmark_stage.py``.
 
 Fitted models are stored without pickle (:func:`save_model`, :func:`load_model`):
 
@@ -35,8 +34,7 @@ Loading checks before anything runs: a ``.skops`` model's trees and arrays
 do not confirm); then one test prediction. Any failure is a :class:`ModelError`
 naming the file and the field.
 
-The benchmark writes ``DIR/models/<NAME>.skops`` or ``DIR/models/<NAME>.pt`` +
-``DIR/models/<NAME>.json``.
+The benchmark writes ``DIR/models/<NAME>.skops`` or ``.pt`` + ``.json``.
 """
 
 from __future__ import annotations
@@ -548,8 +546,7 @@ def load_model(path: str | os.PathLike[str]) -> BaseEstimator:
     raise ModelError(f"{stem}: no model file ({stem.name}.skops or {stem.name}.json + .pt)")
 
 
-#: Models :func:`load_model_once` has read: resolved stem -> (file stamp, model); the
-#: newest last. A few runs' worth (a run's stages read the same eight fits).
+#: Models read (or saved) once: resolved stem -> (file stamp, model), newest last; a few runs'.
 _LOADED: dict[str, tuple[tuple[tuple[str, int, int], ...], BaseEstimator]] = {}
 _LOADED_MAX = 16
 
@@ -572,12 +569,30 @@ def load_model_once(path: str | os.PathLike[str]) -> BaseEstimator:
     estimator
     """
     stem = _stem(path)
-    files = [stem.with_suffix(s) for s in _SUFFIXES if stem.with_suffix(s).is_file()]
-    stamp = tuple((f.name, f.stat().st_size, f.stat().st_mtime_ns) for f in files)
-    key = str(stem.resolve()) + "|" + Path(path).suffix
+    key, stamp = str(stem.resolve()) + "|" + Path(path).suffix, _file_stamp(stem)
     hit = _LOADED.pop(key, None)
     model = hit[1] if hit is not None and hit[0] == stamp else load_model(path)
+    _remember(key, stamp, model)
+    return model
+
+
+def remember_saved_model(path: str | os.PathLike[str], model: BaseEstimator) -> None:
+    """Let :func:`load_model_once` give ``model`` for ``path``, where :func:`save_model` just
+    wrote it: the stages after the benchmark in one process need not read back (seconds per
+    forest, skops audits every node) a model it holds, whose file predicts the same (the round
+    trip is exact). A file written again afterwards is read from disk, as for any cached entry.
+    """
+    stem = _stem(path)
+    _remember(str(stem.resolve()) + "|" + Path(path).suffix, _file_stamp(stem), model)
+
+
+def _file_stamp(stem: Path) -> tuple[tuple[str, int, int], ...]:
+    files = [stem.with_suffix(s) for s in _SUFFIXES if stem.with_suffix(s).is_file()]
+    return tuple((f.name, f.stat().st_size, f.stat().st_mtime_ns) for f in files)
+
+
+def _remember(key: str, stamp: tuple[tuple[str, int, int], ...], model: BaseEstimator) -> None:
+    _LOADED.pop(key, None)  # then added as the newest
     _LOADED[key] = (stamp, model)
     while len(_LOADED) > _LOADED_MAX:
         _LOADED.pop(next(iter(_LOADED)))
-    return model
