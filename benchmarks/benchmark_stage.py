@@ -39,7 +39,6 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 #: The zoo's defaults at f8676d5 that changed since, as ``make_model`` keywords.
 BEFORE: dict[str, dict[str, Any]] = {
     "GPR": {"n_restarts_optimizer": 2},
-    "SVR": {"regressor__svr__estimator__tol": 1e-3},
 }
 
 

@@ -142,18 +142,15 @@ def _svr(seed: int) -> BaseEstimator:
     # RBF SVR on standardised inputs and outputs. epsilon = 0.005 output std is
     # of the order of the effective noise (0.02 mm on the lengths plus 0.1 deg on the
     # angles, about 0.07 mm through the map's slope, of tens of mm): a tube any tighter makes
-    # every row a support vector and the fit slow, any wider costs accuracy. The solver's
-    # stopping tolerance 1e-2 (libsvm's 1e-3 by default) halves the fit with the same test
-    # MSE within its spread (benchmarks/results/benchmark_stage.json).
+    # every row a support vector and the fit slow, any wider costs accuracy. libsvm's stopping
+    # tolerance stays at its 1e-3: 1e-2 halves the fit but costs 13 % in CV MSE (issue 22).
     return TransformedTargetRegressor(
         regressor=Pipeline(
             [
                 ("scale", StandardScaler()),
                 (
                     "svr",
-                    MultiOutputRegressor(
-                        SVR(C=100.0, epsilon=0.005, gamma=0.2, tol=1e-2, cache_size=500)
-                    ),
+                    MultiOutputRegressor(SVR(C=100.0, epsilon=0.005, gamma=0.2, cache_size=500)),
                 ),
             ]
         ),
