@@ -29,13 +29,14 @@ run: $(STAMP)
 # Both cores (pytest-xdist): 2 workers, not -n auto, because the machine this project
 # targets (and CI) has 2 cores, and several tests start 2-process pools or a 2-worker
 # Dask cluster of their own: more pytest workers than cores only add contention.
-# --dist loadscope keeps each module (and its module-scoped fixtures: trained models,
-# small runs) on one worker, so no fixture is built twice; the session's quick run
-# is shared by all workers through a file lock (tests/conftest.py).
+# --dist loadgroup as tests/xdist_schedule.py shapes it: each module (and its
+# module-scoped fixtures: trained models, small runs) stays on one worker, the modules
+# that read the session's quick run are one group on one worker, and a free worker
+# takes the heaviest unit left. `--cpu-durations 30` adds the CPU seconds per test.
 TEST_WORKERS ?= 2
 test: $(STAMP)
 	OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 MPLBACKEND=Agg $(BIN)/python -m pytest -q \
-		-n $(TEST_WORKERS) --dist loadscope
+		-n $(TEST_WORKERS) --dist loadgroup
 
 # Style, the layer contract (pyproject.toml [tool.importlinter]) and types: zero errors.
 lint: $(STAMP)

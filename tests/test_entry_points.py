@@ -424,7 +424,9 @@ def _interrupt_collect(
     terminal does) once a file matching ``after`` is in its checkpoint (``*.npz``: the
     workers finished a first chunk; ``manifest.json``: the collection has just
     started, its workers are starting); its outcome."""
-    args = ["collect", "--segments", "2", "--step", "10", "--repeats", "2", "--workers", "2"]
+    # 13 x 13 targets: 3 inverse chunks of 64 and 6 path chunks on 2 workers, so the
+    # collection is still running when the first chunk is in
+    args = ["collect", "--segments", "2", "--step", "15", "--repeats", "2", "--workers", "2"]
     proc = subprocess.Popen(
         [*SCRIPT, *args, *extra, "--no-progress", "-o", "d.parquet"],
         cwd=folder,
@@ -453,12 +455,12 @@ def test_ctrl_c_with_local_workers_is_one_line_130_and_a_rerun_resumes(tmp_path)
     kept = sorted(p.name for p in (tmp_path / "d.parquet.partial").glob("*.npz"))
     assert kept, "the finished chunks are kept for the rerun"
     again = subprocess.run(
-        [*SCRIPT, "collect", "--segments", "2", "--step", "10", "--repeats", "2",
+        [*SCRIPT, "collect", "--segments", "2", "--step", "15", "--repeats", "2",
          "--workers", "2", "--no-progress", "-o", "d.parquet"],
         cwd=tmp_path, capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert again.returncode == 0, again.stderr
-    assert len(pd.read_parquet(tmp_path / "d.parquet")) == 19 * 19 * 2
+    assert len(pd.read_parquet(tmp_path / "d.parquet")) == 13 * 13 * 2
     assert not (tmp_path / "d.parquet.partial").exists()
 
 

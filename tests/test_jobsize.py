@@ -7,14 +7,15 @@ and write nothing.
 
 from __future__ import annotations
 
-import subprocess
-import sys
+import contextlib
 import time
 
 import numpy as np
 import pandas as pd
 import pytest
+from typer.testing import CliRunner
 
+from continuumlab.cli.app import run_cli
 from continuumlab.collection.designs import GridDesign
 from continuumlab.errors import ContinuumLabError
 from continuumlab.jobsize import (
@@ -28,7 +29,6 @@ from continuumlab.jobsize import (
     vary_count,
 )
 
-SCRIPT = [sys.executable, "-m", "continuumlab.cli"]
 MANY = ",".join(str(30 + k / 1000) for k in range(1280))  # 1,280 tendon radii
 
 
@@ -67,17 +67,21 @@ def test_a_bad_environment_limit_is_refused(value, monkeypatch):
 
 
 def _refused(args, tmp_path, needle, env=None):
-    started = time.monotonic()
-    done = subprocess.run(
-        [*SCRIPT, *args], cwd=tmp_path, capture_output=True, text=True, timeout=300,
-        env=env,
-    )  # fmt: skip
-    assert done.returncode == 2, done.stderr
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and needle in lines[0] and "rows" in lines[0], done.stderr
+    """``continuumlab ARGS`` in ``tmp_path``, in this process through run_cli (what the
+    script runs; a real process adds only its start-up): refused at once."""
+    started = time.process_time()
+    with contextlib.chdir(tmp_path), CliRunner().isolation(env=env) as (_, err, _):
+        code = run_cli(args)
+        stderr = err.getvalue().decode()
+    assert code == 2, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and "rows" in lines[0], stderr
     assert "--max-rows" in lines[0] or MAX_ROWS_VAR in lines[0]
     assert sorted(p.name for p in tmp_path.iterdir() if p.name != "big.csv") == []
-    assert time.monotonic() - started < 120  # refused at once (imports only)
+    # refused at once: CPU seconds, not wall seconds, so a busy machine does not fail it
+    # (each hostile job would take hours of CPU; the first call imports the command's
+    # modules, a few seconds)
+    assert time.process_time() - started < 60
 
 
 HOSTILE = {
@@ -128,9 +132,7 @@ def test_a_hostile_job_is_refused_before_any_work(tmp_path, case):
 
 
 def test_the_environment_lowers_the_limit_for_collect(tmp_path):
-    import os
-
-    env = {**os.environ, MAX_ROWS_VAR: "100"}
+    env = {MAX_ROWS_VAR: "100"}  # added to this process's environment while it runs
     _refused(["collect", "--step", "10", "--no-progress"], tmp_path, "1,805 rows", env=env)
 
 
@@ -166,11 +168,12 @@ def test_benchmark_takes_max_rows(tmp_path):
 
 @pytest.mark.parametrize("design", ["sobol", "lhs"])
 def test_a_billion_samples_are_refused_by_their_range(tmp_path, design):
-    done = subprocess.run(
-        [*SCRIPT, "collect", "--design", design, "--samples", "1000000000", "--no-progress"],
-        cwd=tmp_path, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert done.returncode == 2
-    (line,) = done.stderr.strip().splitlines()
+    # in-process too: the script's exit code as a shell sees it is tested once, for every
+    # kind of user error, in tests/test_entry_points.py
+    with contextlib.chdir(tmp_path), CliRunner().isolation() as (_, err, _):
+        code = run_cli(["collect", "--design", design, "--samples", "1000000000", "--no-progress"])
+        stderr = err.getvalue().decode()
+    assert code == 2
+    (line,) = stderr.strip().splitlines()
     assert "--samples" in line and "100000" in line
     assert list(tmp_path.iterdir()) == []

@@ -14,8 +14,10 @@ import threading
 import time
 
 import pytest
+from typer.testing import CliRunner
 
 from continuumlab import parallel
+from continuumlab.cli.app import run_cli
 from continuumlab.errors import ContinuumLabError
 from continuumlab.parallel import backend, parse_scheduler, probe_scheduler
 
@@ -132,7 +134,9 @@ def test_a_listener_that_is_not_dask_fails_within_the_timeout(behaviour, needle)
         started = time.monotonic()
         with pytest.raises(ContinuumLabError, match=needle) as info:
             probe_scheduler("127.0.0.1", port, 1.0)
-        assert time.monotonic() - started < 5
+        # the bound tells a timeout that worked (1 s) from a hang, with room for a busy
+        # machine: a wall-clock bound on speed would fail under load
+        assert time.monotonic() - started < 30
     assert "not a Dask scheduler" in str(info.value) and "\n" not in str(info.value)
 
 
@@ -152,7 +156,7 @@ def test_a_silent_scheduler_through_backend_is_one_error_in_time(monkeypatch):
         with pytest.raises(ContinuumLabError, match="not a Dask scheduler"):
             with backend(f"tcp://127.0.0.1:{port}", 1):
                 raise AssertionError("the block must not run")
-        assert time.monotonic() - started < 10
+        assert time.monotonic() - started < 60  # a timeout that worked, not a hang
 
 
 @pytest.mark.parametrize("command", ["collect", "benchmark", "run", "validate"])
@@ -175,26 +179,30 @@ def test_every_command_refuses_a_bad_scheduler_with_exit_2(tmp_path, command, ad
         "run": ["run", "--quick", "--out", str(tmp_path / "r")],
         "validate": ["validate", "--tf", str(tmp_path / "tf.json"), "--out", str(tmp_path / "v")],
     }[command]
-    done = subprocess.run(
-        [sys.executable, "-m", "continuumlab.cli", *argv, "--scheduler", address],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert done.returncode == 2, done.stderr
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--scheduler" in lines[0] and "Traceback" not in done.stderr
+    # in-process through run_cli, what the script runs (the script's own exit code is
+    # checked below and in tests/test_entry_points.py): a refusal needs no new process
+    code, stderr = _run_in_process([*argv, "--scheduler", address])
+    assert code == 2, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and "--scheduler" in lines[0] and "Traceback" not in stderr
     assert not (tmp_path / "r").exists() and not (tmp_path / "d.parquet").exists()
+
+
+#: The script in a real process, its connection timeout cut from 30 s to 2 s: the
+#: process must still end by itself (no Dask thread left holding it) with exit code 2.
+_SHORT_TIMEOUT_SCRIPT = (
+    "import sys, continuumlab.parallel as p; p.CONNECT_TIMEOUT_S = 2.0; "
+    "from continuumlab.cli.app import main; main()"
+)
 
 
 def test_run_against_a_silent_listener_ends_in_time_with_exit_2(tmp_path):
     with _listener("silent") as port:
-        started = time.monotonic()
         done = subprocess.run(
             [
                 sys.executable,
-                "-m",
-                "continuumlab.cli",
+                "-c",
+                _SHORT_TIMEOUT_SCRIPT,
                 "collect",
                 "--segments",
                 "1",
@@ -207,10 +215,20 @@ def test_run_against_a_silent_listener_ends_in_time_with_exit_2(tmp_path):
             ],
             capture_output=True,
             text=True,
-            timeout=parallel.CONNECT_TIMEOUT_S + 60,
+            # a hang is caught here; no bound on speed (a busy machine takes its time
+            # to start the process), the error below says the 2 s timeout ran out
+            timeout=600,
         )
-        assert time.monotonic() - started < parallel.CONNECT_TIMEOUT_S + 50
     if "distributed" in done.stderr and "pip install" in done.stderr:
         pytest.skip("the Dask extra is not installed")
-    assert done.returncode == 2
+    assert done.returncode == 2, done.stderr
     assert done.stderr.strip().count("\n") == 0 and "not a Dask scheduler" in done.stderr
+    assert "within 2 s" in done.stderr  # the shortened timeout is the one that ran out
+    assert not (tmp_path / "d.parquet").exists()
+
+
+def _run_in_process(argv: list[str]) -> tuple[int, str]:
+    """``continuumlab ARGV`` as the script runs it, in this process: (code, stderr)."""
+    with CliRunner().isolation() as (_, err, _):
+        code = run_cli(argv)
+        return code, err.getvalue().decode()
