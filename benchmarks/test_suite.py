@@ -6,7 +6,8 @@ checkout's tests with ``make test``'s ``--dist loadgroup`` (tests/xdist_schedule
 Both run the same package (this checkout's ``src``) in fresh pytest processes with
 ``make test``'s thread caps and 2 workers. For each: wall seconds, the CPU seconds of
 pytest and every process it waited for (``RUSAGE_CHILDREN``: what a busy machine does
-not inflate), the exit code, the summary line, and the load average at start and end;
+not inflate), the exit code, the summary line with the tests that failed, and the
+load average at start and end;
 then the ratios old / new. The machine is shared: the CPU ratio is the figure.
 
 Usage: ``python benchmarks/test_suite.py [PATHS ...] [--old-rev REV] [--json PATH]``
@@ -57,6 +58,8 @@ def _pytest(tree: Path, paths: list[str], dist: str, workers: int) -> dict[str, 
         "cpu_s": round(_children_cpu_s() - cpu0, 2),
         "returncode": done.returncode,
         "summary": lines[-1].strip("= ") if lines else "",
+        # pytest's -ra lines: which tests failed, and the first words of why
+        "failed": [line[:300] for line in lines if line.startswith(("FAILED", "ERROR"))],
         "load_start": [round(x, 2) for x in load_start],
         "load_end": [round(x, 2) for x in os.getloadavg()],
     }

@@ -46,7 +46,10 @@ def quick_run(tmp_path_factory):
     workers share the session's temporary root, and the first to get there runs
     it under a file lock while the others wait, then find it finished (a marker
     written after a successful run; a failed or half-written run is done again).
-    Returns the folder; tests must not change it (copy it first).
+    Returns the folder; tests must not change it (copy it first). Under ``make test``
+    (``--dist loadgroup``, tests/xdist_schedule.py) every module that uses it is in one
+    group on one worker, so no worker sits waiting on the lock; the lock keeps any
+    other ``--dist`` correct.
     """
     from filelock import FileLock
     from typer.testing import CliRunner

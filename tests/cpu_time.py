@@ -86,6 +86,7 @@ class _Collector:
             {
                 "nodeid": report.nodeid,
                 "when": report.when,
+                "outcome": report.outcome,
                 "cpu_s": float(cpu),
                 "wall_s": report.duration,
                 "worker": node.gateway.id if node is not None else None,
