@@ -53,6 +53,13 @@ def num(value: float | None, digits: int = 3) -> str:
     return f"{float(text):,}" if "e" not in text else text
 
 
+def speed(ratio: float | None) -> str:
+    """A ratio old/new seconds in words: ``1.6× faster`` or ``1.18× slower`` (``–`` for none)."""
+    if ratio is None or not math.isfinite(ratio) or ratio <= 0:
+        return "–"
+    return f"{num(ratio, 2)}× faster" if ratio >= 1 else f"{num(1 / ratio, 2)}× slower"
+
+
 def table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
     """A Markdown table."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

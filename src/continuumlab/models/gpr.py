@@ -18,7 +18,7 @@ Real data (issue 9) need three more things:
   near-identical inputs by a collapsed length scale with no noise. The
   optimiser can restart from random hyperparameters (``n_restarts_optimizer``;
   none by default: with that bound, 2 restarts found the very optimum of the
-  single start on the default data, at 3× the cost, see
+  single start on the default data at several times the cost:
   ``benchmarks/results/benchmark_stage.json``), and its convergence warnings
   are kept in ``convergence_warnings_`` for the leaderboard's notes.
 * **Size.** Conditioning on n rows costs O(n²) memory and O(n³) time. Up to

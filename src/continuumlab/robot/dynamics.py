@@ -62,7 +62,7 @@ ROLLOUT_CHUNK_STEPS = 10_000
 #: recorded at that state, not stepped. The motion left decays with the slowest
 #: mode (about 70 ms at N = 4): under 1e-6 rad per joint, and the tip angles stay
 #: within 1e-4° (the backbone within 0.01 mm) of stepping every hold in full
-#: (tests/robot/test_hold_at_rest.py; 2e-5° and 2.5 µm over the N = 4 sweep).
+#: (tests/robot/test_hold_at_rest.py; benchmarks/results/dynamics.json has the sweep's).
 #: A vertebra vibrating on its cone never passes the check and is stepped in full.
 SETTLED_RAD_PER_S = 1e-5
 #: Length of one settle check, s: longer than the slow modes' half period, so a

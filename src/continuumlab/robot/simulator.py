@@ -24,7 +24,10 @@
     no Python per step, the GIL released, so robots on several threads share the
     cores), bit for bit the motion of stepping with ``mj_step``; once a hold is at
     rest (every joint slower than ``settled_rad_per_s`` through a check) the rest of
-    it is recorded at that state instead of stepped (within 1e-4° of stepping it).
+    it is recorded at that state instead of stepped: within 1e-4° of stepping it for
+    the holds that come to rest (``benchmarks/results/dynamics.json``); a later hold
+    that vibrates on its cone starts from a state 1e-8 away and, being chaotic, ends at
+    another point of the same band (0.27° wide at most in that JSON).
 
 A simulation that blows up (a MuJoCo warning, NaN, or the silent reset MuJoCo does
 after a bad acceleration) raises :class:`SimulationError`; it never returns a
@@ -474,8 +477,10 @@ class Simulator:
             Without friction, a hold whose joints all stayed slower than this (rad/s)
             through a check of :data:`~.dynamics.SETTLE_CHECK_S` is at rest: the rest
             of it is recorded at that state, not stepped (tip angles within 1e-4° of
-            stepping in full at the default :data:`~.dynamics.SETTLED_RAD_PER_S`).
-            None steps every hold in full.
+            stepping in full at the default :data:`~.dynamics.SETTLED_RAD_PER_S` on the
+            default robot, whose slowest mode is about 70 ms: the motion left out is about
+            the speed times that time constant, so a design with much slower modes needs a
+            lower threshold). None steps every hold in full.
 
         Returns
         -------
@@ -552,9 +557,11 @@ class Simulator:
                     chunk = roller.chunk_steps(n_steps - done)
                     states = roller.step(chunk, k, step)
                     if roller.at_rest(states) and done + chunk < n_steps:
-                        # at rest: the rest of the hold is recorded at this state
+                        # at rest: the rest of the hold is recorded at this state (a
+                        # broadcast view: an hour's hold must not copy the state per step)
                         roller.skip(n_steps - done - chunk)
-                        chunk, states = n_steps - done, states[-1:].repeat(n_steps - done, 0)
+                        chunk = n_steps - done
+                        states = np.broadcast_to(states[-1], (chunk, states.shape[1]))
                     base = step
                     # the samples inside the chunk: global steps that are multiples of every
                     for i in range(every - base % every - 1, chunk, every):
