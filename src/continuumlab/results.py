@@ -68,7 +68,17 @@ from continuumlab.io import JSONDocumentError, atomic_path, jsonable, load_json_
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["SavedResult", "check_columns", "read_csv_table", "read_result_text", "validation_line"]
+__all__ = [
+    "CurveArm",
+    "CurvePoint",
+    "CurveReference",
+    "LearningCurves",
+    "SavedResult",
+    "check_columns",
+    "read_csv_table",
+    "read_result_text",
+    "validation_line",
+]
 
 #: The key every versioned result file carries.
 VERSION_KEY = "schema_version"
@@ -303,3 +313,117 @@ def _json_type(value: Any) -> str:
     return {list: "an array", str: "a string", bool: "a boolean", type(None): "null"}.get(
         type(value), "a number"
     )
+
+
+# ---------------------------------------------------------------------------
+# the learning curves of benchmarks/sample_efficiency.py
+# ---------------------------------------------------------------------------
+
+
+class _Part(BaseModel):
+    """A nested part of a saved result: as strict as the result itself."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+
+
+class CurvePoint(_Part):
+    """One number of measured targets of one arm: means and 95 % intervals over seeds.
+
+    ``test_mse_ratio``: held-out test MSE over the noise floor; ``test_mse_mm2`` that
+    ratio times the mean floor (mm²); ``closed_loop_rms_deg``: RMS tip error on unseen
+    targets (deg, as the tracker measures); ``_low``/``_high``: the interval's ends.
+    """
+
+    n_targets: int
+    test_mse_ratio: float
+    test_mse_ratio_low: float
+    test_mse_ratio_high: float
+    test_mse_mm2: float
+    closed_loop_rms_deg: float
+    closed_loop_rms_deg_low: float
+    closed_loop_rms_deg_high: float
+    seeds: int
+
+
+class CurveArm(_Part):
+    """One arm (a sampler, with or without the prior): its curve and the targets' figures."""
+
+    curve: list[CurvePoint]
+    targets_to_1_5x_floor: int | None
+    closed_loop_rms_deg_at_100: float | None
+    test_mse_ratio_at_100: float | None
+    at_100_is_n: int | None
+
+
+class CurveReference(_Part):
+    """A fixed controller (no data of its own): its figures over the seeds, as in a point."""
+
+    test_mse_ratio: float
+    test_mse_ratio_low: float
+    test_mse_ratio_high: float
+    closed_loop_rms_deg: float
+    closed_loop_rms_deg_low: float
+    closed_loop_rms_deg_high: float
+    seeds: int
+
+
+class CurveReality(_Part):
+    """How the reality robot differs from the prior: the factors, friction, tracker turn."""
+
+    bending_stiffness_scale: float
+    pretension_scale: float
+    tendon_friction_coefficient: float
+    tracker_rotation_deg: list[float]
+    design: dict[str, Any]
+
+
+class CurveCalibration(_Part):
+    """The calibrated prior: fitted parameters, targets it is fitted on, values per arm and seed."""
+
+    parameters: list[str]
+    targets: int
+    values: dict[str, list[dict[str, float]]]
+
+
+class LearningCurves(SavedResult):
+    """``sample_efficiency.json``: accuracy against the number of measured targets.
+
+    Written by ``benchmarks/sample_efficiency.py --json``; read by the report's
+    learning-curve section and the docs. ``arms`` by name (``grid``, ``sobol``,
+    ``adaptive``, each also ``_prior``; ``sobol_nominal_prior``); ``references``:
+    ``prior_only``, ``calibrated_only``, ``oracle`` (reality's own inverse);
+    ``points``: every seed's (ratio, closed-loop deg) by arm and ``n`` (text), so
+    that runs of other seeds can be merged; ``runs``: the merged runs, free-form
+    (file, first seed, seeds, wall time, load average).
+    """
+
+    VERSION: ClassVar[int] = 1
+    FILE: ClassVar[str] = "sample_efficiency.json"
+    WHAT: ClassVar[str] = "learning-curve result"
+
+    benchmark: str
+    model: str
+    seeds: int
+    seeds_done: int
+    first_seed: int
+    repeats: int
+    segments: int
+    limit_deg: float
+    batch: int
+    loop_targets: int
+    test_targets: int
+    grid_steps: list[float]
+    quick: bool
+    frame: str
+    noise_floor_mse_mm2: float
+    noise_floors_mse_mm2: list[float]
+    reality: CurveReality
+    prior: dict[str, Any]
+    calibrated: CurveCalibration
+    references: dict[str, CurveReference]
+    points: dict[str, dict[str, list[list[float]]]]
+    arms: dict[str, CurveArm]
+    load_average: dict[str, list[float]]
+    wall_seconds: float
+    verdict: list[str]
+    runs: list[dict[str, Any]] | None = None

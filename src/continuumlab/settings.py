@@ -279,6 +279,12 @@ class BenchmarkSection(SettingsSection):
     trials: Annotated[Int, Field(ge=1, le=10000)] = Field(
         20, description="Optuna trials per model when tuning"
     )
+    prior: str = Field(
+        "",
+        description="physics prior: a design preset or design JSON file; every model learns "
+        "the residual from its inverse solve, the prior alone ranked as 'prior:<name>' "
+        "(empty: none; not with tune)",
+    )
 
 
 class IdentifySection(SettingsSection):

@@ -76,7 +76,7 @@ def benchmark_command(
         help="Refuse a data file of more rows than this, before reading it "
         f"(default {DEFAULT_MAX_ROWS:,}, or ${MAX_ROWS_VAR}).",
     ),
-    prior: str = typer.Option("", "--prior", help=PRIOR_HELP),
+    prior: str = option("benchmark", "prior", "--prior"),
 ) -> None:
     """Compare the learning models on held-out targets, against the noise floor.
 

@@ -26,41 +26,24 @@ PRIOR_HELP = (
 
 def prior_zoo(zoo: dict[str, Any], spec: str, workers: int = 1) -> tuple[dict[str, Any], Any]:
     """The zoo with every model learning the residual from ``spec``'s inverse, and the prior."""
-    from continuumlab.collection.prior import load_prior
+    from continuumlab.collection.prior import load_prior, residual_zoo
     from continuumlab.errors import ContinuumLabError
-    from continuumlab.models.residual import PriorResidual
 
     try:
         prior = load_prior(spec, workers=workers)
     except ContinuumLabError as exc:
         raise fail(str(exc)) from None
-    wrapped: dict[str, Any] = {}
-    for name, model in zoo.items():
-        if "window" in model.get_params():  # reads a history of inputs: no prior at those
-            typer.echo(f"--prior: {name} reads a history of inputs; benchmarked without the prior")
-            continue
-        wrapped[name] = PriorResidual(model, prior)
-    wrapped[f"prior:{prior.name}"] = PriorResidual(None, prior)
+    wrapped, skipped = residual_zoo(zoo, prior)
+    for name in skipped:
+        typer.echo(f"--prior: {name} reads a history of inputs; benchmarked without the prior")
     return wrapped, prior
 
 
 def residual_models(board: Any, prior: Any) -> None:
     """Keep the residual models as the board's fitted ones (the prior goes to prior.json)."""
-    from continuumlab.models.residual import PriorResidual
+    from continuumlab.collection.prior import keep_residuals
 
-    kept = {}
-    for name, model in board.fitted.items():
-        if isinstance(model, PriorResidual):
-            if model.estimator_ is not None:
-                kept[name] = model.estimator_
-        else:
-            kept[name] = model
-    board.fitted = kept
-    board.info["prior"] = prior.to_dict()
-    board.notes.append(
-        f"physics prior {prior.name}: every model learned the residual from its inverse solve "
-        f"({prior.n_solved} targets solved); models/ holds the residuals, prior.json the prior"
-    )
+    keep_residuals(board, prior)
 
 
 def with_recorded_prior(models: Path, fitted: dict[str, Any], spec: str) -> dict[str, Any]:
@@ -70,26 +53,18 @@ def with_recorded_prior(models: Path, fitted: dict[str, Any], spec: str) -> dict
     ``spec`` must then name the same robot. Without a record, ``spec`` wraps the
     loaded models as residuals of it, and the prior alone joins them.
     """
-    from continuumlab.collection.prior import PriorRecord, load_prior
+    from continuumlab.collection.prior import add_prior, load_prior, recorded_prior
     from continuumlab.errors import ContinuumLabError
-    from continuumlab.models.residual import PriorResidual
 
-    record_file = models.parent / PriorRecord.FILE
     try:
-        prior = None
-        if record_file.is_file():
-            prior = PriorRecord.load(record_file).inverse()
-            if spec and load_prior(spec).design != prior.design:
-                raise fail(
-                    f"--prior {spec}: the models in {models} are residuals of another prior "
-                    f"({prior.name}, {record_file}); leave --prior out to use it"
-                )
-        elif spec:
+        prior = recorded_prior(models.parent)
+        if prior is not None and spec and load_prior(spec).design != prior.design:
+            raise fail(
+                f"--prior {spec}: the models in {models} are residuals of another prior "
+                f"({prior.name}, {models.parent / 'prior.json'}); leave --prior out to use it"
+            )
+        if prior is None and spec:
             prior = load_prior(spec)
     except ContinuumLabError as exc:
         raise fail(str(exc)) from None
-    if prior is None:
-        return fitted
-    out: dict[str, Any] = {n: PriorResidual.prefit(m, prior) for n, m in fitted.items()}
-    out[f"prior:{prior.name}"] = PriorResidual.prefit(None, prior)
-    return out
+    return fitted if prior is None else add_prior(fitted, prior)

@@ -65,6 +65,7 @@ def run_command(
     test_size: float | None = option("benchmark", "test_size", default=None),
     tune: bool | None = option("benchmark", "tune", "--tune", default=None),
     trials: int | None = option("benchmark", "trials", default=None),
+    prior: str | None = option("benchmark", "prior", "--prior", default=None),
     vary: list[str] | None = typer.Option(
         None,
         "--vary",
@@ -130,6 +131,7 @@ def run_command(
             "test_size": test_size,
             "tune": tune,
             "trials": trials,
+            "prior": prior,
         },
         "variants": {"vary": vary or None},
         "calibrate": {"enabled": calibrate},
@@ -232,6 +234,15 @@ def preflight(cfg, *, scheduler: str | None = None, max_rows: int | None = None)
     else:
         rob = cfg["robot"]
         robot_design(rob["preset"], rob["design_file"], rob["segments"])
+    bench = cfg["benchmark"]
+    if bench["prior"]:
+        from continuumlab.collection.prior import load_prior
+
+        if bench["tune"]:
+            raise ConfigError(
+                "[benchmark] prior: not with tune (the search spaces are the models')"
+            )
+        load_prior(bench["prior"])  # a preset or a readable design file, else one line
     check_stages(cfg)
 
 

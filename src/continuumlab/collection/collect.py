@@ -52,7 +52,13 @@ from numpy.typing import NDArray
 
 from continuumlab import __version__
 from continuumlab.collection.checkpoint import Checkpoint, remove_checkpoint
-from continuumlab.collection.designs import AdaptiveDesign, ForwardDesign, GridDesign, TargetDesign
+from continuumlab.collection.designs import (
+    AdaptiveDesign,
+    ForwardDesign,
+    GridDesign,
+    TargetDesign,
+    visiting_order,
+)
 from continuumlab.collection.inverse import BASELINE, InverseSolution, check_solver, solve_targets
 from continuumlab.collection.noise import Noise
 from continuumlab.collection.on_robot import collect_on_robot
@@ -217,9 +223,13 @@ def collect(
     use_path = _check_run(sim, workers, repeats, approach)
     check_solver(tol_deg, max_iter)
     targets, _ = check_targets(design.targets(), allow_single=False)
-    paths = design.paths(repeats)
+    # on a path-dependent robot the repeats after the first visit in a seeded shuffle
+    shuffled = path_dependent(sim)
+    paths = visiting_order(design, repeats, path_dependent=shuffled, seed=seed)
     runner = _Runner(sim, workers, client)
-    settings = {"tol_deg": tol_deg, "max_iter": max_iter}
+    settings: dict[str, Any] = {"tol_deg": tol_deg, "max_iter": max_iter}
+    if shuffled:  # only then: a frictionless run's key (and checkpoint) is as before
+        settings["repeat_order"] = "shuffled"
     key = _run_key("collect", sim, design, repeats, noise, seed, use_path, **settings)
     store = Checkpoint(checkpoint, key)
     with Progress(progress, rate=True) as bar:

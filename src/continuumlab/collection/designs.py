@@ -14,6 +14,12 @@ Every design is a frozen dataclass with a ``seed`` and a ``to_dict()`` for the
 dataset's metadata. A target design's :meth:`paths` says in which order each
 repeat visits the targets: with tendon friction the robot's state depends on
 where it came from, so the order is part of the experiment.
+:func:`visiting_order` is the order the collectors use: a grid, Sobol', Latin
+hypercube or listed design visits its targets in one order on every repeat, except
+on a path-dependent robot (tendon friction), where every repeat after the first
+visits them in a seeded shuffle, so that the repeats of a target come from
+different predecessors and their spread (the noise floor) holds the hysteresis,
+as in a lab that makes several passes in shuffled order.
 """
 
 from __future__ import annotations
@@ -76,6 +82,52 @@ def _check_count(name: str, n: int, low: int = 1) -> None:
 
 def _same_order(n: int, repeats: int) -> list[NDArray[np.int64]]:
     return [np.arange(n, dtype=np.int64) for _ in range(repeats)]
+
+
+#: Stream of the shuffled repeats (apart from any draw of the design's own seed).
+_SHUFFLE_STREAM = 104729
+
+
+def visiting_order(
+    design: TargetDesign, repeats: int, *, path_dependent: bool, seed: int = 0
+) -> list[NDArray[np.int64]]:
+    """The order in which each repeat visits the design's targets, as collected.
+
+    Parameters
+    ----------
+    design : TargetDesign
+    repeats : int
+        Passes over the targets, >= 1.
+    path_dependent : bool
+        Whether the robot's rest pose depends on where it came from (tendon friction).
+    seed : int
+        The collection's seed; with the design's seed it seeds the shuffles.
+
+    Returns
+    -------
+    list of ndarray of int64
+        One path (indices into ``design.targets()``) per repeat. Without path
+        dependence, or for a :class:`TrajectoryDesign` (its order is the
+        experiment), exactly ``design.paths(repeats)``. Otherwise repeat 0 is the
+        design's path and every later repeat a seeded permutation of it: each
+        repeat of a target is approached from another predecessor, so the repeats
+        differ by the hysteresis as well as the tracker noise.
+
+    Examples
+    --------
+    >>> d = SobolDesign(n=4, seed=1)
+    >>> [p.tolist() for p in visiting_order(d, 2, path_dependent=False)]
+    [[0, 1, 2, 3], [0, 1, 2, 3]]
+    >>> p = visiting_order(d, 3, path_dependent=True)
+    >>> p[0].tolist(), all(sorted(q.tolist()) == [0, 1, 2, 3] for q in p)
+    ([0, 1, 2, 3], True)
+    """
+    paths = design.paths(repeats)
+    if not path_dependent or isinstance(design, TrajectoryDesign):
+        return paths
+    ss = np.random.SeedSequence((int(design.seed), int(seed)), spawn_key=(_SHUFFLE_STREAM,))
+    rng = np.random.default_rng(ss)
+    return [paths[0]] + [rng.permutation(paths[0]).astype(np.int64) for _ in paths[1:]]
 
 
 @dataclass(frozen=True)
@@ -267,7 +319,8 @@ class TrajectoryDesign:
 
 @dataclass(frozen=True)
 class TargetList:
-    """Targets given one by one (deg), visited in the order given by every repeat.
+    """Targets given one by one (deg), visited in the order given by every repeat
+    (every repeat after the first shuffled on a path-dependent robot: :func:`visiting_order`).
 
     What an adaptive collection measures in each round: the batch it chose.
 

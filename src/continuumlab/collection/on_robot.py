@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from continuumlab import __version__
 from continuumlab.collection.checkpoint import Checkpoint
-from continuumlab.collection.designs import TargetDesign
+from continuumlab.collection.designs import TargetDesign, visiting_order
 from continuumlab.collection.inverse import check_solver, solve_targets
 from continuumlab.data.dataset import Dataset
 from continuumlab.progress import Progress
@@ -168,7 +168,8 @@ def collect_on_robot(
     check_solver(tol_deg, max_iter)
     check_count("repeats", repeats)
     targets, _ = check_targets(design.targets(), allow_single=False)
-    paths = design.paths(repeats)
+    shuffled = bool(robot.path_dependent)
+    paths = visiting_order(design, repeats, path_dependent=shuffled, seed=seed)
     plan = [(r, k, int(tid)) for r, p in enumerate(paths) for k, tid in enumerate(p)]
     key = {
         "what": "collect_on_robot",
@@ -182,6 +183,8 @@ def collect_on_robot(
         "chunk": ROBOT_CHUNK,
         "version": __version__,
     }
+    if shuffled:  # only then: a frictionless robot's checkpoint key is as before
+        key["repeat_order"] = "shuffled"
     store = Checkpoint(checkpoint, key)
     settler = RobotSettler(robot, settle_timeout_s)
     seeds: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}

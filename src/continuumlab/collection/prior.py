@@ -22,7 +22,16 @@ from continuumlab.errors import ContinuumLabError
 from continuumlab.results import SavedResult
 from continuumlab.robot.design import RobotDesign
 
-__all__ = ["PRIOR_SCHEMA", "PriorInverse", "PriorRecord", "load_prior"]
+__all__ = [
+    "PRIOR_SCHEMA",
+    "PriorInverse",
+    "PriorRecord",
+    "add_prior",
+    "keep_residuals",
+    "load_prior",
+    "recorded_prior",
+    "residual_zoo",
+]
 
 #: Version of the ``prior`` record saved with a result (leaderboard, learning curves).
 PRIOR_SCHEMA = 1
@@ -175,3 +184,62 @@ def load_prior(spec: str, *, workers: int = 1) -> PriorInverse:
             "nor a design file"
         )
     return PriorInverse(RobotDesign.load(path), name=path.stem, workers=workers)
+
+
+def residual_zoo(zoo: dict[str, Any], prior: PriorInverse) -> tuple[dict[str, Any], list[str]]:
+    """The zoo with every model learning the residual from ``prior``, and the prior alone.
+
+    Returns the wrapped zoo (the prior alone as ``prior:<name>``) and the names left
+    out: a model reading a history of inputs (a ``window``) has no prior at those.
+    """
+    from continuumlab.models.residual import PriorResidual
+
+    wrapped: dict[str, Any] = {}
+    skipped = []
+    for name, model in zoo.items():
+        if "window" in model.get_params():
+            skipped.append(name)
+            continue
+        wrapped[name] = PriorResidual(model, prior)
+    wrapped[f"prior:{prior.name}"] = PriorResidual(None, prior)
+    return wrapped, skipped
+
+
+def keep_residuals(board: Any, prior: PriorInverse) -> None:
+    """Keep a benchmark's residual models as its fitted ones (the prior goes to prior.json).
+
+    ``board`` is the :class:`~continuumlab.evaluate.leaderboard.Leaderboard` of a zoo
+    from :func:`residual_zoo`; its notes and ``info`` name the prior.
+    """
+    from continuumlab.models.residual import PriorResidual
+
+    kept = {}
+    for name, model in board.fitted.items():
+        if isinstance(model, PriorResidual):
+            if model.estimator_ is not None:
+                kept[name] = model.estimator_
+        else:
+            kept[name] = model
+    board.fitted = kept
+    board.info["prior"] = prior.to_dict()
+    board.notes.append(
+        f"physics prior {prior.name}: every model learned the residual from its inverse solve "
+        f"({prior.n_solved} targets solved); models/ holds the residuals, prior.json the prior"
+    )
+
+
+def add_prior(fitted: dict[str, Any], prior: PriorInverse) -> dict[str, Any]:
+    """Loaded residual models with ``prior`` added back, and the prior alone (``prior:<name>``)."""
+    from continuumlab.models.residual import PriorResidual
+
+    out: dict[str, Any] = {n: PriorResidual.prefit(m, prior) for n, m in fitted.items()}
+    out[f"prior:{prior.name}"] = PriorResidual.prefit(None, prior)
+    return out
+
+
+def recorded_prior(folder: Any) -> PriorInverse | None:
+    """The prior a benchmark folder's ``prior.json`` records, or None without one."""
+    from pathlib import Path
+
+    record = Path(folder) / PriorRecord.FILE
+    return PriorRecord.load(record).inverse() if record.is_file() else None

@@ -239,9 +239,15 @@ def run_benchmark(ctx: StageContext) -> StageOutput:
 
     cfg, seed = ctx.config["benchmark"], ctx.config.get("run", "seed")
     ds = Dataset.load(ctx.out / "data.parquet")
+    zoo, prior = default_zoo(seed=seed, names=cfg["models"]), None
+    if cfg["prior"]:  # every model learns the residual from the prior's inverse solve
+        from continuumlab.collection.prior import load_prior, residual_zoo
+
+        prior = load_prior(cfg["prior"], workers=ctx.config.get("run", "workers"))
+        zoo, _ = residual_zoo(zoo, prior)
     board = benchmark(
         ds,
-        default_zoo(seed=seed, names=cfg["models"]),
+        zoo,
         folds=cfg["folds"],
         test_size=cfg["test_size"],
         seed=seed,
@@ -252,7 +258,13 @@ def run_benchmark(ctx: StageContext) -> StageOutput:
         progress=True,
     )
     folder = ctx.out / "benchmark"
+    if prior is not None:  # models/ holds the residuals, prior.json the prior they need
+        from continuumlab.collection.prior import keep_residuals
+
+        keep_residuals(board, prior)
     files = save_leaderboard(board, folder)
+    if prior is not None:
+        files.append(prior.record().save(folder))
     ctx.progress(1, 1, "figures")
     files += write_benchmark_figures(board, folder / "figures")
     lead = board.rows[0]
@@ -298,13 +310,18 @@ def run_identify(ctx: StageContext) -> StageOutput:
 
 def _board_and_models(out: Path) -> tuple[Leaderboard, dict[str, Any]]:
     """The benchmark's Leaderboard (through its own loader) and its saved final fits."""
+    from continuumlab.collection.prior import add_prior, recorded_prior
     from continuumlab.evaluate.leaderboard import Leaderboard
     from continuumlab.models.zoo import load_model_once
 
     board = Leaderboard.load(out / "benchmark")
     # identify, closed_loop and the report read the same fits: loaded once per run
     folder = out / "benchmark" / "models"
-    return board, {n: load_model_once(folder / n) for n in board.models}
+    prior = recorded_prior(out / "benchmark")  # residual models need their prior back
+    if prior is None:
+        return board, {n: load_model_once(folder / n) for n in board.models}
+    names = [n for n in board.models if n != f"prior:{prior.name}"]
+    return board, add_prior({n: load_model_once(folder / n) for n in names}, prior)
 
 
 def _saved_split(board: Leaderboard, out: Path) -> TargetSplit:

@@ -1,7 +1,8 @@
 """The report's learning-curve section: accuracy against measured targets, with and without prior.
 
 It appears when the run folder holds ``sample_efficiency.json`` (written by
-``benchmarks/sample_efficiency.py --json``, or copied into the run): the curves
+``benchmarks/sample_efficiency.py --json``, or copied into the run; read through
+its schema, :class:`~continuumlab.results.LearningCurves`): the curves
 are drawn into ``figures/learning_curves.png`` and every sampler is one row, its
 figures without and with the physics prior side by side.
 """
@@ -11,20 +12,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from continuumlab.errors import ContinuumLabError
 from continuumlab.report.section_parts import fmt_num, image_entry, write_table
+from continuumlab.results import CurveArm, LearningCurves
 
 #: The file the section reads, in the run folder.
-LEARNING_CURVES_FILE = "sample_efficiency.json"
-
-
-def read_json(path: Path) -> Any:
-    """The learning curves' JSON document, or None when it cannot be read (then no section)."""
-    import json
-
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return None
+LEARNING_CURVES_FILE = LearningCurves.FILE
 
 
 def learning_curves_section(root: Path, files: list[Path]) -> dict[str, Any]:
@@ -32,10 +25,11 @@ def learning_curves_section(root: Path, files: list[Path]) -> dict[str, Any]:
     path = root / LEARNING_CURVES_FILE
     if not path.is_file():
         return {"present": False}
-    doc = read_json(path)
-    if not isinstance(doc, dict):  # damaged: the section says it is absent, the page is drawn
-        return {"present": False}
-    arms = doc.get("arms", {})
+    try:
+        doc = LearningCurves.load(path)
+    except ContinuumLabError as exc:  # damaged or of another version: said, the page is drawn
+        return {"present": False, "error": str(exc)}
+    arms = doc.arms
     from continuumlab.report.figures.learning_curves import learning_curves_figure
 
     png = learning_curves_figure(doc, root / "figures" / "learning_curves.png")
@@ -55,21 +49,22 @@ def learning_curves_section(root: Path, files: list[Path]) -> dict[str, Any]:
         if plain is None and prior is None:
             continue
 
-        def cells(key: str, a: Any = plain, p: Any = prior) -> list[str]:
-            return ["–" if not x or x.get(key) is None else fmt_num(x[key], 3) for x in (a, p)]
+        def cells(key: str, a: CurveArm | None = plain, p: CurveArm | None = prior) -> list[str]:
+            values = [None if x is None else getattr(x, key) for x in (a, p)]
+            return ["–" if v is None else fmt_num(v, 3) for v in values]
 
         rows.append([base, *cells("targets_to_1_5x_floor"), *cells("test_mse_ratio_at_100"),
                      *cells("closed_loop_rms_deg_at_100")])  # fmt: skip
     files.append(write_table(root, "learning_curves", header, rows))
     figure = image_entry(root, png, "Learning curves: test error and closed loop vs targets")
-    reality = doc.get("reality", {})
+    reality = doc.reality.model_dump(exclude={"design"})
     return {
         "present": True,
         "header": header,
         "rows": rows,
         "csv": "tables/learning_curves.csv",
         "figures": [f for f in (figure,) if f is not None],
-        "verdict": [str(v) for v in doc.get("verdict", [])],
-        "reality": {k: v for k, v in reality.items() if k != "design"},
-        "model": str(doc.get("model", "")),
+        "verdict": list(doc.verdict),
+        "reality": reality,
+        "model": doc.model,
     }
