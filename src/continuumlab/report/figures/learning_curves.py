@@ -6,7 +6,8 @@ the measurements allow, the dotted line is the 1.5× target) and (b) the RMS tip
 error in closed loop on unseen targets (deg). One colour per sampler (grid,
 Sobol', adaptive); solid without the physics prior, dashed with the calibrated
 prior, dash-dotted with the nominal (uncalibrated) one; the band is the 95 %
-interval over the seeds. Horizontal lines: the targets (dotted) and the oracle,
+interval over the seeds (left out where it reaches below zero, which a log axis
+cannot show). Horizontal lines: the targets (dotted) and the oracle,
 the reality robot's own inverse (solid black, thin): no history-free map does
 better, so a target below it is out of reach. The curves come from
 ``benchmarks/sample_efficiency.py --json`` (see ``docs/sample-efficiency.md``).
@@ -17,7 +18,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+import numpy as np
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from continuumlab.report.figures.style import new_figure, save
 from continuumlab.results import LearningCurves
@@ -58,9 +60,11 @@ def learning_curves_figure(doc: LearningCurves, path: str | os.PathLike[str]) ->
         label = f"{base} + nominal prior" if nominal else f"{base} + prior" if prior else base
         for ax, key in ((ax_mse, "test_mse_ratio"), (ax_cl, "closed_loop_rms_deg")):
             ax.plot(n, [getattr(r, key) for r in rows], label=label, **style)
+            # a log axis has no room for an interval that reaches zero: that part is left out
+            low = np.array([getattr(r, f"{key}_low") for r in rows], dtype=float)
+            low[low <= 0] = np.nan
             ax.fill_between(
-                n, [getattr(r, f"{key}_low") for r in rows],
-                [getattr(r, f"{key}_high") for r in rows],
+                n, low, [getattr(r, f"{key}_high") for r in rows],
                 color=style["color"], alpha=0.12, linewidth=0,
             )  # fmt: skip
     ax_mse.axhline(1.5, color="black", linestyle=":", linewidth=1, label="1.5× noise floor")
@@ -84,13 +88,17 @@ def learning_curves_figure(doc: LearningCurves, path: str | os.PathLike[str]) ->
     for ax in (ax_mse, ax_cl):  # plain numbers on the log axes: 16, 32, 100, not 10^1.2
         ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
         for axis in (ax.xaxis, ax.yaxis):
-            axis.set_major_formatter(ScalarFormatter())
+            axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
             axis.set_minor_formatter(NullFormatter())
     ax_mse.legend(fontsize=7, ncols=2, handlelength=3.5)
     ax_cl.legend(handles=handles, fontsize=7, handlelength=3.5)
     sizes = sorted({r.n_targets for a in doc.arms.values() for r in a.curve})
-    for ax in (ax_mse, ax_cl):  # the measured sizes themselves on the axis
-        ax.set_xticks(sizes if len(sizes) <= 8 else sizes[:: max(len(sizes) // 8, 1)])
+    ticks: list[int] = []
+    for n in sizes:  # the measured sizes on the axis, but none crowding the one before
+        if not ticks or n >= 1.15 * ticks[-1]:
+            ticks.append(n)
+    for ax in (ax_mse, ax_cl):
+        ax.set_xticks(ticks)
     mu = doc.reality.tendon_friction_coefficient
     fig.suptitle(f"{doc.model} learning curves (reality: friction μ = {mu:g}), mean and 95 % "
                  f"interval over {doc.seeds_done} seed(s)")  # fmt: skip
