@@ -43,11 +43,10 @@ def best_controller(out: Path, design: RobotDesign | None = None) -> tuple[str, 
         if best in controllers and best != "baseline":
             return best, controllers[best]
     from continuumlab.evaluate.leaderboard import Leaderboard
-    from continuumlab.models.zoo import load_model_once
     from continuumlab.report.surfaces import FittedModelCommand
 
     name = Leaderboard.load(out / "benchmark").best
-    return name, FittedModelCommand(load_model_once(out / "benchmark" / "models" / name), name)
+    return name, FittedModelCommand(fitted_models(out)[1][name], name)  # with any prior
 
 
 def animation_targets(config: RunConfig) -> tuple[float, float]:

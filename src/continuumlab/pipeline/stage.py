@@ -147,14 +147,19 @@ def write_json(obj: Any, path: Path) -> Path:
 
 def fitted_models(out: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     """The leaderboard (as JSON) and every saved final fit, in its order."""
+    from continuumlab.collection.prior import add_prior, recorded_prior
     from continuumlab.evaluate.leaderboard import Leaderboard
     from continuumlab.models.zoo import load_model_once
 
     # Read through the leaderboard's own loader (its schema is checked there).
     board = Leaderboard.load(out / "benchmark")
-    # the same fits the identify and closed-loop stages read: loaded once per run
-    fitted = {n: load_model_once(out / "benchmark" / "models" / n) for n in board.models}
-    return board.to_json_dict(), fitted
+    # the same fits the identify and closed-loop stages read: loaded once per run;
+    # residual models (a [benchmark] prior, recorded in prior.json) get their prior back
+    folder, prior = out / "benchmark" / "models", recorded_prior(out / "benchmark")
+    if prior is None:
+        return board.to_json_dict(), {n: load_model_once(folder / n) for n in board.models}
+    names = [n for n in board.models if n != f"prior:{prior.name}"]
+    return board.to_json_dict(), add_prior({n: load_model_once(folder / n) for n in names}, prior)
 
 
 def target_design(config: RunConfig) -> Any:

@@ -94,9 +94,9 @@ def learning_curves_figure(doc: LearningCurves, path: str | os.PathLike[str]) ->
     ax_cl.legend(handles=handles, fontsize=7, handlelength=3.5)
     sizes = sorted({r.n_targets for a in doc.arms.values() for r in a.curve})
     ticks: list[int] = []
-    for n in sizes:  # the measured sizes on the axis, but none crowding the one before
-        if not ticks or n >= 1.15 * ticks[-1]:
-            ticks.append(n)
+    for size in sizes:  # the measured sizes on the axis, but none crowding the one before
+        if not ticks or size >= 1.15 * ticks[-1]:
+            ticks.append(size)
     for ax in (ax_mse, ax_cl):
         ax.set_xticks(ticks)
     mu = doc.reality.tendon_friction_coefficient
