@@ -285,6 +285,12 @@ class BenchmarkSection(SettingsSection):
         "it); empty: their own defaults",
         json_schema_extra={"example": 150},
     )
+    prior: str = Field(
+        "",
+        description="physics prior: a design preset or design JSON file; every model learns "
+        "the residual from its inverse solve, the prior alone ranked as 'prior:<name>' "
+        "(empty: none; not with tune)",
+    )
 
 
 class IdentifySection(SettingsSection):
