@@ -41,19 +41,30 @@ class FittedModelCommand:
 
 
 def load_commands(benchmark_dir: str | Path, names: list[str]) -> dict[str, FittedModelCommand]:
-    """The saved final fits of ``names`` from ``DIR/benchmark/models`` (missing ones left out)."""
+    """The saved final fits of ``names`` from ``DIR/benchmark/models`` (missing ones left out).
+
+    A benchmark run with a prior (``prior.json`` beside ``models/``) saved residual models:
+    each gets its prior added back (:func:`~continuumlab.collection.prior.add_prior`, as
+    the run's later stages do), so a surface is always the whole map, never a residual.
+    """
+    from continuumlab.collection.prior import add_prior, recorded_prior
     from continuumlab.errors import ModelError
     from continuumlab.models.zoo import load_model_once
 
-    out = {}
+    prior = recorded_prior(benchmark_dir)
+    own = f"prior:{prior.name}" if prior is not None else None
+    models = {}
     for name in names:
+        if name == own:
+            continue
         try:
-            out[name] = FittedModelCommand(
-                load_model_once(Path(benchmark_dir) / "models" / name), name
-            )
+            models[name] = load_model_once(Path(benchmark_dir) / "models" / name)
         except ModelError:
             continue
-    return out
+    if prior is not None:
+        whole = add_prior(models, prior)
+        models = {n: whole[n] for n in names if n in whole}
+    return {name: FittedModelCommand(model, name) for name, model in models.items()}
 
 
 def model_surfaces(
