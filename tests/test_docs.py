@@ -209,3 +209,38 @@ def test_the_readme_table_is_the_runs():
     """GitHub runs no code: the README holds exactly the table rendered from run.json."""
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert _renderer().readme_table() in readme
+
+
+def test_the_readme_learning_curve_figures_are_the_jsons():
+    """The README's sample-efficiency lines quote the two committed learning-curve runs."""
+    import json
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    part = readme[readme.index("Fewer measurements:") : readme.index("## In Python")]
+    part = " ".join(part.split())  # line breaks inside a sentence are spaces
+    fric = json.loads((RESULTS / "sample_efficiency.json").read_text(encoding="utf-8"))
+    none = json.loads((RESULTS / "sample_efficiency_no_friction.json").read_text(encoding="utf-8"))
+
+    def at(doc, arm, n):
+        return next(r for r in doc["arms"][arm]["curve"] if r["n_targets"] == n)
+
+    def ref(doc, name, key):
+        return doc["references"][name][key]
+
+    n = fric["arms"]["adaptive_prior"]["targets_to_1_5x_floor"]
+    grid_final = none["arms"]["grid"]["curve"][-1]
+    facts = [
+        f"{fric['seeds_done']} seeds",
+        f"({at(fric, 'adaptive_prior', n)['test_mse_ratio']:.2f}× at {n} targets)",
+        f"{at(none, 'adaptive_prior', 100)['test_mse_ratio']:.2f}× at 100, the oracle itself "
+        f"{ref(none, 'oracle', 'test_mse_ratio'):.2f}×",
+        f"({at(none, 'adaptive_prior', 100)['closed_loop_rms_deg']:.3f}°)",
+        f"({at(fric, 'adaptive_prior', 100)['closed_loop_rms_deg']:.2f}°; the calibrated prior "
+        f"alone {ref(fric, 'calibrated_only', 'closed_loop_rms_deg'):.3f}°, the oracle "
+        f"{ref(fric, 'oracle', 'closed_loop_rms_deg'):.3f}°)",
+        f"{grid_final['n_targets']} targets, reaches {grid_final['test_mse_ratio']:.1f}×",
+        f"adaptive {at(none, 'adaptive', 160)['test_mse_ratio']:.1f}× at 160",
+    ]
+    for fact in facts:
+        assert fact in part, f"README's learning-curve lines lack {fact!r}"
+    assert "grid" not in {a.split("_")[0] for a in fric["arms"]}, "μ = 0.2 grid arm now exists"
