@@ -14,7 +14,9 @@ Every design is a frozen dataclass with a ``seed`` and a ``to_dict()`` for the
 dataset's metadata. A target design's :meth:`paths` says in which order each
 repeat visits the targets: with tendon friction the robot's state depends on
 where it came from, so the order is part of the experiment.
-:func:`visiting_order` is the order the collectors use: a grid, Sobol', Latin
+:func:`visiting_order` is the order the simulation's collector uses (on hardware the
+design's own order is kept: the jumps between shuffled targets exceed a servo's
+current limit): a grid, Sobol', Latin
 hypercube or listed design visits its targets in one order on every repeat, except
 on a path-dependent robot (tendon friction), where every repeat after the first
 visits them in a seeded shuffle, so that the repeats of a target come from

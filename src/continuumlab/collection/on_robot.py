@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from continuumlab import __version__
 from continuumlab.collection.checkpoint import Checkpoint
-from continuumlab.collection.designs import TargetDesign, visiting_order
+from continuumlab.collection.designs import TargetDesign
 from continuumlab.collection.inverse import check_solver, solve_targets
 from continuumlab.data.dataset import Dataset
 from continuumlab.progress import Progress
@@ -168,8 +168,11 @@ def collect_on_robot(
     check_solver(tol_deg, max_iter)
     check_count("repeats", repeats)
     targets, _ = check_targets(design.targets(), allow_single=False)
-    shuffled = bool(robot.path_dependent)
-    paths = visiting_order(design, repeats, path_dependent=shuffled, seed=seed)
+    # The design's own order on a robot, not visiting_order's shuffle: a shuffled repeat
+    # jumps across the workspace between targets, which drove the emulated robot's
+    # tendons past their current limit. A jump-bounded shuffle is still to come; until
+    # then the floor measured here holds no hysteresis.
+    paths = design.paths(repeats)
     plan = [(r, k, int(tid)) for r, p in enumerate(paths) for k, tid in enumerate(p)]
     key = {
         "what": "collect_on_robot",
@@ -183,8 +186,6 @@ def collect_on_robot(
         "chunk": ROBOT_CHUNK,
         "version": __version__,
     }
-    if shuffled:  # only then: a frictionless robot's checkpoint key is as before
-        key["repeat_order"] = "shuffled"
     store = Checkpoint(checkpoint, key)
     settler = RobotSettler(robot, settle_timeout_s)
     seeds: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
