@@ -10,6 +10,7 @@ import sys
 import time
 
 from continuumlab.cli.app import run_cli
+from terminal import from_a_terminal
 
 
 def test_emulate_writes_a_hardware_file_that_check_reads_then_stops_on_ctrl_c(tmp_path, capsys):
@@ -17,7 +18,10 @@ def test_emulate_writes_a_hardware_file_that_check_reads_then_stops_on_ctrl_c(tm
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     cmd = [sys.executable, "-m", "continuumlab.cli", "emulate", "--preset", "ideal",
            "--segments", "1", "--hardware-out", str(hw), "--log", str(log)]  # fmt: skip
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=from_a_terminal,
+    )  # fmt: skip
     try:
         line = proc.stdout.readline()
         assert "servo bus /dev/pts/" in line and hw.is_file(), line + proc.stderr.read()

@@ -31,6 +31,7 @@ from typer.testing import CliRunner
 
 from continuumlab.cli import app
 from continuumlab.cli.app import EXIT_BUG, EXIT_INTERRUPTED, EXIT_USER, run_cli
+from terminal import from_a_terminal
 
 HUGE = "9" * 5000  # more digits than Python converts to an int by default
 BIG_SEED = str(2**32)
@@ -434,6 +435,7 @@ def _interrupt_collect(
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=from_a_terminal,
     )
     partial = folder / "d.parquet.partial"
     deadline = time.monotonic() + 120

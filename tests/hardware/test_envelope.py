@@ -17,6 +17,7 @@ from continuumlab.errors import HardwareError
 from continuumlab.hardware.emulator import SERVOS
 from continuumlab.hardware.envelope import RAMP_HZ, SafetyEnvelope, ValidRegion
 from continuumlab.hardware.robot import HardwareRobot
+from terminal import from_a_terminal
 
 
 def goal_writes(events, dxl_id):
@@ -100,7 +101,10 @@ def test_interrupt_holds_returns_home_and_turns_torque_off(emulator, tmp_path, s
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     cmd = [sys.executable, "-m", "continuumlab.cli", "hardware", "move", "--hardware",
            str(hw.path), "--lengths", "-10,5,5", "--hold", "60"]  # fmt: skip
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=from_a_terminal,
+    )  # fmt: skip
     try:
         line = proc.stdout.readline()  # printed once it is there and still
         assert line.startswith("at L = (-10.00"), line + proc.stderr.read()
