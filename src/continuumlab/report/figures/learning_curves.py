@@ -86,7 +86,10 @@ def learning_curves_figure(doc: LearningCurves, path: str | os.PathLike[str]) ->
         ax.set_xlabel("measured targets")
     ax_cl.set_yscale("log")
     for ax in (ax_mse, ax_cl):  # plain numbers on the log axes: 16, 32, 100, not 10^1.2
-        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        lo, hi = ax.get_ylim()  # under a decade (a floor-bound curve): ticks close enough
+        dense = hi < 10 * lo  # to read, e.g. 1, 1.5, 2, 3
+        subs = (1.0, 1.5, 2.0, 3.0, 5.0, 7.0) if dense else (1.0, 2.0, 5.0)
+        ax.yaxis.set_major_locator(LogLocator(subs=subs))
         for axis in (ax.xaxis, ax.yaxis):
             axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
             axis.set_minor_formatter(NullFormatter())
