@@ -33,10 +33,8 @@ same bytes serially or on any number of processes; every finished chunk is
 written to the checkpoint folder (atomically), and a rerun with the same
 arguments continues where an interrupted one stopped.
 
-This module is the orchestration; the pieces live beside it: the inverse solve
-in :mod:`~continuumlab.collection.inverse`, the work of one chunk in
-:mod:`~continuumlab.collection.tasks`, the checkpoint folder in
-:mod:`~continuumlab.collection.checkpoint`.
+This module is the orchestration; beside it: the inverse solve (:mod:`.inverse`),
+one chunk's work (:mod:`.tasks`), the checkpoint folder (:mod:`.checkpoint`).
 """
 
 from __future__ import annotations
@@ -223,8 +221,7 @@ def collect(
     use_path = _check_run(sim, workers, repeats, approach)
     check_solver(tol_deg, max_iter)
     targets, _ = check_targets(design.targets(), allow_single=False)
-    # on a path-dependent robot the repeats after the first visit in a seeded shuffle
-    shuffled = path_dependent(sim)
+    shuffled = path_dependent(sim)  # then the repeats after the first visit in a shuffle
     paths = visiting_order(design, repeats, path_dependent=shuffled, seed=seed)
     runner = _Runner(sim, workers, client)
     settings: dict[str, Any] = {"tol_deg": tol_deg, "max_iter": max_iter}
