@@ -35,7 +35,7 @@ def prior_zoo(zoo: dict[str, Any], spec: str, workers: int = 1) -> tuple[dict[st
         raise fail(str(exc)) from None
     wrapped, skipped = residual_zoo(zoo, prior)
     for name in skipped:
-        typer.echo(f"--prior: {name} reads a history of inputs; benchmarked without the prior")
+        typer.echo(f"--prior: {name} reads a history of inputs, which has no prior; left out")
     return wrapped, prior
 
 

@@ -249,7 +249,9 @@ def run_benchmark(ctx: StageContext) -> StageOutput:
         from continuumlab.collection.prior import load_prior, residual_zoo
 
         prior = load_prior(cfg["prior"], workers=ctx.config.get("run", "workers"))
-        zoo, _ = residual_zoo(zoo, prior)
+        zoo, left_out = residual_zoo(zoo, prior)
+        notes += [f"{n} left out: it reads a history of inputs, which has no prior" for n in
+                  left_out]  # fmt: skip
     board = benchmark(
         ds,
         zoo,
