@@ -286,6 +286,20 @@ def _reference_chunk(part: tuple[Any, FloatArray]) -> Reference:
     return reference_poses(_resolve(spec), np.array(T, copy=True))
 
 
+def _split(m: Measurement, n: int) -> list[Measurement]:
+    """A measurement of k·n commands as k measurements of n, in order."""
+    parts = range(0, len(m.angles_deg), n)
+    return [
+        Measurement(
+            angles_deg=m.angles_deg[i : i + n],
+            tip_mm=m.tip_mm[i : i + n],
+            ok=m.ok[i : i + n],
+            backbone_mm=None if m.backbone_mm is None else m.backbone_mm[i : i + n],
+        )
+        for i in parts
+    ]
+
+
 def closed_loop(
     sim: SimulatedRobot | None,
     controllers: Mapping[str, Callable[[FloatArray], Any]],
@@ -375,9 +389,17 @@ def closed_loop(
     scores: list[ControllerScore] = []
     frames = []
     measured: dict[str, Measurement] = {}
+    commanded = {name: command(ctrl, T) for name, ctrl in controllers.items()}
+    if measure is None and len(T):
+        # the simulator settles every command on its own: all controllers' commands
+        # in one call give the same bytes, and the workers get one balanced map of
+        # chunks instead of one short map per controller (a real robot's source is
+        # called per controller: its order of visits is its history)
+        joined = source(np.concatenate([L for L, _ in commanded.values()]))
+        measured = dict(zip(commanded, _split(joined, len(T)), strict=True))
     for name, ctrl in controllers.items():
-        L, clipped = command(ctrl, T)
-        m = source(L)
+        L, clipped = commanded[name]
+        m = measured[name] if name in measured else source(L)
         measured[name] = m
         err, pos, *_ = tip_errors(T, m, ref)
         rms, low, high, mx, rms_pos, grid_rms, n_draws = _draw_scores(err, pos, tset, ref.reachable)
