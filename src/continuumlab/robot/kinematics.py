@@ -94,6 +94,11 @@ class JointMap:
 
 
 # ---------------------------------------------------------------- the bend cone
+#: Clearance from the cone (rad, in |a| + |b|) below which ``project_onto_cone`` needs
+#: no cosines: there cos t − cos limit > sin(limit)·1e-6, far above its 1e-12 margin.
+CONE_CLEARANCE_RAD = 1e-6
+
+
 def cos_tilt(a: FloatArray, b: FloatArray) -> FloatArray:
     """Cosine of each vertebra's tilt from its bends (rad)."""
     ca, cb = np.cos(a), np.cos(b)
@@ -128,6 +133,11 @@ def project_onto_cone(q: FloatArray, limit_rad: float) -> tuple[FloatArray, Bool
     """
     qq = q.reshape(-1, 2).copy()
     if not math.isfinite(limit_rad):
+        return qq.ravel(), np.zeros(len(qq), dtype=bool)
+    # a vertebra's tilt is at most |a| + |b| (the two rotations' angles add at most):
+    # clear of the cone by CONE_CLEARANCE_RAD, none is on it or past it, and the
+    # cosines below would say so (cos t - cos limit > 1e-12 there), so skip them
+    if float(np.abs(qq).sum(axis=1).max(initial=0.0)) < limit_rad - CONE_CLEARANCE_RAD:
         return qq.ravel(), np.zeros(len(qq), dtype=bool)
     c_lim = math.cos(limit_rad)
     ca, cb = np.cos(qq[:, 0]), np.cos(qq[:, 1])
