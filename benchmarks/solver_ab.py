@@ -9,7 +9,8 @@ change of any tip angle between the two, and the load average at start and end.
 
 ``--profile`` adds, for this checkout's solver, what one solve costs: Newton
 iterations, kinematics passes (``mj_kinematics`` + ``mj_tendon``), line-search
-trials, active-set solves and the share of the time in each piece (cProfile).
+trials, active-set solves and the share of the time in each piece (cProfile),
+and a warm start along a 1° path against the cold starts (:func:`warm_start`).
 
 Usage: ``python benchmarks/solver_ab.py [--against b74963b] [--segments 4] [--n 200]
 [--profile] [--json PATH]`` (also used by benchmarks/simulator.py).
@@ -152,6 +153,53 @@ def profile(segments: int, n: int) -> dict:
     }
 
 
+def warm_start(segments: int, step_deg: float = 1.0) -> dict:
+    """Cold starts against warm starts along a 1° path, in one process (not landed).
+
+    The path: yaw from −60° to 60° at pitch 20° in ``step_deg`` steps (the grid's
+    neighbours). Cold: every command from the constant-curvature prediction, as
+    ``settle_many`` does; warm: each from the pose before it. Both are compared with
+    a tightly converged solve (step tolerance 1e-15 rad): the solve stops once no
+    bend moves more than 1e-8 rad, so an answer carries up to that much of its own
+    path, and no other start can reproduce the cold answers to 1e-12.
+    """
+    import time
+
+    import numpy as np
+
+    from continuumlab.collection.collect import BASELINE
+    from continuumlab.robot import RobotDesign, Simulator
+    from continuumlab.robot.poses import Poses
+
+    design = RobotDesign.preset(segments=segments)
+    sim, tight = Simulator(design), Simulator(design, tol_rad=1e-15)
+    yaw = np.arange(-60.0, 60.0 + step_deg / 2, step_deg)
+    L = np.column_stack([yaw, np.full_like(yaw, 20.0)]) @ BASELINE.T
+    sim.settle_many(L[:4])
+    c0 = time.process_time()
+    cold = sim.settle_many(L)
+    cold_s = time.process_time() - c0
+    c0 = time.process_time()
+    pose = sim.settle(L[0])
+    out = [pose]
+    for row in L[1:]:
+        pose = sim.settle(row, start=pose)
+        out.append(pose)
+    warm_s = time.process_time() - c0
+    warm, exact = Poses.stack(out), tight.settle_many(L)
+    return {
+        "segments": segments,
+        "path": f"yaw -60..60 deg at pitch 20 deg, {step_deg:g} deg steps ({len(L)} commands)",
+        "cold_iterations": float(cold.steps.mean()),
+        "warm_iterations": float(warm.steps.mean()),
+        "cpu_ratio": cold_s / warm_s,
+        "warm_minus_cold_max_angle_deg": float(np.abs(warm.angles - cold.angles).max()),
+        "cold_minus_converged_max_angle_deg": float(np.abs(cold.angles - exact.angles).max()),
+        "warm_minus_converged_max_angle_deg": float(np.abs(warm.angles - exact.angles).max()),
+        "warm_minus_cold_max_qpos_rad": float(np.abs(warm.qpos - cold.qpos).max()),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--against", default=BASE_COMMIT)
@@ -165,6 +213,7 @@ def main() -> None:
     if args.profile:
         for r in results:
             r["profile"] = profile(r["segments"], args.n)
+            r["warm_start"] = warm_start(r["segments"])
     for r in results:
         print(
             f"N = {r['segments']}: {r['solves_per_s']:.0f}/s vs {r['against_solves_per_s']:.0f}/s "
