@@ -56,3 +56,38 @@ def test_batched_settles_give_the_per_controller_bytes() -> None:
     # the three controllers really differ (the split is not of one answer copied)
     errs = per.per_target.groupby("controller")["error_deg"].mean()
     assert errs.nunique() == 3
+
+
+def test_a_worker_settles_without_importing_the_models() -> None:
+    """The worker side of the closed loop's maps imports the robot layer only: a worker
+    starting up must not pay for torch and the models (seconds per process)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import continuumlab
+
+    code = (
+        "import sys, numpy as np\n"
+        "from continuumlab.collection.tasks import SimSpec\n"
+        "from continuumlab.experiments.pose_source import measure_chunk, reference_chunk\n"
+        "from continuumlab.robot import RobotDesign, Simulator\n"
+        "spec = SimSpec.of(Simulator(RobotDesign.preset('ideal', segments=1)))\n"
+        "m = measure_chunk((spec, np.array([[-3.0, 1.5, 1.5]])))\n"
+        "r = reference_chunk((spec, np.array([[10.0, 0.0]])))\n"
+        "assert abs(r.reached_deg[0, 0] - 10.0) < 0.05 and m.ok.all()\n"
+        "heavy = [k for k in ('torch', 'continuumlab.experiments.closed_loop',"
+        " 'continuumlab.models') if k in sys.modules]\n"
+        "print(heavy)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        # this checkout's package, whichever the interpreter would find by itself
+        env=dict(os.environ, PYTHONPATH=str(Path(continuumlab.__file__).parents[1])),
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == "[]"

@@ -68,7 +68,10 @@ from continuumlab.experiments.pose_source import (
     PoseSource,
     Reference,
     SimulatorPoseSource,
+    measure_chunk,
+    reference_chunk,
     reference_poses,
+    resolve_spec,
     tip_errors,
 )
 from continuumlab.experiments.refinement import CorrectedController, refine_controller
@@ -240,8 +243,8 @@ class MappedPoseSource:
         L = L.reshape(-1, L.shape[-1] if L.ndim else 1)
         parts = [(self.spec, L[i : i + CHUNK]) for i in range(0, len(L), CHUNK)]
         if not parts:
-            return SimulatorPoseSource(_resolve(self.spec))(L)
-        got = pmap(_measure_chunk, parts, workers=self.workers)
+            return SimulatorPoseSource(resolve_spec(self.spec))(L)
+        got = pmap(measure_chunk, parts, workers=self.workers)
         backbones = [m.backbone_mm for m in got if m.backbone_mm is not None]
         return Measurement(
             angles_deg=np.concatenate([m.angles_deg for m in got]),
@@ -260,30 +263,11 @@ def mapped_reference(sim: SimulatedRobot, targets: ArrayLike, workers: int = 1) 
     parts = [(spec, T[i : i + CHUNK]) for i in range(0, len(T), CHUNK)]
     if len(parts) <= 1:
         return reference_poses(sim, T)
-    got = pmap(_reference_chunk, parts, workers=workers)
+    got = pmap(reference_chunk, parts, workers=workers)
     return Reference(**{f: np.concatenate([getattr(r, f) for r in got]) for f in _REF_FIELDS})
 
 
 _REF_FIELDS = ("L", "reached_deg", "tip_mm", "reachable", "error_deg")
-
-
-def _resolve(spec: Any) -> Any:
-    from continuumlab.collection.tasks import SimSpec
-
-    return SimSpec.resolve(spec)
-
-
-def _measure_chunk(part: tuple[Any, FloatArray]) -> Measurement:
-    """One chunk of commands settled in a worker (module level: pickled by name)."""
-    spec, L = part
-    # a fresh copy: an unpickled array may be unaligned, and numpy's small matrix
-    # products then round differently (see continuumlab.collection.tasks.run_task)
-    return SimulatorPoseSource(_resolve(spec))(np.array(L, copy=True))
-
-
-def _reference_chunk(part: tuple[Any, FloatArray]) -> Reference:
-    spec, T = part
-    return reference_poses(_resolve(spec), np.array(T, copy=True))
 
 
 def _split(m: Measurement, n: int) -> list[Measurement]:

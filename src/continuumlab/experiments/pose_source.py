@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -130,3 +130,30 @@ def tip_errors(
         float(np.max(err[r])),
         float(np.sqrt(np.mean(pos[r] ** 2))),
     )
+
+
+# ---------------------------------------------------------------- in a worker
+# The closed loop's maps over workers call these by name: they live here, in a
+# module that imports only the robot layer, so that a worker starting up does not
+# import the closed loop's models and controllers (torch, scikit-learn: seconds).
+
+
+def resolve_spec(spec: Any) -> SimulatedRobot:
+    """The simulator a :class:`~continuumlab.collection.tasks.SimSpec` describes (cached)."""
+    from continuumlab.collection.tasks import SimSpec
+
+    return cast(SimulatedRobot, SimSpec.resolve(spec))
+
+
+def measure_chunk(part: tuple[Any, FloatArray]) -> Measurement:
+    """One chunk of commands settled in a worker: :class:`SimulatorPoseSource` there."""
+    spec, L = part
+    # a fresh copy: an unpickled array may be unaligned, and numpy's small matrix
+    # products then round differently (see continuumlab.collection.tasks.run_task)
+    return SimulatorPoseSource(resolve_spec(spec))(np.array(L, copy=True))
+
+
+def reference_chunk(part: tuple[Any, FloatArray]) -> Reference:
+    """One chunk of targets solved exactly in a worker (:func:`reference_poses`)."""
+    spec, T = part
+    return reference_poses(resolve_spec(spec), np.array(T, copy=True))
