@@ -1,20 +1,21 @@
-"""Closed-loop settles: one batch for every controller against one map per controller.
+"""The closed loop of ``run``: this checkout against an earlier commit, in fresh processes.
 
-The closed loop of ``run`` drives some two dozen controllers (the baseline, the
-models, their polynomials and compact forms) to the same ~100 targets. Before
-this change every controller's commands were a map of their own over the
-workers (a 98-target map is one chunk of 64 and one of 34: one worker idles half
-the time, and every map pays the pool's round trip); now all the commands are
-one map. Both are timed here in one process, alternating, on the run's robot
-and targets (``--quick``: N = 2, the quick run's 98 targets; 26 controllers,
-the baseline scaled and offset), with the tables checked identical byte for
-byte and the load average at start and end. The old method is selected by
-passing the simulator as a user-given pose source (``measure``), which
-:func:`~continuumlab.experiments.closed_loop.closed_loop` calls per controller,
-as it did every time before.
+The closed loop drives some two dozen controllers (the baseline, the models, their
+polynomials and compact forms) to the same ~100 targets on ``workers`` local
+processes. Two changes are timed together here: every controller's commands
+settle in one map over the workers (before: one short map per controller, a
+98-target map being one chunk of 64 and one of 34), and the workers' side lives in
+a module that imports only the robot layer (before: a worker starting up imported
+the closed loop's module, and with it torch and scikit-learn, for a reference
+solve of 0.4 CPU s). Each round runs the same closed loop (N = 2, the quick
+run's 98 targets, 26 controllers: the baseline scaled and offset; ``--workers``
+processes started fresh, as a stage of ``run`` starts them) once with this
+checkout's ``src`` and once with the ``src`` of ``--against`` (unpacked with ``git
+archive``), each in a fresh interpreter, alternating; the tables must be the same
+bytes. Printed: the median of each, their ratio, the load average at start and end.
 
-Usage: ``python benchmarks/closed_loop_batch.py [--segments 2] [--workers 2]
-[--controllers 26] [--rounds 2] [--json PATH]``
+Usage: ``python benchmarks/closed_loop_batch.py [--against 55fd042] [--rounds 3]
+[--workers 2] [--json PATH]``
 """
 
 from __future__ import annotations
@@ -22,65 +23,85 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
+import statistics
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from solver_ab import unpack
 
+#: The commit before this session's closed-loop changes.
+BASE_COMMIT = "55fd042"
+
+#: Run in the subprocess: the closed loop from a cold start, timed; the table's hash.
+_SNIPPET = r"""
+import hashlib, json, sys, time
+import numpy as np
 from continuumlab.controllers import DecoupledTransferFunction
-from continuumlab.experiments.closed_loop import MappedPoseSource, closed_loop
+from continuumlab.experiments.closed_loop import closed_loop
 from continuumlab.experiments.targets import validation_targets
 from continuumlab.robot import RobotDesign, Simulator
+workers, n_ctrl = int(sys.argv[1]), int(sys.argv[2])
+sim = Simulator(RobotDesign.preset(segments=2))
+base = DecoupledTransferFunction()
+def make(s, o):
+    return lambda t: s * np.asarray(base(np.asarray(t) + o))
+ctrls = {f"c{k}": make(1.0 + 0.01 * k, np.array([0.2 * k, -0.1 * k])) for k in range(n_ctrl)}
+targets = validation_targets(None, None, n=20, draws=3, limit_deg=90.0, step_deg=10.0)
+t0 = time.perf_counter()
+res = closed_loop(sim, ctrls, targets, timing=False, workers=workers)
+seconds = time.perf_counter() - t0
+digest = hashlib.sha256(res.per_target.to_csv().encode()).hexdigest()
+print(json.dumps({"seconds": seconds, "sha256": digest, "targets": len(targets.targets)}))
+"""
+
+
+def _time(src: Path, workers: int, n_ctrl: int) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    out = subprocess.run(
+        [sys.executable, "-c", _SNIPPET, str(workers), str(n_ctrl)],
+        check=True,
+        capture_output=True,
+        text=True,
+        env=env,
+    ).stdout
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--segments", type=int, default=2)
+    ap.add_argument("--against", default=BASE_COMMIT)
+    ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--controllers", type=int, default=26)
-    ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--json")
     args = ap.parse_args()
+    here = Path(__file__).resolve().parent.parent / "src"
     load_start = os.getloadavg()
-    sim = Simulator(RobotDesign.preset(segments=args.segments))
-    base = DecoupledTransferFunction()
-    controllers = {
-        f"c{k}": (lambda s, o: lambda t: s * np.asarray(base(np.asarray(t) + o)))(
-            1.0 + 0.01 * k, np.array([0.2 * k, -0.1 * k])
-        )
-        for k in range(args.controllers)
-    }
-    targets = validation_targets(None, None, n=20, draws=3, limit_deg=90.0, step_deg=10.0)
-    ref = closed_loop(sim, {"c0": controllers["c0"]}, targets, timing=False).reference
-    common = dict(timing=False, reference=ref, workers=args.workers)
-    closed_loop(sim, controllers, targets, **common)  # the pool started and warm
-    old_s, new_s = [], []
-    for _ in range(args.rounds):
-        t0 = time.perf_counter()
-        per = closed_loop(
-            sim,
-            controllers,
-            targets,
-            measure=MappedPoseSource(sim, args.workers),
-            stroke_mm=sim.design.max_stroke_mm,
-            **common,
-        )
-        old_s.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        joined = closed_loop(sim, controllers, targets, **common)
-        new_s.append(time.perf_counter() - t0)
-        pd.testing.assert_frame_equal(joined.per_target, per.per_target, check_exact=True)
+    new, old = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        old_src = unpack(args.against, Path(tmp))
+        for _ in range(args.rounds):
+            old.append(_time(old_src, args.workers, args.controllers))
+            new.append(_time(here, args.workers, args.controllers))
+    same = {r["sha256"] for r in new + old}
+    s_new = statistics.median(r["seconds"] for r in new)
+    s_old = statistics.median(r["seconds"] for r in old)
     out = {
-        "segments": args.segments,
+        "against": args.against,
+        "segments": 2,
         "workers": args.workers,
         "controllers": args.controllers,
-        "targets": len(targets.targets),
-        "settles": args.controllers * len(targets.targets),
-        "per_controller_seconds": old_s,
-        "batched_seconds": new_s,
-        "ratio": min(old_s) / min(new_s),
-        "same_table": True,
+        "targets": new[0]["targets"],
+        "settles": args.controllers * new[0]["targets"],
+        "seconds": s_new,
+        "against_seconds": s_old,
+        "ratio": s_old / s_new,
+        "seconds_per_round": [r["seconds"] for r in new],
+        "against_seconds_per_round": [r["seconds"] for r in old],
+        "same_table": len(same) == 1,
         "load_start": list(load_start),
         "load_end": list(os.getloadavg()),
     }
