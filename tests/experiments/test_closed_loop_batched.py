@@ -1,10 +1,10 @@
 """The closed loop settles every controller's commands in one batch: the same bytes.
 
 With the simulator as the pose source, :func:`closed_loop` settles all controllers'
-commands in one call (one balanced map over the workers). Every command settles on
-its own, so the per-target table must be identical, byte for byte, to calling the
-source once per controller (what a user-given source, a real robot, gets), on one
-process or two.
+commands in one call (one balanced map over the workers), each distinct command
+once. Every command settles on its own, so the per-target table must be identical,
+byte for byte, to calling the source once per controller (what a user-given source,
+a real robot, gets), on one process or two.
 """
 
 from __future__ import annotations
@@ -35,6 +35,8 @@ def test_batched_settles_give_the_per_controller_bytes() -> None:
         "baseline": base,
         "scaled": lambda t: 0.9 * np.asarray(base(t)),
         "offset": lambda t: np.asarray(base(np.asarray(t) + np.array([3.0, -2.0]))),
+        "same": lambda t: np.asarray(base(t)),  # the baseline's commands again
+        "saturated": lambda t: 1e3 * np.asarray(base(t)),  # clipped at the stroke
     }
     targets = paper_targets(limit_deg=40, step_deg=20)
     ref = closed_loop(sim, controllers, targets, timing=False).reference
@@ -55,7 +57,45 @@ def test_batched_settles_give_the_per_controller_bytes() -> None:
             assert a.rms_error_deg == b.rms_error_deg and a.n_bad == b.n_bad
     # the three controllers really differ (the split is not of one answer copied)
     errs = per.per_target.groupby("controller")["error_deg"].mean()
-    assert errs.nunique() == 3
+    assert errs.nunique() == 4  # "same" repeats the baseline's answers
+
+
+class CountingSim(Simulator):
+    """The simulator, counting the commands it settles."""
+
+    rows = 0
+
+    def settle_many(self, L, start=None):  # type: ignore[no-untyped-def]
+        CountingSim.rows += len(L)
+        return super().settle_many(L, start=start)
+
+
+def test_each_distinct_command_settles_once() -> None:
+    sim = CountingSim(RobotDesign.preset("tensegrity-spine", segments=1))
+    base = DecoupledTransferFunction()
+    targets = paper_targets(limit_deg=40, step_deg=20)
+    n = len(targets.targets)
+    ref = closed_loop(sim, {"baseline": base}, targets, timing=False).reference
+    CountingSim.rows = 0
+    res = closed_loop(
+        sim,
+        {
+            "baseline": base,
+            "same": lambda t: np.asarray(base(t)),
+            "zero": lambda t: np.zeros_like(base(t)),
+        },
+        targets,
+        timing=False,
+        reference=ref,
+    )
+    # the baseline's commands once, the zero command once (every target's is the same)
+    distinct = len(np.unique(np.asarray(base(targets.targets)), axis=0))
+    assert CountingSim.rows == distinct + 1 < 3 * n
+    frame = res.per_target.set_index(["controller", "set", "target_alpha", "target_beta"])
+    a, b = frame.loc["baseline"], frame.loc["same"]
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    zero = frame.loc["zero"][["reached_alpha", "reached_beta"]].to_numpy()
+    assert np.all(zero == zero[0]) and np.abs(zero).max() < 0.05  # at rest, straight
 
 
 def test_a_worker_settles_without_importing_the_models() -> None:

@@ -270,6 +270,29 @@ def mapped_reference(sim: SimulatedRobot, targets: ArrayLike, workers: int = 1) 
 _REF_FIELDS = ("L", "reached_deg", "tip_mm", "reachable", "error_deg")
 
 
+def _settle_distinct(source: PoseSource, L: FloatArray) -> Measurement:
+    """``source(L)`` settling each distinct command once (the simulator's answer to a
+    command does not depend on the others): controllers that agree (commands
+    clipped at the stroke, a polynomial and its compact form on easy targets) share
+    their settles. Distinct means distinct bytes, so 0.0 and -0.0 stay apart."""
+    L = np.ascontiguousarray(L, dtype=float)
+    rows = L.view(np.dtype((np.void, L.dtype.itemsize * L.shape[1]))).ravel()
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    if len(first) == len(L):
+        return source(L)
+    keep = np.sort(first)  # the distinct commands in the order given
+    where = np.empty(len(L), dtype=np.int64)
+    where[keep] = np.arange(len(keep))
+    m = source(L[keep])
+    at = where[first[inverse.ravel()]]
+    return Measurement(
+        angles_deg=m.angles_deg[at],
+        tip_mm=m.tip_mm[at],
+        ok=m.ok[at],
+        backbone_mm=None if m.backbone_mm is None else m.backbone_mm[at],
+    )
+
+
 def _split(m: Measurement, n: int) -> list[Measurement]:
     """A measurement of k·n commands as k measurements of n, in order."""
     parts = range(0, len(m.angles_deg), n)
@@ -379,7 +402,7 @@ def closed_loop(
         # in one call give the same bytes, and the workers get one balanced map of
         # chunks instead of one short map per controller (a real robot's source is
         # called per controller: its order of visits is its history)
-        joined = source(np.concatenate([L for L, _ in commanded.values()]))
+        joined = _settle_distinct(source, np.concatenate([L for L, _ in commanded.values()]))
         measured = dict(zip(commanded, _split(joined, len(T)), strict=True))
     for name, ctrl in controllers.items():
         L, clipped = commanded[name]
