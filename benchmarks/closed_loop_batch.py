@@ -2,17 +2,18 @@
 
 The closed loop drives some two dozen controllers (the baseline, the models, their
 polynomials and compact forms) to the same ~100 targets on ``workers`` local
-processes. Two changes are timed together here: every controller's commands
+processes. Three changes are timed together here: every controller's commands
 settle in one map over the workers (before: one short map per controller, a
-98-target map being one chunk of 64 and one of 34), and the workers' side lives in
-a module that imports only the robot layer (before: a worker starting up imported
-the closed loop's module, and with it torch and scikit-learn, for a reference
-solve of 0.4 CPU s). Each round runs the same closed loop (N = 2, the quick
-run's 98 targets, 26 controllers: the baseline scaled and offset; ``--workers``
-processes started fresh, as a stage of ``run`` starts them) once with this
-checkout's ``src`` and once with the ``src`` of ``--against`` (unpacked with ``git
-archive``), each in a fresh interpreter, alternating; the tables must be the same
-bytes. Printed: the median of each, their ratio, the load average at start and end.
+98-target map being one chunk of 64 and one of 34); each distinct command settles
+once; and the workers' side lives in a module that imports only the robot layer
+(before: a worker starting up imported the closed loop's module, and with it torch
+and scikit-learn, for a reference solve of 0.4 CPU s). Each round runs the same
+closed loop (N = 2, the quick run's 98 targets, 26 controllers: the baseline
+scaled and offset; ``--workers`` processes started fresh, as a stage of ``run``
+starts them) once with this checkout's ``src`` and once with the ``src`` of
+``--against`` (unpacked with ``git archive``), each in a fresh interpreter,
+alternating; the tables must be the same bytes. Printed: the median of each, their
+ratio, the load average at start and end.
 
 Usage: ``python benchmarks/closed_loop_batch.py [--against 55fd042] [--rounds 3]
 [--workers 2] [--json PATH]``
