@@ -68,7 +68,10 @@ from continuumlab.experiments.pose_source import (
     PoseSource,
     Reference,
     SimulatorPoseSource,
+    measure_chunk,
+    reference_chunk,
     reference_poses,
+    resolve_spec,
     tip_errors,
 )
 from continuumlab.experiments.refinement import CorrectedController, refine_controller
@@ -240,8 +243,8 @@ class MappedPoseSource:
         L = L.reshape(-1, L.shape[-1] if L.ndim else 1)
         parts = [(self.spec, L[i : i + CHUNK]) for i in range(0, len(L), CHUNK)]
         if not parts:
-            return SimulatorPoseSource(_resolve(self.spec))(L)
-        got = pmap(_measure_chunk, parts, workers=self.workers)
+            return SimulatorPoseSource(resolve_spec(self.spec))(L)
+        got = pmap(measure_chunk, parts, workers=self.workers)
         backbones = [m.backbone_mm for m in got if m.backbone_mm is not None]
         return Measurement(
             angles_deg=np.concatenate([m.angles_deg for m in got]),
@@ -260,30 +263,48 @@ def mapped_reference(sim: SimulatedRobot, targets: ArrayLike, workers: int = 1) 
     parts = [(spec, T[i : i + CHUNK]) for i in range(0, len(T), CHUNK)]
     if len(parts) <= 1:
         return reference_poses(sim, T)
-    got = pmap(_reference_chunk, parts, workers=workers)
+    got = pmap(reference_chunk, parts, workers=workers)
     return Reference(**{f: np.concatenate([getattr(r, f) for r in got]) for f in _REF_FIELDS})
 
 
 _REF_FIELDS = ("L", "reached_deg", "tip_mm", "reachable", "error_deg")
 
 
-def _resolve(spec: Any) -> Any:
-    from continuumlab.collection.tasks import SimSpec
+def _settle_distinct(source: PoseSource, L: FloatArray) -> Measurement:
+    """``source(L)`` settling each distinct command once (the simulator's answer to a
+    command does not depend on the others): controllers that agree (commands
+    clipped at the stroke, a polynomial and its compact form on easy targets) share
+    their settles. Distinct means distinct bytes, so 0.0 and -0.0 stay apart."""
+    L = np.ascontiguousarray(L, dtype=float)
+    rows = L.view(np.dtype((np.void, L.dtype.itemsize * L.shape[1]))).ravel()
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    if len(first) == len(L):
+        return source(L)
+    keep = np.sort(first)  # the distinct commands in the order given
+    where = np.empty(len(L), dtype=np.int64)
+    where[keep] = np.arange(len(keep))
+    m = source(L[keep])
+    at = where[first[inverse.ravel()]]
+    return Measurement(
+        angles_deg=m.angles_deg[at],
+        tip_mm=m.tip_mm[at],
+        ok=m.ok[at],
+        backbone_mm=None if m.backbone_mm is None else m.backbone_mm[at],
+    )
 
-    return SimSpec.resolve(spec)
 
-
-def _measure_chunk(part: tuple[Any, FloatArray]) -> Measurement:
-    """One chunk of commands settled in a worker (module level: pickled by name)."""
-    spec, L = part
-    # a fresh copy: an unpickled array may be unaligned, and numpy's small matrix
-    # products then round differently (see continuumlab.collection.tasks.run_task)
-    return SimulatorPoseSource(_resolve(spec))(np.array(L, copy=True))
-
-
-def _reference_chunk(part: tuple[Any, FloatArray]) -> Reference:
-    spec, T = part
-    return reference_poses(_resolve(spec), np.array(T, copy=True))
+def _split(m: Measurement, n: int) -> list[Measurement]:
+    """A measurement of k·n commands as k measurements of n, in order."""
+    parts = range(0, len(m.angles_deg), n)
+    return [
+        Measurement(
+            angles_deg=m.angles_deg[i : i + n],
+            tip_mm=m.tip_mm[i : i + n],
+            ok=m.ok[i : i + n],
+            backbone_mm=None if m.backbone_mm is None else m.backbone_mm[i : i + n],
+        )
+        for i in parts
+    ]
 
 
 def closed_loop(
@@ -375,9 +396,17 @@ def closed_loop(
     scores: list[ControllerScore] = []
     frames = []
     measured: dict[str, Measurement] = {}
+    commanded = {name: command(ctrl, T) for name, ctrl in controllers.items()}
+    if measure is None and len(T):
+        # the simulator settles every command on its own: all controllers' commands
+        # in one call give the same bytes, and the workers get one balanced map of
+        # chunks instead of one short map per controller (a real robot's source is
+        # called per controller: its order of visits is its history)
+        joined = _settle_distinct(source, np.concatenate([L for L, _ in commanded.values()]))
+        measured = dict(zip(commanded, _split(joined, len(T)), strict=True))
     for name, ctrl in controllers.items():
-        L, clipped = command(ctrl, T)
-        m = source(L)
+        L, clipped = commanded[name]
+        m = measured[name] if name in measured else source(L)
         measured[name] = m
         err, pos, *_ = tip_errors(T, m, ref)
         rms, low, high, mx, rms_pos, grid_rms, n_draws = _draw_scores(err, pos, tset, ref.reachable)
