@@ -235,8 +235,7 @@ def run_benchmark(ctx: StageContext) -> StageOutput:
     from continuumlab.evaluate.benchmark import benchmark
     from continuumlab.models.scaling import cap_epochs
     from continuumlab.models.zoo import default_zoo
-    from continuumlab.report.figures.models import write_benchmark_figures
-    from continuumlab.report.tables import save_leaderboard
+    from continuumlab.report.benchmark_files import write_benchmark_folder
 
     cfg, seed = ctx.config["benchmark"], ctx.config.get("run", "seed")
     ds = Dataset.load(ctx.out / "data.parquet")
@@ -270,11 +269,11 @@ def run_benchmark(ctx: StageContext) -> StageOutput:
         from continuumlab.collection.prior import keep_residuals
 
         keep_residuals(board, prior)
-    files = save_leaderboard(board, folder)
+    ctx.progress(1, 1, "models and figures")
+    # the workers of the fits, still running, save the models and draw the figures
+    files = write_benchmark_folder(board, folder, workers=ctx.config.get("run", "workers"))
     if prior is not None:
         files.append(prior.record().save(folder))
-    ctx.progress(1, 1, "figures")
-    files += write_benchmark_figures(board, folder / "figures")
     lead = board.rows[0]
     ratio = lead["mse_ratio_to_noise_floor"]
     text = f"{board.best}: test MSE {lead['mse']:.3g} mm²"
@@ -312,7 +311,9 @@ def run_identify(ctx: StageContext) -> StageOutput:
     from continuumlab.controllers.decoupled import baseline_controller
 
     baseline = baseline_controller(ctx.design())
-    files += write_identify_figures(ident, folder / "figures", baseline=baseline)
+    files += write_identify_figures(
+        ident, folder / "figures", baseline=baseline, workers=ctx.config.get("run", "workers")
+    )
     return StageOutput(files, {"transfer functions": f"{len(ident.functions)} identified"})
 
 
@@ -382,7 +383,9 @@ def run_closed_loop(ctx: StageContext) -> StageOutput:
     folder = ctx.out / "closed_loop"
     files = result.save(folder)
     ctx.progress(1, 1, "figures")
-    files += write_closed_loop_figures(result, folder / "figures")
+    files += write_closed_loop_figures(
+        result, folder / "figures", workers=ctx.config.get("run", "workers")
+    )
     best = result.score(result.best)
     text = f"{result.best}: {best.rms_error_deg:.3g}° RMS on unseen targets"
     if math.isfinite(best.rms_ci95_low_deg):

@@ -29,6 +29,7 @@ import numpy as np
 from continuumlab.experiments.closed_loop import ClosedLoopResult, tip_axis
 from continuumlab.report.figures.identify import save_both
 from continuumlab.report.figures.style import COLORS, new_figure
+from continuumlab.report.writing import FileJob, write_files
 
 __all__ = [
     "before_after_figure",
@@ -203,16 +204,20 @@ def refinement_figure(result: ClosedLoopResult, stem: str | os.PathLike[str]) ->
 
 
 def write_closed_loop_figures(
-    result: ClosedLoopResult, out_dir: str | os.PathLike[str]
+    result: ClosedLoopResult, out_dir: str | os.PathLike[str], *, workers: int = 1
 ) -> list[Path]:
-    """Write every closed-loop figure (PNG and SVG) into ``out_dir``."""
+    """Write every closed-loop figure (PNG and SVG) into ``out_dir``.
+
+    ``workers``: processes drawing them (:func:`continuumlab.report.writing.write_files`;
+    the same bytes as 1).
+    """
     out = Path(out_dir)
-    written = []
+    jobs = []
     if result.backbones:
-        written += before_after_figure(result, out / "before_after")
-    written += error_vs_angle_figure(result, out / "error_vs_angle")
-    written += errors_figure(result, out / "errors")
-    written += error_vs_bend_figure(result, out / "error_vs_bend")
+        jobs.append(FileJob(before_after_figure, (result, out / "before_after")))
+    jobs.append(FileJob(error_vs_angle_figure, (result, out / "error_vs_angle")))
+    jobs.append(FileJob(errors_figure, (result, out / "errors")))
+    jobs.append(FileJob(error_vs_bend_figure, (result, out / "error_vs_bend")))
     if result.refinement:
-        written += refinement_figure(result, out / "refinement")
-    return written
+        jobs.append(FileJob(refinement_figure, (result, out / "refinement")))
+    return write_files(jobs, workers=workers)

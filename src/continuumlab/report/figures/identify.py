@@ -20,6 +20,7 @@ from continuumlab.controllers.decoupled import DecoupledTransferFunction
 from continuumlab.identify.identification import Identification
 from continuumlab.io import atomic_path
 from continuumlab.report.figures.style import COLORS, compact_png, new_figure
+from continuumlab.report.writing import FileJob, write_files
 
 __all__ = ["surface_figure", "test_mse_figure", "write_identify_figures"]
 
@@ -130,6 +131,7 @@ def write_identify_figures(
     *,
     step_deg: float = 3.0,
     baseline: Callable[[np.ndarray], np.ndarray] | None = None,
+    workers: int = 1,
 ) -> list[Path]:
     """Write every identification figure (PNG and SVG) into ``out_dir``.
 
@@ -138,6 +140,8 @@ def write_identify_figures(
     inside the reachable domain) and ``test_mse``. ``step_deg``: the surfaces' grid step.
     ``baseline``: the robot's baseline controller (default the paper's law); a
     robot of another tendon count without one gets no baseline surfaces.
+    ``workers``: processes drawing them (:func:`continuumlab.report.writing.write_files`;
+    the same bytes as 1).
 
     Returns
     -------
@@ -151,9 +155,14 @@ def write_identify_figures(
     law = baseline or DecoupledTransferFunction()
     base = np.asarray(law(P), dtype=float)
     has_baseline = base.shape[1] == len(best.outputs)
-    written: list[Path] = []
+    jobs: list[FileJob] = []
+
+    def add(write: Callable[..., list[Path]], *args: Any, **kwargs: Any) -> None:
+        jobs.append(FileJob(write, args, kwargs))
+
     if has_baseline:
-        written += surface_figure(
+        add(
+            surface_figure,
             base.reshape(shape),
             A,
             B,
@@ -161,7 +170,8 @@ def write_identify_figures(
             title="Original (baseline) transfer function: L = decoupled law of α, β",
             outputs=tuple(f"L{j + 1}" for j in range(base.shape[1])),
         )
-    written += surface_figure(
+    add(
+        surface_figure,
         np.where(inside[:, None], best(P), np.nan).reshape(shape),
         A,
         B,
@@ -174,7 +184,8 @@ def write_identify_figures(
     compact = next(iter(ident.compacts.values()), None)
     if compact is not None:
         comp = ident.functions[compact]
-        written += surface_figure(
+        add(
+            surface_figure,
             np.where(inside[:, None], comp(P), np.nan).reshape(shape),
             A,
             B,
@@ -184,7 +195,8 @@ def write_identify_figures(
         )
     if has_baseline:
         diff = np.where(inside[:, None], best(P) - base, np.nan)
-        written += surface_figure(
+        add(
+            surface_figure,
             diff.reshape(shape),
             A,
             B,
@@ -193,5 +205,5 @@ def write_identify_figures(
             outputs=tuple(f"Δ{o}" for o in best.outputs),
             cmap="coolwarm",
         )
-    written += test_mse_figure(ident, out / "test_mse")
-    return written
+    add(test_mse_figure, ident, out / "test_mse")
+    return write_files(jobs, workers=workers)

@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
@@ -23,6 +24,7 @@ from matplotlib.patches import Patch
 from continuumlab.data.units import label as unit_label
 from continuumlab.evaluate.benchmark import Leaderboard
 from continuumlab.report.figures.style import COLORS, new_figure, save
+from continuumlab.report.writing import FileJob, write_files
 
 #: The paper's full names of the eight models (figure titles).
 MODEL_TITLES = {
@@ -213,25 +215,41 @@ def _label_points(ax, names: list[str], x, y) -> None:
         )
 
 
-def write_benchmark_figures(board: Leaderboard, out_dir: str | os.PathLike[str]) -> list[Path]:
+def benchmark_figure_jobs(board: Leaderboard, out_dir: str | os.PathLike[str]) -> list[FileJob]:
+    """Every benchmark figure as an independent job (see :func:`write_benchmark_figures`).
+
+    The jobs carry the board without its fitted models: the figures need only the
+    predictions, and a worker then gets kilobytes, not the forests.
+    """
+    out = Path(out_dir)
+    light = dataclasses.replace(board, fitted={})
+    jobs = [
+        FileJob(predictions_figure, (light, model, out / f"predictions_{model}.png"))
+        for model in board.models
+        if model in board.predictions
+    ]
+    jobs += [
+        FileJob(epochs_figure, (light, model, out / f"epochs_{model}.png"))
+        for model in board.models
+        if board.histories.get(model, {}).get("train_mae")
+    ]
+    jobs.append(FileJob(accuracy_time_figure, (light, out / "accuracy_vs_time.png")))
+    return jobs
+
+
+def write_benchmark_figures(
+    board: Leaderboard, out_dir: str | os.PathLike[str], *, workers: int = 1
+) -> list[Path]:
     """Write every benchmark figure into ``out_dir``.
 
     Files: ``predictions_<MODEL>.png`` for every model with test predictions,
     ``epochs_<MODEL>.png`` for every model with a training history, and
-    ``accuracy_vs_time.png``.
+    ``accuracy_vs_time.png``. ``workers``: processes drawing them
+    (:func:`continuumlab.report.writing.write_files`; the same bytes as 1).
 
     Returns
     -------
     list of Path
         The figures written.
     """
-    out = Path(out_dir)
-    paths = []
-    for model in board.models:
-        if model in board.predictions:
-            paths.append(predictions_figure(board, model, out / f"predictions_{model}.png"))
-    for model in board.models:
-        if board.histories.get(model, {}).get("train_mae"):
-            paths.append(epochs_figure(board, model, out / f"epochs_{model}.png"))
-    paths.append(accuracy_time_figure(board, out / "accuracy_vs_time.png"))
-    return paths
+    return write_files(benchmark_figure_jobs(board, out_dir), workers=workers)

@@ -133,6 +133,11 @@ def compact_png(fig: Figure) -> bytes:
     return out.getvalue()
 
 
+def extra_suffixes() -> tuple[str, ...]:
+    """The formats :func:`save` writes besides each path's own, here and now."""
+    return tuple(_extra_suffixes)
+
+
 @contextlib.contextmanager
 def also_save_as(*suffixes: str) -> Iterator[None]:
     """Within this block every :func:`save` also writes these formats, e.g. ``".svg"``.
