@@ -6,8 +6,8 @@ single-core time, whether the fits run in this process, in joblib workers or
 on Dask workers.
 The final fit's prediction latency is timed in the process that fitted it:
 batched (``predict`` over all rows divided by their number, median of 3) and
-one query at a time (the median of up to :data:`SINGLE_QUERIES` calls of one
-row each, input checks included: what a control loop pays per step).
+one query at a time (the median of :data:`SINGLE_QUERIES_MIN` to :data:`SINGLE_QUERIES`
+calls of one row each, input checks included: what a control loop pays per step).
 Every timing carries the machine's state when it was taken
 (:func:`machine_state`: the 1-minute load average and the core count), since a
 wall time on a shared machine varies many-fold with the load.
@@ -35,8 +35,13 @@ from continuumlab.progress import Progress
 
 #: Single-row predict calls timed per model (median taken), as a control loop makes them.
 SINGLE_QUERIES = 200
-#: Wall-time cap of the single-query timing per model (s); at least 20 calls are always made.
-SINGLE_QUERY_BUDGET_S = 0.5
+#: Single-row calls always made, whatever they cost. Measured at load 6 (issue 22): the
+#: median of 20 was within 6 % of the median of 200 for Ridge, RF, GB and SVR, the median
+#: of 10 up to 21 % off, so 20 stay.
+SINGLE_QUERIES_MIN = 20
+#: Wall-time cap of the single-query timing per model (s), once SINGLE_QUERIES_MIN are made
+#: (0.5 before issue 22: past 20 calls the median hardly moves, and every model paid it).
+SINGLE_QUERY_BUDGET_S = 0.15
 
 
 @dataclass
@@ -273,6 +278,6 @@ def prediction_latency(model: Any, X: NDArray[np.float64]) -> tuple[float, float
         start = time.perf_counter()
         model.predict(row)
         single.append(time.perf_counter() - start)
-        if i >= 19 and time.perf_counter() > budget_end:
+        if i + 1 >= SINGLE_QUERIES_MIN and time.perf_counter() > budget_end:
             break
     return float(np.median(batched) * 1e6), float(np.median(single) * 1e6)
