@@ -1,23 +1,26 @@
-"""The benchmark stage on one dataset: the zoo's settings before issue 22 and now, in one run.
+"""The benchmark stage on one dataset: this checkout against an earlier commit's, in one run.
 
-Runs :func:`continuumlab.evaluate.benchmark.benchmark` (all eight models, 5-fold
-CV by target, the held-out test share, the timings) twice on the same data and
-split, in this process: once with the defaults of commit f8676d5 (``BEFORE``,
-set as parameters on today's models, so nothing else differs) and once with
-today's defaults. For each model it reports the seconds of its six fits (final
-fit plus the folds, each on one thread), the held-out test MSE and the CV MSE
-with its spread across folds, and whether the new test MSE is within that
-spread of the old one; for the whole run the wall seconds of each, their
-ratio, and the load average at the start and the end (the machine is shared:
-the ratio is the figure, not the seconds). The stage's serial tail (saving the
-leaderboard and models, drawing its figures) is timed once, for today's run.
+Runs the stage's work (:func:`continuumlab.evaluate.benchmark.benchmark` with the
+default zoo, all eight models, 5-fold CV by target and the held-out test share,
+then the folder: leaderboard, saved models, figures) in fresh subprocesses,
+alternating: this checkout's ``src`` and the ``src`` of ``--against`` (unpacked
+with ``git archive``), on the same data, split and seeds. The commit's own code
+runs for it (its defaults, its fitting and timing, its serial folder), so every
+change since is in the ratio. For each model it reports the seconds of its
+fits (final fit plus the folds, each on one thread), the epochs the networks
+trained, the held-out test MSE and the CV MSE with its spread across folds,
+and whether the new test MSE is within that spread of the old one; for the
+whole stage the wall seconds of each (fits; folder), their ratios, and the load
+average at the start and the end (the machine is shared: the ratio is the
+figure, not the seconds).
 
 Hyperparameter tuning is off by default (``[benchmark] tune = false``), so its
 search spaces cost nothing here.
 
 Usage::
 
-    python benchmarks/benchmark_stage.py --data RUN/data.parquet [--workers 2] [--json PATH]
+    python benchmarks/benchmark_stage.py --data RUN/data.parquet [--against 55fd042]
+        [--workers 2] [--json PATH]
 """
 
 from __future__ import annotations
@@ -26,81 +29,105 @@ import argparse
 import json
 import math
 import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
-# One thread per process: the pool gives the parallelism, and fit times stay single-thread.
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("MKL_NUM_THREADS", "1")
-os.environ.setdefault("MPLBACKEND", "Agg")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-#: The zoo's defaults at f8676d5 that changed since, as ``make_model`` keywords.
-BEFORE: dict[str, dict[str, Any]] = {
-    "GPR": {"n_restarts_optimizer": 2},
-}
+#: The commit compared with: main when this session's work on issue 22 began.
+BASE_COMMIT = "55fd042"
 
 
-def _zoo(seed: int, overrides: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    from continuumlab.models.zoo import MODEL_NAMES, make_model
-
-    return {name: make_model(name, seed, **overrides.get(name, {})) for name in MODEL_NAMES}
-
-
-def _run(data: Any, zoo: dict[str, Any], workers: int, seed: int) -> tuple[Any, dict[str, Any]]:
+def one_stage(data: str, workers: int, seed: int, out: Path) -> dict[str, Any]:
+    """The stage's work with whatever ``continuumlab`` is on the path: its seconds and scores."""
+    from continuumlab.data.dataset import Dataset
     from continuumlab.evaluate.benchmark import benchmark
+    from continuumlab.models.zoo import default_zoo
 
+    ds = Dataset.load(data)
     start = time.perf_counter()
-    board = benchmark(data, zoo, seed=seed, workers=workers, progress=False)
-    wall = time.perf_counter() - start
+    board = benchmark(ds, default_zoo(seed=seed), seed=seed, workers=workers, progress=False)
+    fits = time.perf_counter() - start
+    start = time.perf_counter()
+    try:  # this checkout: models and figures as jobs on the workers
+        from continuumlab.report.benchmark_files import write_benchmark_folder
+
+        write_benchmark_folder(board, out, workers=workers)
+    except ImportError:  # before issue 22's jobs: the stage's serial folder
+        from continuumlab.report.figures.models import write_benchmark_figures
+        from continuumlab.report.tables import save_leaderboard
+
+        save_leaderboard(board, out)
+        write_benchmark_figures(board, out / "figures")
+    folder = time.perf_counter() - start
     folds = int(board.info["folds"])
     models = {}
     for row in board.rows:
-        fits = float(row["fit_seconds"]) + folds * float(row["cv_fit_seconds"])
-        models[row["model"]] = {
+        name = row["model"]
+        models[name] = {
             "final_fit_s": float(row["fit_seconds"]),
             "fold_fit_s": float(row["cv_fit_seconds"]),
-            "fits_s": fits,
+            "fits_s": float(row["fit_seconds"]) + folds * float(row["cv_fit_seconds"]),
+            "epochs": len(board.histories.get(name, {}).get("epoch", [])),
             "test_mse": float(row["mse"]),
             "cv_mse": float(row["cv_mse"]),
             "cv_mse_std": float(row["cv_mse_std"]),
             "mse_ratio_to_noise_floor": float(row["mse_ratio_to_noise_floor"]),
+            "predict_us_single": float(row["predict_us_single"]),
         }
-    return board, {"wall_s": wall, "fit_phase_s": float(board.info["fit_phase_seconds"])} | {
-        "models": models
+    return {
+        "wall_s": fits + folder,
+        "benchmark_s": fits,
+        "fit_phase_s": float(board.info["fit_phase_seconds"]),
+        "folder_s": folder,
+        "n_usable": int(board.info["n_usable"]),
+        "n_train": int(board.info["n_train"]),
+        "n_test": int(board.info["n_test"]),
+        "folds": folds,
+        "noise_floor_mse": float(board.noise_floor_mse),
+        "models": models,
     }
 
 
-def _tail_seconds(board: Any) -> dict[str, float]:
-    """The stage's work after the fits: leaderboard and models saved, figures drawn."""
-    from continuumlab.report.figures.models import write_benchmark_figures
-    from continuumlab.report.tables import save_leaderboard
-
-    with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
-        save_leaderboard(board, Path(tmp))
-        saved = time.perf_counter() - start
-        write_benchmark_figures(board, Path(tmp) / "figures")
-        figures = time.perf_counter() - start - saved
-    return {"save_s": saved, "figures_s": figures}
+def _in_subprocess(src: Path, args: argparse.Namespace, out: Path) -> dict[str, Any]:
+    env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    env["MPLBACKEND"] = "Agg"
+    result = out / "result.json"
+    cmd = [sys.executable, __file__, "--data", args.data, "--workers", str(args.workers)]
+    cmd += ["--seed", str(args.seed), "--one", str(out)]
+    subprocess.run(cmd, check=True, env=env, capture_output=True)
+    return json.loads(result.read_text(encoding="utf-8"))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", required=True, help="a dataset (e.g. a seeded run's data.parquet)")
+    ap.add_argument("--against", default=BASE_COMMIT)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json")
+    ap.add_argument("--one", help=argparse.SUPPRESS)  # internal: one stage into this folder
     args = ap.parse_args()
+    if args.one:
+        out = Path(args.one)
+        doc = one_stage(args.data, args.workers, args.seed, out / "benchmark")
+        (out / "result.json").write_text(json.dumps(doc), encoding="utf-8")
+        return
 
-    from continuumlab.data.dataset import Dataset
+    from solver_ab import unpack
 
-    data = Dataset.load(args.data)
+    here = Path(__file__).resolve().parent.parent / "src"
     load_start = os.getloadavg()
-    _, before = _run(data, _zoo(args.seed, BEFORE), args.workers, args.seed)
-    board_now, now = _run(data, _zoo(args.seed, {}), args.workers, args.seed)
-    now["tail"] = _tail_seconds(board_now)
+    with tempfile.TemporaryDirectory() as tmp:
+        old_src = unpack(args.against, Path(tmp) / "base")
+        (Path(tmp) / "now").mkdir()
+        (Path(tmp) / "before").mkdir()
+        now = _in_subprocess(here, args, Path(tmp) / "now")
+        before = _in_subprocess(old_src, args, Path(tmp) / "before")
     load_end = os.getloadavg()
 
     per_model = {}
@@ -109,28 +136,34 @@ def main() -> None:
         spread = old["cv_mse_std"]
         per_model[name] = {
             "fits_ratio": old["fits_s"] / new["fits_s"] if new["fits_s"] > 0 else math.nan,
+            "epochs_before": old["epochs"],
+            "epochs_now": new["epochs"],
             "test_mse_before": old["test_mse"],
             "test_mse_now": new["test_mse"],
             "test_mse_change": new["test_mse"] - old["test_mse"],
+            "cv_mse_before": old["cv_mse"],
+            "cv_mse_now": new["cv_mse"],
             "cv_mse_std_before": spread,
             "within_spread": bool(abs(new["test_mse"] - old["test_mse"]) <= spread),
         }
     results = {
         "data": str(args.data),
-        "n_usable": int(board_now.info["n_usable"]),
-        "n_train": int(board_now.info["n_train"]),
-        "n_test": int(board_now.info["n_test"]),
-        "folds": int(board_now.info["folds"]),
+        "against": args.against,
+        "n_usable": now["n_usable"],
+        "n_train": now["n_train"],
+        "n_test": now["n_test"],
+        "folds": now["folds"],
         "workers": args.workers,
         "cores": os.cpu_count(),
-        "before_settings": BEFORE,
         "before": before,
         "now": now,
         "wall_ratio": before["wall_s"] / now["wall_s"],
+        "benchmark_ratio": before["benchmark_s"] / now["benchmark_s"],
+        "folder_ratio": before["folder_s"] / now["folder_s"],
         "fits_ratio": sum(m["fits_s"] for m in before["models"].values())
         / sum(m["fits_s"] for m in now["models"].values()),
         "per_model": per_model,
-        "noise_floor_mse": float(board_now.noise_floor_mse),
+        "noise_floor_mse": now["noise_floor_mse"],
         "load_start": list(load_start),
         "load_end": list(load_end),
     }
@@ -143,10 +176,10 @@ def main() -> None:
             f"({row['cv_mse_std_before']:.5f}){'' if row['within_spread'] else '  OUTSIDE'}"
         )
     print(
-        f"benchmark of {results['n_usable']} rows on {args.workers} workers: "
-        f"{now['wall_s']:.1f} s now vs {before['wall_s']:.1f} s before "
-        f"({results['wall_ratio']:.2f}× faster; fits {results['fits_ratio']:.2f}×); stage tail "
-        f"{now['tail']['save_s']:.1f} s saving + {now['tail']['figures_s']:.1f} s figures; "
+        f"benchmark stage on {results['n_usable']} rows, {args.workers} workers: "
+        f"{now['wall_s']:.1f} s now ({now['benchmark_s']:.1f} fits + {now['folder_s']:.1f} "
+        f"folder) vs {before['wall_s']:.1f} s ({before['benchmark_s']:.1f} + "
+        f"{before['folder_s']:.1f}) at {args.against}: {results['wall_ratio']:.2f}× faster; "
         f"load {load_start} -> {load_end}"
     )
     if args.json:

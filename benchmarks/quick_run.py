@@ -2,12 +2,13 @@
 
 Runs the quick look twice in fresh subprocesses, alternating (``--rounds`` times):
 this checkout's ``src`` and the ``src`` of ``--against`` (unpacked with ``git
-archive``, default f8676d5, where this session's work on issue 22 began), each into its own fresh
-folder. Reports the wall and CPU seconds of each (median), the seconds per stage,
-the size of ``report.html``, the ratios, and the load average at start and end:
-the machine is shared, so the ratio is the figure, not the seconds.
+archive``, default 55fd042, where the second session's work on issue 22 began),
+each into its own fresh folder. Reports the wall and CPU seconds of each
+(median), the seconds per stage, the size of ``report.html``, the ratios, and
+the load average at start and end: the machine is shared, so the ratio is the
+figure, not the seconds.
 
-Usage: ``python benchmarks/quick_run.py [--against f8676d5] [--rounds 1] [--json PATH]``
+Usage: ``python benchmarks/quick_run.py [--against 55fd042] [--rounds 1] [--json PATH]``
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from solver_ab import unpack
 
 #: The commit the quick look is compared with: main when this session's issue-22 work began.
-BASE_COMMIT = "f8676d5"
+BASE_COMMIT = "55fd042"
 
 
 def quick_run(src: Path, out: Path) -> dict:

@@ -129,6 +129,9 @@ class BayesianNNRegressor(TorchRegressor):
         Initial posterior standard deviation of every weight.
     patience : int, default 300
         Epochs without a better validation log-likelihood before stopping.
+    min_delta : float, default 0.0
+        Least relative improvement of the validation score that resets the
+        patience (:class:`~continuumlab.models.torch_base.EarlyStopping`).
     validation_fraction : float, default 0.1
         Share of rows (or of groups) held out for early stopping.
     n_samples : int, default 200
@@ -166,6 +169,7 @@ class BayesianNNRegressor(TorchRegressor):
         noise_learning_rate: float = 0.01,
         init_scale: float = 1e-3,
         patience: int = 300,
+        min_delta: float = 0.0,
         validation_fraction: float = 0.1,
         n_samples: int = 200,
         random_state: int | None = 0,
@@ -178,6 +182,7 @@ class BayesianNNRegressor(TorchRegressor):
         self.noise_learning_rate = noise_learning_rate
         self.init_scale = init_scale
         self.patience = patience
+        self.min_delta = min_delta
         self.validation_fraction = validation_fraction
         self.n_samples = n_samples
         self.random_state = random_state
@@ -269,7 +274,9 @@ class BayesianNNRegressor(TorchRegressor):
         )
         elbo = TraceMeanField_ELBO()
         stopper = EarlyStopping(
-            self.patience, lambda: {n: p.detach().clone() for n, p in named.items()}
+            self.patience,
+            lambda: {n: p.detach().clone() for n, p in named.items()},
+            min_delta=float(self.min_delta),
         )
 
         def epoch() -> tuple[float, float, float]:

@@ -173,6 +173,9 @@ class RNNRegressor(TorchRegressor):
         L2 penalty (AdamW) on all weights.
     patience : int, default 150
         Epochs without a better validation MAE before stopping.
+    min_delta : float, default 0.0
+        Least relative improvement of the validation MAE that resets the
+        patience (:class:`~continuumlab.models.torch_base.EarlyStopping`).
     validation_fraction : float, default 0.1
         Share of rows (or of groups) held out for early stopping.
     random_state : int, default 0
@@ -206,6 +209,7 @@ class RNNRegressor(TorchRegressor):
         learning_rate: float = 0.02,
         weight_decay: float = 0.0,
         patience: int = 150,
+        min_delta: float = 0.0,
         validation_fraction: float = 0.1,
         random_state: int | None = 0,
         n_threads: int = 1,
@@ -218,6 +222,7 @@ class RNNRegressor(TorchRegressor):
         self.learning_rate = learning_rate
         self.weight_decay = weight_decay
         self.patience = patience
+        self.min_delta = min_delta
         self.validation_fraction = validation_fraction
         self.random_state = random_state
         self.n_threads = n_threads
@@ -293,7 +298,9 @@ class RNNRegressor(TorchRegressor):
         )
         schedule = torch.optim.lr_scheduler.LambdaLR(optim, warmup_cosine(max_epochs))
         stopper = EarlyStopping(
-            self.patience, lambda: {k: v.detach().clone() for k, v in net.state_dict().items()}
+            self.patience,
+            lambda: {k: v.detach().clone() for k, v in net.state_dict().items()},
+            min_delta=float(self.min_delta),
         )
         x_tr, y_tr, x_va, y_va = seq[train], ys[train], seq[val], ys[val]
 

@@ -239,19 +239,47 @@ class EarlyStopping:
     BNN uses its validation negative log-likelihood, which also judges the
     learned noise); the history always records train and validation MAE in mm.
 
+    Every new lowest score is kept (its state is what the fit ends with), but
+    only an improvement by more than ``min_delta`` (relative) resets the
+    patience: a score that still creeps down by a hair per epoch on a plateau
+    (as under a decaying learning rate) stops the training, where a bare
+    "any improvement" rule never fires.
+
     Parameters
     ----------
     patience : int
-        Epochs without an improvement of the validation score before stopping.
+        Epochs without an improvement of the validation score by more than
+        ``min_delta`` before stopping.
     snapshot : callable
         Returns a copy of the current trainable state (restored at the end).
+    min_delta : float
+        Least relative improvement that counts, as a share of the best score's
+        magnitude (0: any improvement counts).
+
+    Examples
+    --------
+    A plateau that creeps down by 1e-6 per epoch: with ``min_delta=1e-3`` the
+    stop comes ``patience`` epochs after the last real improvement (epoch 4).
+
+    >>> stop = EarlyStopping(3, lambda: None, min_delta=1e-3)
+    >>> scores = [1.0, 0.8, 0.6, 0.5, 0.4] + [0.4 - 1e-6 * k for k in range(1, 20)]
+    >>> next(k for k, s in enumerate(scores) if stop.update(k, s, s))
+    7
+    >>> stop.best_epoch  # yet the state kept is the lowest score's
+    7
     """
 
-    def __init__(self, patience: int, snapshot: Callable[[], object]):
+    def __init__(self, patience: int, snapshot: Callable[[], object], min_delta: float = 0.0):
         self.patience = int(patience)
         self.snapshot = snapshot
+        self.min_delta = float(min_delta)
+        if not 0.0 <= self.min_delta < 1.0:
+            raise ModelError(f"min_delta must be in [0, 1), got {min_delta!r}")
         self.best = math.inf
         self.best_epoch = -1
+        #: The epoch of the last improvement by more than ``min_delta``.
+        self.improved_epoch = -1
+        self._reference = math.inf
         self.best_state: object = None
         self.history: dict[str, list[float]] = {"epoch": [], "train_mae": [], "val_mae": []}
 
@@ -269,7 +297,10 @@ class EarlyStopping:
             )
         if score < self.best:
             self.best, self.best_epoch, self.best_state = score, epoch, self.snapshot()
-        return epoch - self.best_epoch >= self.patience
+        ref = self._reference
+        if score < (ref - self.min_delta * abs(ref) if math.isfinite(ref) else math.inf):
+            self._reference, self.improved_epoch = score, epoch
+        return epoch - self.improved_epoch >= self.patience
 
 
 def mae_mm(pred_std: torch.Tensor, target_std: torch.Tensor, y_scale: torch.Tensor) -> float:
@@ -376,6 +407,7 @@ class TorchRegressor(RegressorMixin, BaseEstimator, abc.ABC):
         "validation_fraction": (1e-9, 0.5),
         "max_epochs": (0, 10**9),
         "patience": (0, 10**9),
+        "min_delta": (0.0, 0.999),
     }
 
     def __sklearn_tags__(self) -> Any:
