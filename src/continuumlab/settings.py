@@ -377,6 +377,11 @@ class ReportSection(SettingsSection):
     surface_points: Annotated[Int, Field(ge=5, le=151)] = Field(
         31, description="grid points per axis of the 3D surfaces"
     )
+    svg: bool = Field(
+        True,
+        description="every figure also as SVG beside its PNG (to print and edit); --quick: "
+        "PNG only (stages already finished keep their files)",
+    )
 
 
 class RunSettings(BaseModel):

@@ -64,3 +64,25 @@ def test_jobs_keep_their_order_and_the_callers_extra_formats(board, tmp_path):
 def test_a_job_that_returns_no_path_is_refused(tmp_path):
     with pytest.raises(TypeError, match="must return the path"):
         write_files([FileJob(len, ((1, 2),))])
+
+
+def test_raster_only_writes_no_svg_here_or_on_workers(board, tmp_path):
+    from continuumlab.report.figures.identify import save_both
+    from continuumlab.report.figures.models import accuracy_time_figure, predictions_figure
+    from continuumlab.report.figures.style import new_figure, raster_only
+
+    jobs = [
+        FileJob(predictions_figure, (board, "Ridge", tmp_path / "a.png")),
+        FileJob(accuracy_time_figure, (board, tmp_path / "b.png")),
+    ]
+    with also_save_as(".svg"), raster_only():
+        written = write_files(jobs, workers=2)
+    assert [p.name for p in written] == ["a.png", "b.png"]
+    fig, ax = new_figure()
+    ax.plot([0, 1], [0, 1])
+    with raster_only():  # the PNG + SVG writer of the identification and closed-loop figures
+        assert [p.name for p in save_both(fig, tmp_path / "c")] == ["c.png"]
+    assert not list(tmp_path.glob("*.svg"))
+    fig, ax = new_figure()
+    ax.plot([0, 1], [0, 1])
+    assert [p.name for p in save_both(fig, tmp_path / "d")] == ["d.png", "d.svg"]  # outside

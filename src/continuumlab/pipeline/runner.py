@@ -179,9 +179,9 @@ def run_pipeline(
             t0 = time.perf_counter()
             display.start(label, weight)
             ctx = StageContext(config=config, out=root, progress=display.stage_progress)
-            from continuumlab.report.figures.style import also_save_as
+            from continuumlab.report.figures.style import also_save_as, raster_only
 
-            with also_save_as(".svg"):
+            with also_save_as(".svg"), raster_only(not config.get("report", "svg")):
                 result = stage.run(ctx)
             seconds = time.perf_counter() - t0
             record = StageRecord(

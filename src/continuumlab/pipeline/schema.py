@@ -182,5 +182,6 @@ QUICK: dict[str, dict[str, Any]] = {
     "benchmark": {"folds": 2, "max_epochs": 150},
     "identify": {"grid_step_deg": 5.0},
     "closed_loop": {"random_targets": 20, "draws": 3, "refine": 0},
-    "report": {"surface_points": 21},
+    # a quick look needs the pictures, not their printable SVG copies (a third of each figure)
+    "report": {"surface_points": 21, "svg": False},
 }

@@ -37,7 +37,7 @@ def figure_both(draw: Callable[..., Any], *args: Any) -> list[Path]:
     png = Path(args[-1])
     with also_save_as(".svg"):
         draw(*args)
-    return [png, png.with_suffix(".svg")]
+    return [p for p in (png, png.with_suffix(".svg")) if p.is_file()]  # no SVG: raster_only
 
 
 def write_table(root: Path, name: str, header: list[str], rows: list[list[str]]) -> Path:

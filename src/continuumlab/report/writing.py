@@ -10,7 +10,8 @@ started, so both cores draw instead of one. A job writes the same bytes
 wherever it runs: it gets the same arguments, and the figure style is set
 when its module is imported (:mod:`continuumlab.report.figures.style`), in a
 worker as here. The formats :func:`~continuumlab.report.figures.style.also_save_as`
-adds in this process go with each job.
+adds in this process, or :func:`~continuumlab.report.figures.style.raster_only`
+takes away, go with each job.
 
 Every file is written atomically by the job itself, so a job that fails
 leaves no half-written file; the error is raised here, after the others.
@@ -85,19 +86,21 @@ def write_files(jobs: Sequence[FileJob], *, workers: int = 1) -> list[Path]:
     ...
     TypeError: a FileJob's function must return the path(s) it wrote, got int
     """
-    suffixes = tuple(style.extra_suffixes())
+    suffixes = style.extra_suffixes()  # empty inside raster_only
+    raster = not style.vectors_wanted()
     order = sorted(range(len(jobs)), key=lambda i: -jobs[i].cost)  # stable: ties keep order
-    items = [(jobs[i], suffixes) for i in order]
+    items = [(jobs[i], suffixes, raster) for i in order]
     done: dict[int, list[Path]] = {}
     for k, paths in imap(_write_one, items, workers=max(1, min(workers, len(items)))):
         done[order[k]] = paths
     return [p for i in range(len(jobs)) for p in done[i]]
 
 
-def _write_one(item: tuple[FileJob, tuple[str, ...]]) -> list[Path]:
-    """One job, with the extra formats of the caller's :func:`also_save_as` block."""
-    job, suffixes = item
-    with style.also_save_as(*suffixes):
+def _write_one(item: tuple[FileJob, tuple[str, ...], bool]) -> list[Path]:
+    """One job, with the formats of the caller's :func:`also_save_as` and
+    :func:`raster_only` blocks."""
+    job, suffixes, raster = item
+    with style.also_save_as(*suffixes), style.raster_only(raster):
         out = job.write(*job.args, **job.kwargs)
     if isinstance(out, str | os.PathLike):
         return [Path(out)]

@@ -19,19 +19,22 @@ import numpy as np
 from continuumlab.controllers.decoupled import DecoupledTransferFunction
 from continuumlab.identify.identification import Identification
 from continuumlab.io import atomic_path
-from continuumlab.report.figures.style import COLORS, compact_png, new_figure
+from continuumlab.report.figures.style import COLORS, compact_png, new_figure, vectors_wanted
 from continuumlab.report.writing import FileJob, write_files
 
 __all__ = ["surface_figure", "test_mse_figure", "write_identify_figures"]
 
 
 def save_both(fig: Any, stem: str | os.PathLike[str]) -> list[Path]:
-    """Write ``fig`` as ``stem.png`` and ``stem.svg`` (atomically) and close it."""
+    """Write ``fig`` as ``stem.png`` and ``stem.svg`` (atomically) and close it.
+
+    Inside :func:`~continuumlab.report.figures.style.raster_only`: the PNG only.
+    """
     import matplotlib.pyplot as plt
 
     written = []
     try:
-        for suffix in (".png", ".svg"):
+        for suffix in (".png", ".svg") if vectors_wanted() else (".png",):
             path = Path(stem).with_suffix(suffix)
             with atomic_path(path) as tmp:
                 if suffix == ".png":  # a palette PNG, as every figure's (style.compact_png)

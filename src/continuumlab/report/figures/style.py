@@ -81,6 +81,8 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = 6.4, height: fl
 
 #: Suffixes that :func:`save` writes besides the path's own (see :func:`also_save_as`).
 _extra_suffixes: list[str] = []
+#: Inside :func:`raster_only`: no figure gets a vector copy (see there).
+_raster_only: list[bool] = [False]
 
 
 def save(fig: Figure, path: str | os.PathLike[str]) -> Path:
@@ -92,7 +94,7 @@ def save(fig: Figure, path: str | os.PathLike[str]) -> Path:
     """
     final = Path(path)
     try:
-        extra = [final.with_suffix(s) for s in _extra_suffixes if s != final.suffix]
+        extra = [final.with_suffix(s) for s in extra_suffixes() if s != final.suffix]
         for target in [final, *extra]:
             with atomic_path(target) as tmp:
                 if target.suffix.lower() == ".png":
@@ -135,7 +137,28 @@ def compact_png(fig: Figure) -> bytes:
 
 def extra_suffixes() -> tuple[str, ...]:
     """The formats :func:`save` writes besides each path's own, here and now."""
-    return tuple(_extra_suffixes)
+    return () if _raster_only[0] else tuple(_extra_suffixes)
+
+
+def vectors_wanted() -> bool:
+    """Whether figures get their SVG copy here and now (False inside :func:`raster_only`)."""
+    return not _raster_only[0]
+
+
+@contextlib.contextmanager
+def raster_only(on: bool = True) -> Iterator[None]:
+    """Within this block (``on``) every figure is written as PNG only, no SVG beside it.
+
+    A quick look (``run --quick``, ``[report] svg = false``) needs the pictures, not
+    their printable copies: an SVG costs another full render of the figure, a third
+    of its time. The report links a figure's SVG only where the file exists.
+    """
+    before = _raster_only[0]
+    _raster_only[0] = bool(on) or before
+    try:
+        yield
+    finally:
+        _raster_only[0] = before
 
 
 @contextlib.contextmanager
