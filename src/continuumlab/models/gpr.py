@@ -19,8 +19,8 @@ Real data (issue 9) need three more things:
   optimiser can restart from random hyperparameters (``n_restarts_optimizer``;
   none by default: with that bound, 2 restarts found the very optimum of the
   single start on the default data at several times the cost:
-  ``benchmarks/results/benchmark_stage.json``), and its convergence warnings
-  are kept in ``convergence_warnings_`` for the leaderboard's notes.
+  ``benchmarks/results/benchmark_stage.json`` as committed in 55fd042), and its
+  convergence warnings are kept in ``convergence_warnings_`` for the leaderboard's notes.
 * **Size.** Conditioning on n rows costs O(n²) memory and O(n³) time. Up to
   ``max_exact_rows`` rows the posterior is exact; above, it is the sparse
   variational posterior of Titsias (2009, "Variational learning of inducing
