@@ -1,23 +1,23 @@
 """``[benchmark] prior``: one declared setting that ``benchmark``, ``run`` and a config carry.
 
 ``config --check`` refuses a prior that is neither a preset nor a design file, and
-the prior with ``tune``, exactly as ``run`` does before its first stage (the real
-script, exit 2, one line); a good one is printed resolved.
+the prior with ``tune``, exactly as ``run`` does before its first stage (exit 2, one
+line, through :func:`~continuumlab.cli.app.run_cli`, what the script's ``main()``
+calls; tests/pipeline/test_config_check.py runs the real script); a good one is
+printed resolved.
 """
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
+from continuumlab.cli.app import run_cli
 from continuumlab.pipeline.config import resolve
 from continuumlab.settings import DEFAULTS
 
-SCRIPT = [sys.executable, "-m", "continuumlab.cli"]
 
-
-def _run(args, cwd):
-    return subprocess.run([*SCRIPT, *args], cwd=cwd, capture_output=True, text=True, timeout=180)
+def _run(args, capsys):
+    code = run_cli(args)
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
 
 
 def test_the_prior_is_a_declared_setting_off_by_default():
@@ -26,24 +26,24 @@ def test_the_prior_is_a_declared_setting_off_by_default():
     assert cfg["benchmark"]["prior"] == "ideal"
 
 
-def test_config_check_and_run_refuse_a_prior_that_names_no_robot(tmp_path):
+def test_config_check_and_run_refuse_a_prior_that_names_no_robot(tmp_path, capsys):
     path = tmp_path / "c.toml"
     path.write_text('[benchmark]\nprior = "no-such-robot"\n')
-    checked = _run(["config", "--check", str(path), "--quick"], tmp_path)
+    checked = _run(["config", "--check", str(path), "--quick"], capsys)
     ran = _run(["run", "--quick", "--prior", "no-such-robot", "--out", str(tmp_path / "o")],
-               tmp_path)  # fmt: skip
-    for done in (checked, ran):
-        assert done.returncode == 2, done.stderr
-        assert done.stderr.count("\n") == 1 and "no-such-robot" in done.stderr
+               capsys)  # fmt: skip
+    for code, _, err in (checked, ran):
+        assert code == 2, err
+        assert err.count("\n") == 1 and "no-such-robot" in err
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
 
 
-def test_config_check_refuses_the_prior_with_tuning_and_prints_a_good_one(tmp_path):
+def test_config_check_refuses_the_prior_with_tuning_and_prints_a_good_one(tmp_path, capsys):
     path = tmp_path / "c.toml"
     path.write_text('[benchmark]\nprior = "ideal"\ntune = true\n')
-    done = _run(["config", "--check", str(path), "--quick"], tmp_path)
-    assert done.returncode == 2 and "not with tune" in done.stderr
+    code, _, err = _run(["config", "--check", str(path), "--quick"], capsys)
+    assert code == 2 and "not with tune" in err
     path.write_text('[benchmark]\nprior = "ideal"\n')
-    done = _run(["config", "--check", str(path), "--quick"], tmp_path)
-    assert done.returncode == 0, done.stderr
-    assert 'prior = "ideal"' in done.stdout
+    code, out, err = _run(["config", "--check", str(path), "--quick"], capsys)
+    assert code == 0, err
+    assert 'prior = "ideal"' in out
