@@ -149,8 +149,9 @@ def test_validate_scores_a_users_targets(identified, pipeline, tmp_path):
     targets = tmp_path / "targets.csv"
     pd.DataFrame({"alpha": [3.0, -7.5, 12.0], "beta": [1.0, 4.0, -9.0]}).to_csv(targets)
     out = tmp_path / "V"
+    # the scores, not the figures (test_validate_writes_closed_loop_json_and_figures)
     ok(cli("validate", "--tf", identified, "--segments", "1", "--refine", "0",
-           "--data", targets, "--out", out))  # fmt: skip
+           "--data", targets, "--no-figures", "--out", out))  # fmt: skip
     doc = json.loads((out / "closed_loop.json").read_text())
     assert {c["n_targets"] for c in doc["controllers"]} == {3}
     frame = pd.read_csv(out / "per_target.csv")
