@@ -30,6 +30,7 @@ refine = 0
 [report]
 animation = false
 surface_points = 5
+svg = false
 """
 
 
