@@ -12,10 +12,9 @@ not pandas and scipy.stats, which would double its start-up.
 
 from __future__ import annotations
 
-import importlib
-import sys
-import types
 from typing import TYPE_CHECKING, Any
+
+from continuumlab import lazy
 
 if TYPE_CHECKING:
     from continuumlab.collection.adaptive import collect_adaptive
@@ -73,30 +72,11 @@ __all__ = [
 
 
 def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module 'continuumlab.collection' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"continuumlab.collection.{_WHERE[name]}"), name)
-    globals()[name] = value
-    return value
+    return lazy.attribute(__name__, _WHERE, name)
 
 
 def __dir__() -> list[str]:
-    return sorted([*globals(), *_WHERE])
+    return lazy.names(__name__, _WHERE)
 
 
-class _Package(types.ModuleType):
-    """This package, keeping ``collect`` the function when its submodule is imported.
-
-    Importing ``continuumlab.collection.collect`` makes Python set the package's
-    attribute ``collect`` to that submodule; an eager ``from .collect import
-    collect`` used to rebind it to the function, and this keeps it so, whenever
-    the submodule is first imported.
-    """
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if isinstance(value, types.ModuleType) and _WHERE.get(name) == name:
-            value = getattr(value, name)
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
+lazy.keep_functions(__name__, _WHERE)  # collect the function, not collection/collect.py
