@@ -392,9 +392,13 @@ class LearningCurves(SavedResult):
     learning-curve section and the docs. ``arms`` by name (``grid``, ``sobol``,
     ``adaptive``, each also ``_prior``; ``sobol_nominal_prior``); ``references``:
     ``prior_only``, ``calibrated_only``, ``oracle`` (reality's own inverse);
-    ``points``: every seed's (ratio, closed-loop deg) by arm and ``n`` (text), so
-    that runs of other seeds can be merged; ``runs``: the merged runs, free-form
-    (file, first seed, seeds, wall time, load average).
+    ``points``: every seed's (ratio, closed-loop deg, seed) by arm and ``n`` (text),
+    so that runs of other seeds or arms can be merged; ``runs``: the merged runs,
+    free-form (file, seeds, arms, wall time, load average, figures reproduced);
+    ``seed_list``: the seeds of ``noise_floors_mse_mm2`` (None in files before it);
+    ``model_params``: the hyperparameters set on the zoo's ``model`` (None: before it);
+    ``selection``: per ``_prior_selected`` arm and ``n``, every seed's ``[seed, kept,
+    held-out MSE of the prior, of prior + residual, standard error of the difference]``.
     """
 
     VERSION: ClassVar[int] = 1
@@ -427,3 +431,6 @@ class LearningCurves(SavedResult):
     wall_seconds: float
     verdict: list[str]
     runs: list[dict[str, Any]] | None = None
+    seed_list: list[int] | None = None
+    model_params: dict[str, Any] | None = None
+    selection: dict[str, dict[str, list[list[float]]]] | None = None

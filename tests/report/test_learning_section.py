@@ -91,6 +91,18 @@ def test_section_rows_put_the_prior_beside_each_sampler(tmp_path):
     assert sec["reality"]["pretension_scale"] == 1.2 and "design" not in sec["reality"]
 
 
+def test_the_replayed_residual_gets_its_own_columns_when_the_run_has_it(tmp_path):
+    arms = {**DOC["arms"], "adaptive_prior_replay": _arm([16, 100], [1.3, 1.1], [0.03, 0.02])}
+    (tmp_path / LEARNING_CURVES_FILE).write_text(json.dumps({**DOC, "arms": arms}))
+    sec = learning_curves_section(tmp_path, [])
+    assert len(sec["header"]) == 10 and sec["header"][3] == "prior, residual vs replay"
+    rows = {r[0]: r for r in sec["rows"]}
+    # per figure: without prior, with prior, with the replayed residual
+    assert rows["adaptive"][1:4] == ["–", "100", "16"]
+    assert rows["adaptive"][7:10] == ["0.2", "0.1", "0.02"]
+    assert rows["grid"][8:10] == ["–", "–"]
+
+
 def test_the_file_is_read_through_its_schema(tmp_path):
     path = tmp_path / LEARNING_CURVES_FILE
     path.write_text(json.dumps(DOC))

@@ -75,6 +75,18 @@ def _solve_chunk(job: tuple[dict[str, Any], NDArray[np.float64], float, int]) ->
     return solve_targets(sim, targets, tol_deg=tol_deg, max_iter=max_iter).L
 
 
+def _replay_chunk(
+    job: tuple[dict[str, Any], NDArray[np.float64], NDArray[np.float64], float, int],
+) -> NDArray:
+    """Solve each target from the state the previous target's lengths settle at (from rest)."""
+    from continuumlab.robot.simulator import Simulator
+
+    design, targets, prev_L, tol_deg, max_iter = job
+    sim = Simulator(RobotDesign.from_dict(design))
+    start = sim.settle_many(prev_L)
+    return solve_targets(sim, targets, start=start, tol_deg=tol_deg, max_iter=max_iter).L
+
+
 class PriorInverse:
     """Tendon lengths (mm) the prior robot needs for given tip angles (deg).
 
@@ -135,6 +147,71 @@ class PriorInverse:
         if new:
             self._solve(np.asarray(new, dtype=float), new)
         return np.array([self._cache[k] for k in keys], dtype=float).reshape(-1, 3)
+
+    def along_paths(self, frame: Any) -> NDArray[np.float64]:
+        """Lengths (mm) the prior needs for each row's target, approached as the row was.
+
+        The collection's protocol replayed on the prior robot
+        (:func:`~continuumlab.collection.collect.collect`, Notes): on a robot with
+        tendon friction the row at step k of repeat r starts where the robot settles
+        when the *prior's* from-rest lengths of the previous target on that path are
+        applied from rest (step 0: rest), and is solved from there. A residual fitted
+        to ``measured - along_paths`` (``PriorResidual.fit(..., prior_outputs=)``)
+        then holds what the physics leaves out, not the hysteresis of the path,
+        which the prior itself reproduces; without friction in the prior's design
+        this is ``self(targets)``, the solve from rest.
+
+        Parameters
+        ----------
+        frame : pandas.DataFrame
+            A collection's rows with ``target_alpha``, ``target_beta`` (deg),
+            ``target_id``, ``repeat`` and ``step``: every row of the collection, since
+            a row's predecessor is the row one step before it on its repeat.
+
+        Returns
+        -------
+        ndarray of shape (n_rows, n_tendons)
+            In the frame's row order.
+
+        Raises
+        ------
+        ContinuumLabError
+            A column is missing, or a row's previous step is not in the frame.
+        """
+        from continuumlab.parallel import imap
+
+        need = ["target_alpha", "target_beta", "target_id", "repeat", "step"]
+        missing = [c for c in need if c not in frame.columns]
+        if missing:
+            raise ContinuumLabError(
+                f"prior {self.name}: replaying paths needs the columns {', '.join(missing)}"
+            )
+        targets = frame[["target_alpha", "target_beta"]].to_numpy(float)
+        if self.design.tendon_friction_coefficient == 0.0:
+            return self(targets)  # no hysteresis: every approach ends at the solve from rest
+        repeat, step = frame["repeat"].to_numpy(int), frame["step"].to_numpy(int)
+        row_of = {(r, k): i for i, (r, k) in enumerate(zip(repeat, step, strict=True))}
+        prev = np.array([row_of.get((r, k - 1), -2) if k > 0 else -1
+                         for r, k in zip(repeat, step, strict=True)])  # fmt: skip
+        if (prev == -2).any():
+            i = int(np.flatnonzero(prev == -2)[0])
+            raise ContinuumLabError(
+                f"prior {self.name}: row {i} (repeat {repeat[i]}, step {step[i]}) has no "
+                "previous step in the frame: pass every row of the collection"
+            )
+        prev_L = np.zeros((len(frame), self.design.n_tendons))
+        has = prev >= 0
+        if has.any():
+            prev_L[has] = self(targets[prev[has]])
+        jobs = [
+            (self.design.to_dict(), targets[i : i + _CHUNK], prev_L[i : i + _CHUNK],
+             self.tol_deg, self.max_iter)
+            for i in range(0, len(targets), _CHUNK)
+        ]  # fmt: skip
+        out = np.empty_like(prev_L)
+        for j, L in imap(_replay_chunk, jobs, workers=self.workers):
+            out[j * _CHUNK : j * _CHUNK + len(L)] = L
+        return out
 
     def _solve(self, targets: NDArray[np.float64], keys: list[tuple[float, float]]) -> None:
         from continuumlab.parallel import imap

@@ -34,23 +34,22 @@ def learning_curves_section(root: Path, files: list[Path]) -> dict[str, Any]:
 
     png = learning_curves_figure(doc, root / "figures" / "learning_curves.png")
     files.append(png)
-    header = [
-        "sampler",
-        "targets to ≤ 1.5× floor",
-        "with prior",
-        "× floor at 100",
-        "with prior",
-        "closed loop at 100 [deg]",
-        "with prior",
-    ]
+    # without and with the prior; with the residual learned against the prior's replay
+    # of the collection's paths where the run has those arms
+    kinds = [("", "without prior"), ("_prior", "with prior")]
+    if any(name.endswith("_prior_replay") for name in arms):
+        kinds.append(("_prior_replay", "prior, residual vs replay"))
+    header = ["sampler"]
+    for what in ("targets to ≤ 1.5× floor", "× floor at 100", "closed loop at 100 [deg]"):
+        header += [what] + [label for _, label in kinds[1:]]
     rows = []
     for base in ("grid", "sobol", "adaptive"):
-        plain, prior = arms.get(base), arms.get(f"{base}_prior")
-        if plain is None and prior is None:
+        got = [arms.get(f"{base}{suffix}") for suffix, _ in kinds]
+        if all(a is None for a in got):
             continue
 
-        def cells(key: str, a: CurveArm | None = plain, p: CurveArm | None = prior) -> list[str]:
-            values = [None if x is None else getattr(x, key) for x in (a, p)]
+        def cells(key: str, got: list[CurveArm | None] = got) -> list[str]:
+            values = [None if x is None else getattr(x, key) for x in got]
             return ["–" if v is None else fmt_num(v, 3) for v in values]
 
         rows.append([base, *cells("targets_to_1_5x_floor"), *cells("test_mse_ratio_at_100"),

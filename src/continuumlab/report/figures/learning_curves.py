@@ -5,7 +5,9 @@ test MSE of the tendon lengths over the noise floor (log scale; 1 is as good as
 the measurements allow, the dotted line is the 1.5× target) and (b) the RMS tip
 error in closed loop on unseen targets (deg). One colour per sampler (grid,
 Sobol', adaptive); solid without the physics prior, dashed with the calibrated
-prior, dash-dotted with the nominal (uncalibrated) one; the band is the 95 %
+prior, dotted (square markers) with the calibrated prior and the residual learned
+against the prior replaying the collection's paths (``_prior_replay``), dash-dotted
+with the nominal (uncalibrated) prior; the band is the 95 %
 interval over the seeds (left out where it reaches below zero, which a log axis
 cannot show). Horizontal lines: the targets (dotted) and the oracle,
 the reality robot's own inverse (solid black, thin): no history-free map does
@@ -26,6 +28,21 @@ from continuumlab.results import LearningCurves
 
 #: Colour of each sampler.
 ARM_COLORS = {"grid": "#7f7f7f", "sobol": "#1f77b4", "adaptive": "#d62728"}
+#: Line style, marker and label ending of each kind of arm, by the suffix of its name.
+ARM_KINDS = {
+    "_nominal_prior": ("-.", "o", " + nominal prior"),
+    "_prior_replay": ((0, (1, 1)), "s", " + prior, residual vs its replay"),
+    "_prior": ("--", "o", " + prior"),
+    "": ("-", "o", ""),
+}
+
+
+def _arm_kind(name: str) -> tuple[str, str]:
+    """The sampler and the kind (a key of :data:`ARM_KINDS`) of an arm's name."""
+    for suffix in ARM_KINDS:
+        if suffix and name.endswith(suffix):
+            return name.removesuffix(suffix), suffix
+    return name, ""
 
 
 def learning_curves_figure(doc: LearningCurves, path: str | os.PathLike[str]) -> Path:
@@ -45,19 +62,19 @@ def learning_curves_figure(doc: LearningCurves, path: str | os.PathLike[str]) ->
     """
     fig, (ax_mse, ax_cl) = new_figure(1, 2, width=10.0, height=4.2)
     for name, arm in doc.arms.items():
-        base = name.removesuffix("_prior").removesuffix("_nominal")
-        nominal, prior = name.endswith("_nominal_prior"), name.endswith("_prior")
+        base, kind = _arm_kind(name)
         rows = arm.curve
         if not rows:
             continue
         n = [r.n_targets for r in rows]
+        linestyle, marker, what = ARM_KINDS[kind]
         style = {
             "color": ARM_COLORS.get(base, "#333333"),
-            "linestyle": "-." if nominal else "--" if prior else "-",
-            "marker": "o",
+            "linestyle": linestyle,
+            "marker": marker,
             "markersize": 3,
         }
-        label = f"{base} + nominal prior" if nominal else f"{base} + prior" if prior else base
+        label = base + what
         for ax, key in ((ax_mse, "test_mse_ratio"), (ax_cl, "closed_loop_rms_deg")):
             ax.plot(n, [getattr(r, key) for r in rows], label=label, **style)
             # a log axis has no room for an interval that reaches zero: that part is left out
