@@ -229,6 +229,9 @@ def test_the_readme_learning_curve_figures_are_the_jsons():
 
     n = fric["arms"]["adaptive_prior"]["targets_to_1_5x_floor"]
     grid_final = none["arms"]["grid"]["curve"][-1]
+    fric_grid = fric["arms"]["grid"]["curve"][-1]
+    need = [r["n_targets"] for r in fric["arms"]["adaptive"]["curve"]
+            if r["test_mse_ratio"] <= fric_grid["test_mse_ratio"]]  # fmt: skip
     facts = [
         f"{fric['seeds_done']} seeds",
         f"({at(fric, 'adaptive_prior', n)['test_mse_ratio']:.2f}× at {n} targets)",
@@ -240,7 +243,9 @@ def test_the_readme_learning_curve_figures_are_the_jsons():
         f"{ref(fric, 'oracle', 'closed_loop_rms_deg'):.3f}°)",
         f"{grid_final['n_targets']} targets, reaches {grid_final['test_mse_ratio']:.1f}×",
         f"adaptive {at(none, 'adaptive', 160)['test_mse_ratio']:.1f}× at 160",
+        f"({at(fric, 'adaptive_prior_selected', 100)['closed_loop_rms_deg']:.3f}°)",
+        f"{fric_grid['n_targets']} targets, reaches {fric_grid['test_mse_ratio']:.2f}×",
+        f"adaptive needs {min(need) if need else 'more than 160'}",
     ]
     for fact in facts:
         assert fact in part, f"README's learning-curve lines lack {fact!r}"
-    assert "grid" not in {a.split("_")[0] for a in fric["arms"]}, "μ = 0.2 grid arm now exists"

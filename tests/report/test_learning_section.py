@@ -101,6 +101,14 @@ def test_the_replayed_residual_gets_its_own_columns_when_the_run_has_it(tmp_path
     assert rows["adaptive"][1:4] == ["–", "100", "16"]
     assert rows["adaptive"][7:10] == ["0.2", "0.1", "0.02"]
     assert rows["grid"][8:10] == ["–", "–"]
+    arms["sobol_prior_selected"] = _arm([16, 100], [1.1, 1.1], [0.02, 0.02])
+    (tmp_path / LEARNING_CURVES_FILE).write_text(json.dumps({**DOC, "arms": arms}))
+    sec = learning_curves_section(tmp_path, [])
+    assert len(sec["header"]) == 13 and sec["header"][3:5] == [
+        "prior, residual if it helps held-out", "prior, residual vs replay"
+    ]  # fmt: skip
+    rows = {r[0]: r for r in sec["rows"]}
+    assert rows["sobol"][1:5] == ["–", "–", "16", "–"] and rows["adaptive"][4] == "16"
 
 
 def test_the_file_is_read_through_its_schema(tmp_path):

@@ -34,11 +34,13 @@ def learning_curves_section(root: Path, files: list[Path]) -> dict[str, Any]:
 
     png = learning_curves_figure(doc, root / "figures" / "learning_curves.png")
     files.append(png)
-    # without and with the prior; with the residual learned against the prior's replay
-    # of the collection's paths where the run has those arms
+    # without and with the prior; where the run has those arms, with the residual kept
+    # only where held-out data show it helps, and learned against the prior's replay
     kinds = [("", "without prior"), ("_prior", "with prior")]
-    if any(name.endswith("_prior_replay") for name in arms):
-        kinds.append(("_prior_replay", "prior, residual vs replay"))
+    for suffix, label in (("_prior_selected", "prior, residual if it helps held-out"),
+                          ("_prior_replay", "prior, residual vs replay")):  # fmt: skip
+        if any(name.endswith(suffix) for name in arms):
+            kinds.append((suffix, label))
     header = ["sampler"]
     for what in ("targets to ≤ 1.5× floor", "× floor at 100", "closed loop at 100 [deg]"):
         header += [what] + [label for _, label in kinds[1:]]

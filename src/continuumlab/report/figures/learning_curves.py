@@ -6,7 +6,9 @@ the measurements allow, the dotted line is the 1.5× target) and (b) the RMS tip
 error in closed loop on unseen targets (deg). One colour per sampler (grid,
 Sobol', adaptive); solid without the physics prior, dashed with the calibrated
 prior, dotted (square markers) with the calibrated prior and the residual learned
-against the prior replaying the collection's paths (``_prior_replay``), dash-dotted
+against the prior replaying the collection's paths (``_prior_replay``), long
+dash-dotted (diamonds) with the residual kept only where held-out data show it
+helps (``_prior_selected``), dash-dotted
 with the nominal (uncalibrated) prior; the band is the 95 %
 interval over the seeds (left out where it reaches below zero, which a log axis
 cannot show). Horizontal lines: the targets (dotted) and the oracle,
@@ -32,6 +34,7 @@ ARM_COLORS = {"grid": "#7f7f7f", "sobol": "#1f77b4", "adaptive": "#d62728"}
 ARM_KINDS = {
     "_nominal_prior": ("-.", "o", " + nominal prior"),
     "_prior_replay": ((0, (1, 1)), "s", " + prior, residual vs its replay"),
+    "_prior_selected": ((0, (6, 1.5, 1, 1.5)), "D", " + prior, residual if held-out data agree"),
     "_prior": ("--", "o", " + prior"),
     "": ("-", "o", ""),
 }
@@ -60,7 +63,7 @@ def learning_curves_figure(doc: LearningCurves, path: str | os.PathLike[str]) ->
     Path
         The PNG written.
     """
-    fig, (ax_mse, ax_cl) = new_figure(1, 2, width=10.0, height=4.2)
+    fig, (ax_mse, ax_cl) = new_figure(1, 2, width=10.0, height=5.4)
     for name, arm in doc.arms.items():
         base, kind = _arm_kind(name)
         rows = arm.curve
@@ -110,7 +113,10 @@ def learning_curves_figure(doc: LearningCurves, path: str | os.PathLike[str]) ->
         for axis in (ax.xaxis, ax.yaxis):
             axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
             axis.set_minor_formatter(NullFormatter())
-    ax_mse.legend(fontsize=7, ncols=2, handlelength=3.5)
+    # the arms' legend under both panels (many arms would hide the curves), the
+    # closed-loop panel's own lines in it
+    fig.legend(handles=ax_mse.get_legend_handles_labels()[0], loc="outside lower center",
+               fontsize=7, ncols=4, handlelength=3.5)  # fmt: skip
     ax_cl.legend(handles=handles, fontsize=7, handlelength=3.5)
     sizes = sorted({r.n_targets for a in doc.arms.values() for r in a.curve})
     ticks: list[int] = []
