@@ -137,3 +137,18 @@ def test_absent_or_damaged_file_leaves_the_section_absent_and_the_page_drawn(tmp
     html = (tmp_path / "report.html").read_text()
     section = re.search(r'<section id="learning-curves">(.*?)</section>', html, re.S)
     assert section and "No learning curves in this run" in section.group(1)
+
+
+def test_a_far_off_test_error_sits_on_the_top_edge_with_its_value():
+    from matplotlib.figure import Figure
+
+    from continuumlab.report.figures.learning_curves import RATIO_CAP, _cap
+
+    arms = {**DOC["arms"], "grid": _arm([25, 100], [662.0, 4.0], [40.0, 0.3])}
+    doc = LearningCurves.from_document({**DOC, "arms": arms})
+    ax = Figure().subplots()
+    ax.set_yscale("log")
+    ax.plot([25, 100], [662.0, 4.0])
+    _cap(ax, doc, RATIO_CAP)
+    assert ax.get_ylim()[1] == RATIO_CAP
+    assert [t.get_text() for t in ax.texts] == ["662×"]  # the only point above the cap

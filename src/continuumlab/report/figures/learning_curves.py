@@ -11,9 +11,11 @@ dash-dotted (diamonds) with the residual kept only where held-out data show it
 helps (``_prior_selected``), dash-dotted
 with the nominal (uncalibrated) prior; the band is the 95 %
 interval over the seeds (left out where it reaches below zero, which a log axis
-cannot show). Horizontal lines: the targets (dotted) and the oracle,
-the reality robot's own inverse (solid black, thin): no history-free map does
-better, so a target below it is out of reach. The curves come from
+cannot show). Test-error ratios above :data:`RATIO_CAP` sit on the panel's top
+edge (a triangle) with their value written beside them. Horizontal lines: the
+targets (dotted) and the oracle, the reality robot's own inverse (solid black,
+thin): no history-free map does better, so a target below it is out of reach. The
+curves come from
 ``benchmarks/sample_efficiency.py --json`` (see ``docs/sample-efficiency.md``).
 """
 
@@ -23,6 +25,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from continuumlab.report.figures.style import new_figure, save
@@ -38,6 +41,31 @@ ARM_KINDS = {
     "_prior": ("--", "o", " + prior"),
     "": ("-", "o", ""),
 }
+
+
+#: Test-error ratios above this are drawn at the panel's top edge, their value written
+#: beside them: one model far off (a GP extrapolating from a coarse grid's corners)
+#: would otherwise squash every other curve into the bottom of a log axis.
+RATIO_CAP = 20.0
+
+
+def _cap(ax: Axes, doc: LearningCurves, cap: float) -> None:
+    """Clip the test-error panel at ``cap`` and mark the points above it by their value."""
+    over = [
+        (r.n_targets, r.test_mse_ratio, _arm_kind(name)[0])
+        for name, arm in doc.arms.items()
+        for r in arm.curve
+        if r.test_mse_ratio > cap
+    ]
+    if not over:
+        return
+    low, _ = ax.get_ylim()
+    ax.set_ylim(low, cap)
+    for n, ratio, base in over:
+        color = ARM_COLORS.get(base, "#333333")
+        ax.plot([n], [cap], marker="^", color=color, markersize=6, clip_on=False)
+        ax.annotate(f"{ratio:.3g}×", (n, cap), xytext=(4, -10), textcoords="offset points",
+                    fontsize=7, color=color)  # fmt: skip
 
 
 def _arm_kind(name: str) -> tuple[str, str]:
@@ -97,6 +125,7 @@ def learning_curves_figure(doc: LearningCurves, path: str | os.PathLike[str]) ->
         handles.append(ax_cl.axhline(oracle.closed_loop_rms_deg, color="black", linewidth=0.8,
                                      label="oracle (reality's own inverse)"))  # fmt: skip
     ax_mse.set_yscale("log")
+    _cap(ax_mse, doc, RATIO_CAP)
     ax_mse.set_ylabel("test MSE / noise floor")
     ax_mse.set_title("(a) held-out test error")
     ax_cl.set_ylabel("closed-loop RMS error on unseen targets [deg]")
