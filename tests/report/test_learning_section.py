@@ -91,6 +91,26 @@ def test_section_rows_put_the_prior_beside_each_sampler(tmp_path):
     assert sec["reality"]["pretension_scale"] == 1.2 and "design" not in sec["reality"]
 
 
+def test_the_replayed_residual_gets_its_own_columns_when_the_run_has_it(tmp_path):
+    arms = {**DOC["arms"], "adaptive_prior_replay": _arm([16, 100], [1.3, 1.1], [0.03, 0.02])}
+    (tmp_path / LEARNING_CURVES_FILE).write_text(json.dumps({**DOC, "arms": arms}))
+    sec = learning_curves_section(tmp_path, [])
+    assert len(sec["header"]) == 10 and sec["header"][3] == "prior, residual vs replay"
+    rows = {r[0]: r for r in sec["rows"]}
+    # per figure: without prior, with prior, with the replayed residual
+    assert rows["adaptive"][1:4] == ["–", "100", "16"]
+    assert rows["adaptive"][7:10] == ["0.2", "0.1", "0.02"]
+    assert rows["grid"][8:10] == ["–", "–"]
+    arms["sobol_prior_selected"] = _arm([16, 100], [1.1, 1.1], [0.02, 0.02])
+    (tmp_path / LEARNING_CURVES_FILE).write_text(json.dumps({**DOC, "arms": arms}))
+    sec = learning_curves_section(tmp_path, [])
+    assert len(sec["header"]) == 13 and sec["header"][3:5] == [
+        "prior, residual if it helps held-out", "prior, residual vs replay"
+    ]  # fmt: skip
+    rows = {r[0]: r for r in sec["rows"]}
+    assert rows["sobol"][1:5] == ["–", "–", "16", "–"] and rows["adaptive"][4] == "16"
+
+
 def test_the_file_is_read_through_its_schema(tmp_path):
     path = tmp_path / LEARNING_CURVES_FILE
     path.write_text(json.dumps(DOC))
@@ -117,3 +137,18 @@ def test_absent_or_damaged_file_leaves_the_section_absent_and_the_page_drawn(tmp
     html = (tmp_path / "report.html").read_text()
     section = re.search(r'<section id="learning-curves">(.*?)</section>', html, re.S)
     assert section and "No learning curves in this run" in section.group(1)
+
+
+def test_a_far_off_test_error_sits_on_the_top_edge_with_its_value():
+    from matplotlib.figure import Figure
+
+    from continuumlab.report.figures.learning_curves import RATIO_CAP, _cap
+
+    arms = {**DOC["arms"], "grid": _arm([25, 100], [662.0, 4.0], [40.0, 0.3])}
+    doc = LearningCurves.from_document({**DOC, "arms": arms})
+    ax = Figure().subplots()
+    ax.set_yscale("log")
+    ax.plot([25, 100], [662.0, 4.0])
+    _cap(ax, doc, RATIO_CAP)
+    assert ax.get_ylim()[1] == RATIO_CAP
+    assert [t.get_text() for t in ax.texts] == ["662×"]  # the only point above the cap
