@@ -270,10 +270,8 @@ def run_benchmark(ctx: StageContext) -> StageOutput:
 
         keep_residuals(board, prior)
     ctx.progress(1, 1, "models and figures")
-    # Written here, serially: on the default run's 1,460 rows the fits' workers took
-    # 15.8-27.9 s for what this process writes in 12.6-16.5 s (the fitted models are
-    # pickled to them, and loky may replace a worker that grew; measured 2026-12-21).
-    files = write_benchmark_folder(board, folder, workers=1)
+    # the fits' workers, still running, draw the figures; the models are saved here
+    files = write_benchmark_folder(board, folder, workers=ctx.config.get("run", "workers"))
     if prior is not None:
         files.append(prior.record().save(folder))
     lead = board.rows[0]

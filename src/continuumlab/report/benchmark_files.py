@@ -3,10 +3,10 @@
 :func:`continuumlab.report.tables.save_leaderboard` writes the leaderboard's
 data and tables here (milliseconds); each fitted model
 (:func:`continuumlab.models.zoo.save_model`: seconds for a booster of 1,200
-trees) and each figure is one :class:`~continuumlab.report.writing.FileJob`, so
-on the run's workers they are written side by side, the models first (the
-longest jobs). Whoever writes a model file, it holds the same model; the
-stages after the benchmark in this process take the fitted model itself
+trees) and each figure is one :class:`~continuumlab.report.writing.FileJob`. The
+models are saved in this process (shipping one to a worker costs about what saving
+it does); the figures are drawn side by side on the run's workers. The stages
+after the benchmark in this process take the fitted model itself
 (:func:`continuumlab.models.zoo.remember_saved_model`), not its file.
 """
 
@@ -33,15 +33,18 @@ def write_benchmark_folder(
 
     ``leaderboard.csv``, the tables, ``leaderboard.json``, ``split.csv``,
     ``test_predictions.csv``, ``histories.json`` (:func:`save_leaderboard`), then
-    ``models/<NAME>.*`` and ``figures/*.png``, written by ``workers`` processes
-    (:func:`continuumlab.report.writing.write_files`; the same files as with 1).
+    ``models/<NAME>.*`` (in this process) and ``figures/*.png``, drawn by ``workers``
+    processes (:func:`continuumlab.report.writing.write_files`; the same files as with 1).
     """
     from continuumlab.models.zoo import remember_saved_model
 
     out = Path(out_dir)
     files = save_leaderboard(board, out, models=False)
-    jobs = model_jobs(board, out / "models") + benchmark_figure_jobs(board, out / "figures")
-    files += write_files(jobs, workers=workers)
+    # The models are saved here: pickling a fitted model to a worker costs about what
+    # saving it does (a booster of 1,200 trees); the figures only need arrays. Measured
+    # on 2026-12-21, calm: 8 figures 9.3-9.8 s here against 5.4 s on 2 warm workers.
+    files += write_files(model_jobs(board, out / "models"), workers=1)
+    files += write_files(benchmark_figure_jobs(board, out / "figures"), workers=workers)
     for name, model in board.fitted.items():
         # the stages after the benchmark in this process need not read it back
         remember_saved_model(out / "models" / name, model)
