@@ -146,7 +146,10 @@ def imap(
         client = _CLIENT.get()
     if client is not None:
         yield from _imap_dask(fn, items, client)
-    elif workers == 1 or len(items) <= 1:
+    elif workers == 1 or len(items) <= 1 or _IN_WORKER:
+        # A worker's own map runs in it: the cores are busy with its siblings, and a
+        # pool of its own would keep it from ever exiting (a process joins its children
+        # at exit, and idle pool workers never end), which hung a stopping pool.
         for i, item in enumerate(items):
             yield i, fn(item)
     else:
@@ -472,9 +475,15 @@ def _worker_start() -> None:
     the main process (which stops the workers), so a worker never prints a traceback;
     SIGTERM (how a pool stops its workers) ends it plainly, not as the command line's
     Ctrl-C that a forked worker would otherwise inherit."""
+    global _IN_WORKER
+    _IN_WORKER = True
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     limit_threads()
+
+
+#: True in a local worker process (set by :func:`_worker_start`): its own maps run in it.
+_IN_WORKER = False
 
 
 def _indexed(fn: Callable[[T], R], i: int, item: T) -> tuple[int, R]:
