@@ -126,10 +126,11 @@ def test_every_artifact_is_there(quick_run):
     expected += [f"benchmark/figures/predictions_{m}.png" for m in MODELS]
     missing = [f for f in expected if not (out / f).is_file()]
     assert not missing
-    # every figure also as SVG
     pngs = [p for p in out.rglob("*.png")]
     assert len(pngs) >= sum(f.endswith(".png") for f in expected)
-    assert [p for p in pngs if not p.with_suffix(".svg").is_file()] == []
+    # a quick look draws PNGs only ([report] svg = false; the default run's SVG copies
+    # are checked on the own-data run below)
+    assert not list(out.rglob("*.svg"))
     assert not list(out.rglob(".*.tmp")) and not (out / "data.parquet.partial").exists()
 
 
@@ -302,6 +303,9 @@ def test_own_data_skips_the_simulator_and_says_so(quick_run, tmp_path):
     }
     assert RunRecord.load(out).mode == "measured"
     assert not (out / "sweep").exists() and not (out / "robot.json").exists()
+    # the default run ([report] svg = true): every figure also as SVG
+    pngs = list(out.rglob("*.png"))
+    assert pngs and [p for p in pngs if not p.with_suffix(".svg").is_file()] == []
     board = json.loads((out / "benchmark" / "leaderboard.json").read_text())
     assert board["inputs"] == ["yaw", "pitch"] and [m["model"] for m in board["models"]] == [
         "Ridge"

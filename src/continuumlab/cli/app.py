@@ -68,6 +68,29 @@ class _Group(TyperGroup):
         except KeyboardInterrupt as exc:
             terminated = isinstance(exc, Terminated)
             raise Interrupted(ctx.invoked_subcommand or "", terminated) from None
+        except Exception as exc:
+            interrupt = _wrapped_interrupt(exc)
+            if interrupt is None:
+                raise
+            terminated = isinstance(interrupt, Terminated)
+            raise Interrupted(ctx.invoked_subcommand or "", terminated) from None
+
+
+def _wrapped_interrupt(exc: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C (or SIGTERM) that ``exc`` wraps, if any.
+
+    Python 3.11 wraps an exception raised while a class is created (in
+    ``__set_name__``) into a RuntimeError: a Ctrl-C that lands while a library is
+    first imported (names load on first use) arrives that way, and is still a Ctrl-C.
+    """
+    seen: set[int] = set()
+    cause: BaseException | None = exc.__cause__
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return cause
+        seen.add(id(cause))
+        cause = cause.__cause__
+    return None
 
 
 def _on_sigterm(signum: int, frame: Any) -> None:
