@@ -25,13 +25,12 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from solver_ab import unpack
+from solver_ab import run_snippet, unpack
 
 #: The commit before this session's closed-loop changes.
 BASE_COMMIT = "55fd042"
@@ -60,15 +59,7 @@ print(json.dumps({"seconds": seconds, "sha256": digest, "targets": len(targets.t
 
 
 def _time(src: Path, workers: int, n_ctrl: int) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    out = subprocess.run(
-        [sys.executable, "-c", _SNIPPET, str(workers), str(n_ctrl)],
-        check=True,
-        capture_output=True,
-        text=True,
-        env=env,
-    ).stdout
-    return json.loads(out.strip().splitlines()[-1])
+    return run_snippet(src, _SNIPPET, workers, n_ctrl)
 
 
 def main() -> None:

@@ -64,16 +64,22 @@ def unpack(commit: str, into: Path) -> Path:
     return into / "src"
 
 
-def _time(src: Path, segments: int, n: int) -> dict:
+def run_snippet(src: Path, snippet: str, *args: object) -> dict:
+    """Run ``snippet`` in a fresh interpreter on the package at ``src`` (one thread per
+    library); the JSON object its last line prints."""
     env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     out = subprocess.run(
-        [sys.executable, "-c", _SNIPPET, str(segments), str(n)],
+        [sys.executable, "-c", snippet, *map(str, args)],
         check=True,
         capture_output=True,
         text=True,
         env=env,
     ).stdout
     return json.loads(out.strip().splitlines()[-1])
+
+
+def _time(src: Path, segments: int, n: int) -> dict:
+    return run_snippet(src, _SNIPPET, segments, n)
 
 
 def compare(segments: int, n: int, against: str = BASE_COMMIT, rounds: int = 3) -> dict:
