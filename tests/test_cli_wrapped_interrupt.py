@@ -29,3 +29,40 @@ def test_ctrl_c_inside_a_class_definition_is_interrupted_not_a_bug(monkeypatch, 
     assert code == EXIT_INTERRUPTED
     assert len(err) == 1 and err[0].startswith("interrupted") and "bug" not in err[0]
     assert not out.exists()
+
+
+def test_the_scripts_processes_inherit_a_quiet_resource_tracker(monkeypatch):
+    """After SIGTERM, loky's resource tracker (started with the script's environment)
+    must not add its leaked-semaphore warnings to the one-line message."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    import pytest
+
+    from continuumlab.cli.app import main
+
+    monkeypatch.setenv("PYTHONWARNINGS", "default::DeprecationWarning")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    sigterm = signal.getsignal(signal.SIGTERM)  # main() installs its own handler
+    try:
+        with pytest.raises(SystemExit):
+            main(["--version"])
+    finally:
+        signal.signal(signal.SIGTERM, sigterm)
+    env = dict(os.environ)
+    assert env["PYTHONWARNINGS"].startswith("default::DeprecationWarning,")  # the user's kept
+    warn = (
+        "import warnings; warnings.warn_explicit({!r}, UserWarning, 'resource_tracker.py', 1, "
+        "module='joblib.externals.loky.backend.resource_tracker')"
+    )
+    for message, shown in [
+        ("resource_tracker: There appear to be 1 leaked semlock objects", False),
+        ("resource_tracker: /loky-1-x: FileNotFoundError(2, 'No such file')", False),
+        ("a warning of another kind", True),
+    ]:
+        err = subprocess.run(
+            [sys.executable, "-c", warn.format(message)], env=env, capture_output=True, text=True
+        ).stderr
+        assert (message in err) is shown, err

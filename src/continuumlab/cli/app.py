@@ -183,10 +183,20 @@ def run_cli(argv: Sequence[str] | None = None) -> int:
         return _internal(exc)
 
 
+#: The warnings filter (``PYTHONWARNINGS``) that quiets loky's resource tracker.
+TRACKER_QUIET = "ignore:resource_tracker:UserWarning:joblib.externals.loky.backend.resource_tracker"
+
+
 def main(argv: Sequence[str] | None = None) -> NoReturn:
     """Entry point of the ``continuumlab`` script: :func:`run_cli`, then exit with its code."""
     # Figures are files: no window, unless the user chose a backend.
     os.environ.setdefault("MPLBACKEND", "Agg")
+    # loky's resource tracker (a process of its own, started with this environment)
+    # warns at exit about the semaphores of a pool that Ctrl-C or SIGTERM stopped, and
+    # then cleans them up itself: two more lines after the one-line "terminated".
+    os.environ["PYTHONWARNINGS"] = ",".join(
+        w for w in (os.environ.get("PYTHONWARNINGS", ""), TRACKER_QUIET) if w
+    )
     # SIGTERM as Ctrl-C (unless the parent chose to ignore it, as nohup does for SIGHUP)
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _on_sigterm)
