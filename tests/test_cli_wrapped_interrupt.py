@@ -66,3 +66,24 @@ def test_the_scripts_processes_inherit_a_quiet_resource_tracker(monkeypatch):
             [sys.executable, "-c", warn.format(message)], env=env, capture_output=True, text=True
         ).stderr
         assert (message in err) is shown, err
+
+
+def test_a_second_ctrl_c_while_exiting_keeps_the_interrupted_status(tmp_path):
+    """The first Ctrl-C is said and handled; one more while the interpreter unwinds
+    (a Dask cluster closing) must not turn exit 130 into death by SIGINT (-2)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import importlib, os, signal, time\n"
+        "app = importlib.import_module('continuumlab.cli.app')\n"
+        "app.run_cli = lambda argv=None: app.EXIT_INTERRUPTED\n"
+        "try:\n"
+        "    app.main([])\n"
+        "finally:\n"  # SystemExit on its way up: the second Ctrl-C lands now
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "    time.sleep(0.5)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == EXIT_INTERRUPTED, done.stderr
+    assert "Traceback" not in done.stderr

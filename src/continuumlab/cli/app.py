@@ -206,6 +206,15 @@ def main(argv: Sequence[str] | None = None) -> NoReturn:
         code = EXIT_TERMINATED
     except KeyboardInterrupt:  # a second Ctrl-C while the first one was being handled
         code = EXIT_INTERRUPTED
+    if code in (EXIT_INTERRUPTED, EXIT_TERMINATED):
+        # Said and cleaned up. A second Ctrl-C (or SIGTERM) while the interpreter shuts
+        # down (a Dask cluster closing) ends it at once with the same status, rather
+        # than a KeyboardInterrupt replacing the exit (status -2, seen in CI).
+        def _force_exit(signum: int, frame: Any) -> None:
+            os._exit(code)
+
+        signal.signal(signal.SIGINT, _force_exit)
+        signal.signal(signal.SIGTERM, _force_exit)
     sys.exit(code)
 
 
